@@ -1,0 +1,5 @@
+"""The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
+
+from . import protocol, run
+
+COMMANDS = (run, protocol)

@@ -1,0 +1,44 @@
+"""`cranehil run SCENARIO`: run a scenario in one process and print its metrics and the MCAP path."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.scenario import bundled_scenarios, load_scenario
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a scenario (lockstep, as fast as possible) and record it to MCAP",
+                       description="Run a scenario in one process. SCENARIO is a bundled name "
+                                   f"({', '.join(bundled_scenarios())}) or a path to a TOML file.")
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--out", type=Path, help="MCAP file to write (default out/<scenario>-seed<N>.mcap)")
+    p.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    p.add_argument("--realtime", action="store_true", help="pace the run by the wall clock")
+    p.add_argument("--bus", default="virtual", help="machine bus (default: virtual)")
+    p.add_argument("--rig-bus", default="virtual", help="rig I/O bus (default: virtual)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set load_kg=200 (repeatable)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    overrides = list(args.overrides)
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    scenario = load_scenario(args.scenario, overrides)
+    result = run_scenario(scenario, RunOptions(args.bus, args.rig_bus, args.out, args.realtime))
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
+          f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")
+    for key, ok in result["passed"].items():
+        print(f"  {key:20s} {result[key]:.4f}  bound {scenario.bounds[key]:g}  {'pass' if ok else 'FAIL'}")
+    print(f"  frames: machine {result['frames']['machine']}, rig {result['frames']['rig']}")
+    print(f"mcap: {result['mcap']}")
+    return 0 if all(result["passed"].values()) else 1

@@ -1,0 +1,46 @@
+"""The real-time clock: a drift-free periodic schedule on the monotonic clock.
+
+Deadlines are `start + k * period`, never `last wake-up + period`, so sleeping
+late never accumulates error. While it waits the clock hands the time to an
+`idle(timeout)` callback (the runner pumps the bus ports there), and a cycle that
+is already past when it is asked for is counted as missed and skipped.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+
+class RealTimeClock:
+    def __init__(self, period_s: float, monotonic: Callable[[], float] = time.monotonic):
+        if period_s <= 0:
+            raise ValueError(f"clock period must be positive, got {period_s}")
+        self.period_s = period_s
+        self._monotonic = monotonic
+        self._start = monotonic()
+        self.cycle = 0
+        self.missed = 0
+        self.lateness: list[float] = []
+
+    def now(self) -> float:
+        """Seconds since the clock started."""
+        return self._monotonic() - self._start
+
+    def deadline(self, cycle: int) -> float:
+        return cycle * self.period_s
+
+    def wait_next(self, idle: Callable[[float], object] = time.sleep) -> float:
+        """Wait for the next deadline; return its scheduled time (seconds since start)."""
+        self.cycle += 1
+        target = self.deadline(self.cycle)
+        now = self.now()
+        if now > target + self.period_s:
+            skipped = int((now - target) / self.period_s)
+            self.missed += skipped
+            self.cycle += skipped
+            target = self.deadline(self.cycle)
+        while (remaining := target - self.now()) > 0:
+            idle(remaining)
+        self.lateness.append(self.now() - target)
+        return target

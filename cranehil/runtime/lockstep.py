@@ -1,0 +1,152 @@
+"""Lockstep simulated time over the rig bus: the master's ticks and the participants' acks.
+
+The master sends `Tick(k, MachineFrames)`; simulated time is k times the tick
+period. Each participant then takes the rig frames that precede the tick and
+exactly the machine-bus frames the others sent in tick k-1 (the count in the
+tick, less its own; machine and rig frames travel on different buses, so order
+between them is not given and the count is what makes the cut exact), runs its
+node for time t_k, and acknowledges with the number of machine frames it sent.
+The master waits for every acknowledgement; after the time-out it raises
+`LockstepTimeout`, naming the silent participants. Frames sent in tick k are
+seen by the others in tick k+1, in one process or across many, so a run with
+the same seed produces the same frames in every layout.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+
+import can
+
+from cranehil.dbc.codec import Codec
+
+from .node import Node
+
+STOP_TICK = 0xFFFFFFFF
+
+Wait = Callable[[float], object]
+
+
+class LockstepTimeout(RuntimeError):
+    def __init__(self, what: str, missing: Iterable[str], timeout_s: float):
+        self.missing = sorted(missing)
+        super().__init__(f"lockstep: no {what} from {', '.join(self.missing)} within {timeout_s:g} s")
+
+
+class LockstepStop(Exception):
+    """The master ended the run."""
+
+
+def _no_wait(_timeout: float) -> None:
+    return None
+
+
+class LockstepMaster:
+    """Sends the ticks and collects the acknowledgements (runs inside a node's ports)."""
+
+    def __init__(self, node: Node, participants: Iterable[str], period_s: float, ack_timeout_s: float = 5.0):
+        self.node = node
+        self.rig: Codec = node.codecs["rig"]
+        self.participants = list(participants)
+        self.period_s = period_s
+        self.ack_timeout_s = ack_timeout_s
+        self.tick = 0
+        self.machine_frames = 0
+        self._ack_ids = {self.rig.message(f"TickAck_{p}").frame_id: p for p in self.participants}
+        self._acks: dict[int, dict[str, int]] = {}
+
+    def time_of(self, tick: int) -> float:
+        return tick * self.period_s
+
+    def send_tick(self) -> float:
+        self.node.now = self.time_of(self.tick)
+        self.node.send("rig", "Tick", {"TickNumber": self.tick, "MachineFrames": self.machine_frames})
+        return self.node.now
+
+    def collect(self, wait: Wait = _no_wait) -> None:
+        """Wait for every participant's ack of the current tick, then advance."""
+        deadline = time.monotonic() + self.ack_timeout_s
+        acks = self._acks.setdefault(self.tick, {})
+        inbox = self.node.inboxes["rig"]
+        while True:
+            while inbox:
+                self._take(inbox.popleft())
+            if len(acks) == len(self.participants):
+                break
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise LockstepTimeout(f"acknowledgement of tick {self.tick}",
+                                      set(self.participants) - set(acks), self.ack_timeout_s)
+            wait(min(remaining, 0.05))
+        self.machine_frames = sum(self._acks.pop(self.tick).values())
+        self.tick += 1
+
+    def _take(self, msg: can.Message) -> None:
+        who = self._ack_ids.get(msg.arbitration_id)
+        if who is None or msg.is_extended_id:
+            return
+        values = self.rig.decode(msg.arbitration_id, bytes(msg.data), False).values
+        self._acks.setdefault(int(values["TickNumber"]), {})[who] = int(values["MachineFrames"])
+
+    def stop(self) -> None:
+        self.node.send("rig", "Tick", {"TickNumber": STOP_TICK, "MachineFrames": self.machine_frames})
+
+
+class LockstepParticipant:
+    """Runs one node one tick at a time under the master's ticks."""
+
+    def __init__(self, node: Node, period_s: float, tick_timeout_s: float = 10.0):
+        self.node = node
+        self.period_s = period_s
+        self.tick_timeout_s = tick_timeout_s
+        self.rig: Codec = node.codecs["rig"]
+        self._tick_id = self.rig.message("Tick").frame_id
+        self._ack = f"TickAck_{node.name}"
+        self.rig.message(self._ack)  # fails early for a node the rig DBC does not know
+        self._sent_machine_last = 0
+        self.tick: int | None = None
+
+    def _next_tick(self, wait: Wait) -> tuple[int, int]:
+        inbox = self.node.inboxes["rig"]
+        deadline = time.monotonic() + self.tick_timeout_s
+        while True:
+            while inbox:
+                msg = inbox.popleft()
+                if msg.arbitration_id == self._tick_id and not msg.is_extended_id:
+                    v = self.rig.decode(msg.arbitration_id, bytes(msg.data), False).values
+                    self.node.handle_frame("rig", msg)
+                    return int(v["TickNumber"]), int(v["MachineFrames"])
+                self.node.handle_frame("rig", msg)
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise LockstepTimeout("tick", ["RigClock"], self.tick_timeout_s)
+            wait(min(remaining, 0.05))
+
+    def _take_machine(self, count: int, wait: Wait) -> None:
+        if "machine" not in self.node.inboxes:
+            return
+        deadline = time.monotonic() + self.tick_timeout_s
+        while count > 0:
+            count -= self.node.drain("machine", count)
+            if count <= 0:
+                break
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise LockstepTimeout(f"{count} machine-bus frames of tick {self.tick}", ["the bus"],
+                                      self.tick_timeout_s)
+            wait(min(remaining, 0.05))
+
+    def run_tick(self, wait: Wait = _no_wait) -> bool:
+        """Handle the next tick; False when the master ended the run."""
+        tick, machine_frames = self._next_tick(wait)
+        if tick == STOP_TICK:
+            return False
+        self.tick = tick
+        self._take_machine(machine_frames - self._sent_machine_last, wait)
+        before = self.node.sent["machine"]
+        self.node.tick(tick * self.period_s)
+        sent = self.node.sent["machine"] - before
+        self._sent_machine_last = sent
+        self.node.send("rig", self._ack, {"TickNumber": tick, "MachineFrames": sent})
+        return True

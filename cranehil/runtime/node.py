@@ -1,0 +1,227 @@
+"""The node base class: what a node sends, what it receives, and when it steps.
+
+A node declares its cyclic transmissions (period from the DBC cycle time), its
+event transmissions, and its subscriptions, each with a staleness time-out
+(default: three DBC cycle times) it can ask about. Received frames are decoded
+by the bus's codec; the latest values, sender and receive time are kept per
+subscription, and an optional handler runs per frame. Malformed frames, unknown
+identifiers and out-of-range values are counted and logged, never raised: a
+node survives any traffic. The same node runs under the lockstep and the
+real-time runner; time is whatever the runner says it is, in seconds.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+
+from cranehil.dbc import j1939
+from cranehil.dbc.checksum import SequenceChecker
+from cranehil.dbc.codec import Codec, Decoded, MessageSpec
+from cranehil.dbc.errors import ProtocolError
+
+from .port import BusPort
+
+log = logging.getLogger(__name__)
+
+Handler = Callable[[Decoded, float], None]
+Producer = Callable[[float], "dict[str, float] | None"]
+
+DEFAULT_STALE_CYCLES = 3.0
+_EPS = 1e-9
+
+
+@dataclass
+class Subscription:
+    bus: str
+    name: str
+    stale_after_s: float
+    handler: Handler | None = None
+    check_sequence: bool = False
+    values: dict[str, float] | None = None
+    source: int | None = None
+    rx_time: float | None = None
+    count: int = 0
+    rejected: int = 0
+    sequences: dict[int | None, SequenceChecker] = field(default_factory=dict)
+
+    def age(self, now: float) -> float:
+        return math.inf if self.rx_time is None else now - self.rx_time
+
+    def is_stale(self, now: float) -> bool:
+        return self.age(now) > self.stale_after_s + _EPS
+
+
+@dataclass
+class Cyclic:
+    bus: str
+    spec: MessageSpec
+    period_s: float
+    producer: Producer
+    source: int | None
+    next_due: float = 0.0
+
+
+class Node:
+    """Base class of every cranehil node. Subclasses override `start` and `step`."""
+
+    #: step period of the node's control law, seconds
+    period_s: float = 0.01
+
+    def __init__(self, name: str, codecs: dict[str, Codec], source_address: int | None = None):
+        self.name = name
+        self.codecs = codecs
+        self.source_address = source_address
+        self.ports: dict[str, BusPort] = {}
+        self.inboxes: dict[str, deque[can.Message]] = {}
+        self._subs: dict[str, dict[tuple[bool, int], Subscription]] = {bus: {} for bus in codecs}
+        self._by_name: dict[tuple[str, str], Subscription] = {}
+        self._cyclic: list[Cyclic] = []
+        self._counters: dict[tuple[str, str], int] = {}
+        self.sent: Counter[str] = Counter()
+        self.errors: Counter[tuple[str, str]] = Counter()
+        self.now = 0.0
+        self._next_step: float | None = None
+
+    # -- wiring -------------------------------------------------------------------
+
+    def attach(self, ports: dict[str, BusPort]) -> None:
+        for bus, port in ports.items():
+            if bus in self.codecs:
+                self.ports[bus] = port
+                self.inboxes[bus] = port.attach()
+
+    def subscribe(self, bus: str, name: str, *, stale_after_s: float | None = None,
+                  handler: Handler | None = None, check_sequence: bool = False) -> Subscription:
+        spec = self.codecs[bus].message(name)
+        if stale_after_s is None:
+            stale_after_s = DEFAULT_STALE_CYCLES * spec.cycle_time_s if spec.cycle_time_s else math.inf
+        sub = Subscription(bus, name, stale_after_s, handler, check_sequence and spec.has_counter)
+        self._subs[bus][(spec.is_extended, spec.key)] = sub
+        self._by_name[(bus, name)] = sub
+        return sub
+
+    def subscription(self, bus: str, name: str) -> Subscription:
+        return self._by_name[(bus, name)]
+
+    def every(self, bus: str, name: str, producer: Producer, *, source: int | None = None,
+              period_s: float | None = None) -> None:
+        """Send `name` cyclically at its DBC cycle time; `producer(now)` returns the values or None."""
+        spec = self.codecs[bus].message(name)
+        period = period_s or spec.cycle_time_s
+        if not period:
+            raise ValueError(f"{self.name}: {name} has no cycle time in the DBC; give period_s")
+        self._cyclic.append(Cyclic(bus, spec, period, producer, source))
+
+    # -- transmit -----------------------------------------------------------------
+
+    def send(self, bus: str, name: str, values: dict[str, float], *, source: int | None = None,
+             destination: int | None = None) -> bool:
+        codec = self.codecs[bus]
+        spec = codec.message(name)
+        if spec.has_counter and "Counter" not in values:
+            key = (bus, name)
+            counter = self._counters.get(key, -1) + 1 & 0xF
+            self._counters[key] = counter
+            values = {**values, "Counter": counter}
+        try:
+            data = codec.encode(name, values)
+        except ProtocolError as exc:
+            self._count_error(bus, exc, name)
+            return False
+        if spec.is_extended:
+            src = source if source is not None else self.source_address
+            arb = codec.arbitration_id(spec, src, destination)
+        else:
+            arb = spec.frame_id
+        msg = can.Message(timestamp=self.now, arbitration_id=arb, is_extended_id=spec.is_extended, data=data)
+        self.sent[bus] += 1
+        self.on_sent(bus, msg)
+        return self.ports[bus].send(msg, self.inboxes[bus])
+
+    def on_sent(self, bus: str, msg: can.Message) -> None:
+        """Called with every frame this node sends (the recorder logs its own)."""
+
+    # -- receive ------------------------------------------------------------------
+
+    def handle_frame(self, bus: str, msg: can.Message) -> None:
+        """Decode one received frame into its subscription; count anything wrong with it."""
+        if msg.is_error_frame or msg.is_remote_frame:
+            return
+        ext = msg.is_extended_id
+        key = j1939.pgn_of(msg.arbitration_id) if ext else msg.arbitration_id
+        sub = self._subs[bus].get((ext, key))
+        if sub is None:
+            return
+        try:
+            decoded = self.codecs[bus].decode(msg.arbitration_id, bytes(msg.data), ext)
+            if sub.check_sequence:
+                checker = sub.sequences.get(decoded.source)
+                if checker is None:
+                    checker = sub.sequences[decoded.source] = SequenceChecker(sub.name)
+                checker.check(int(decoded.values["Counter"]))
+        except ProtocolError as exc:
+            sub.rejected += 1
+            self._count_error(bus, exc, sub.name)
+            self.on_rejected(sub, exc)
+            return
+        sub.values = decoded.values
+        sub.source = decoded.source
+        sub.rx_time = self.now
+        sub.count += 1
+        if sub.handler is not None:
+            sub.handler(decoded, self.now)
+
+    def drain(self, bus: str, limit: int | None = None) -> int:
+        """Handle up to `limit` frames waiting in the inbox (all of them when None)."""
+        inbox = self.inboxes.get(bus)
+        if not inbox:
+            return 0
+        n = len(inbox) if limit is None else min(limit, len(inbox))
+        for _ in range(n):
+            self.handle_frame(bus, inbox.popleft())
+        return n
+
+    def on_rejected(self, sub: Subscription, exc: ProtocolError) -> None:
+        """Called for a frame of a subscribed message that failed decoding or the counter check."""
+
+    def _count_error(self, bus: str, exc: ProtocolError, name: str) -> None:
+        key = (type(exc).__name__, name)
+        self.errors[key] += 1
+        n = self.errors[key]
+        if n == 1 or n % 1000 == 0:
+            log.warning("%s: %s frame rejected (%d so far): %s", self.name, bus, n, exc)
+
+    # -- time ---------------------------------------------------------------------
+
+    def start(self, now: float) -> None:
+        """Called once before the first tick (address claim, initial state)."""
+
+    def step(self, now: float) -> None:
+        """The node's control law, every `period_s`."""
+
+    def tick(self, now: float) -> None:
+        """Run everything due at `now`: the step, then the cyclic transmissions."""
+        self.now = now
+        if self._next_step is None:
+            self._next_step = now
+            for c in self._cyclic:
+                c.next_due = now
+            self.start(now)
+        if now + _EPS >= self._next_step:
+            self.step(now)
+            self._next_step += self.period_s * max(1, math.floor((now - self._next_step) / self.period_s + _EPS) + 1)
+        for c in self._cyclic:
+            if now + _EPS >= c.next_due:
+                values = c.producer(now)
+                if values is not None:
+                    self.send(c.bus, c.spec.name, values, source=c.source)
+                c.next_due += c.period_s * max(1, math.floor((now - c.next_due) / c.period_s + _EPS) + 1)
+
+    def close(self) -> None:
+        """Release what the node holds (files, hardware); called once at the end of a run."""

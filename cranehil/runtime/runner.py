@@ -1,0 +1,83 @@
+"""Running a set of nodes that share one process: lockstep (as fast as possible) or real time.
+
+Lockstep: a clock node (`RigClock`) is the master; every node is a participant
+and the master waits for all their acknowledgements each tick, so nodes in other
+processes on the same buses can take part. Real time: the nodes are ticked on
+a drift-free monotonic schedule while the bus ports are pumped in between.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .clock import RealTimeClock
+from .lockstep import LockstepMaster, LockstepParticipant
+from .node import Node
+from .port import BusPort
+
+
+@dataclass
+class RunStats:
+    ticks: int
+    sim_time_s: float
+    wall_time_s: float
+    missed_cycles: int = 0
+    max_lateness_s: float = 0.0
+
+
+class LocalRunner:
+    def __init__(self, nodes: list[Node], ports: dict[str, BusPort], period_s: float, *,
+                 clock_node: Node | None = None, remote_participants: tuple[str, ...] = (),
+                 ack_timeout_s: float = 5.0):
+        self.nodes = nodes
+        self.ports = ports
+        self.period_s = period_s
+        self.clock_node = clock_node
+        self.remote_participants = remote_participants
+        self.ack_timeout_s = ack_timeout_s
+        for node in nodes + ([clock_node] if clock_node else []):
+            node.attach(ports)
+
+    def pump(self, timeout: float) -> None:
+        ports = list(self.ports.values())
+        for i, port in enumerate(ports):
+            port.pump(timeout if i == 0 else 0.0)
+
+    def run_lockstep(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
+        if self.clock_node is None:
+            raise ValueError("lockstep needs a clock node (the RigClock master)")
+        names = [n.name for n in self.nodes] + list(self.remote_participants)
+        master = LockstepMaster(self.clock_node, names, self.period_s, self.ack_timeout_s)
+        parts = [LockstepParticipant(n, self.period_s) for n in self.nodes]
+        n_ticks = round(duration_s / self.period_s) + 1
+        t0 = time.perf_counter()
+        try:
+            for _ in range(n_ticks):
+                master.send_tick()
+                for p in parts:
+                    p.run_tick(self.pump)
+                master.collect(self.pump)
+                if until is not None and until():
+                    break
+        finally:
+            master.stop()
+        return RunStats(master.tick, (master.tick - 1) * self.period_s, time.perf_counter() - t0)
+
+    def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
+        clock = RealTimeClock(self.period_s)
+        t0 = time.perf_counter()
+        now, ticks = 0.0, 0
+        while now <= duration_s + 1e-9:
+            self.pump(0.0)
+            for node in self.nodes:
+                for bus in node.inboxes:
+                    node.drain(bus)
+                node.tick(now)
+            ticks += 1
+            if until is not None and until():
+                break
+            now = clock.wait_next(self.pump)
+        late = max(clock.lateness, default=0.0)
+        return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late)

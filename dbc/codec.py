@@ -1,0 +1,331 @@
+"""Fast, strict frame codec over a cantools database.
+
+cantools parses the DBC; this module compiles each message into a flat list of
+little-endian bit fields so that encoding and decoding are a few integer
+operations per signal. J1939 frames are matched by PGN, ignoring priority, source
+and (for PDU1) destination address, which cantools cannot do (cantools issue
+#736); the sender's address comes back with the decoded values and is filled in
+on encode. Checksums are computed and verified here; unused bits are sent as 1
+(J1939 "not available"). Every failure is a typed `ProtocolError` naming the
+message and signal. Enumerated signals decode to their integer value; the value
+tables are on `SignalSpec.choices`.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import can
+import cantools
+
+from . import MACHINE_DBC, RIG_DBC, j1939
+from .checksum import message_checksum
+from .errors import (
+    ChecksumError,
+    EncodeError,
+    FrameLengthError,
+    SignalRangeError,
+    UnknownFrameError,
+    UnknownMessageError,
+)
+
+_FLOAT = struct.Struct("<f")
+
+
+@dataclass(frozen=True, slots=True)
+class SignalSpec:
+    name: str
+    start: int
+    length: int
+    signed: bool
+    is_float: bool
+    scale: float
+    offset: float
+    minimum: float
+    maximum: float
+    unit: str
+    comment: str
+    choices: dict[int, str]
+    mux_ids: frozenset[int] | None
+    is_multiplexer: bool
+
+    @property
+    def mask(self) -> int:
+        return (1 << self.length) - 1
+
+    @property
+    def raw_min(self) -> int:
+        return -(1 << (self.length - 1)) if self.signed else 0
+
+    @property
+    def raw_max(self) -> int:
+        return (1 << (self.length - 1)) - 1 if self.signed else (1 << self.length) - 1
+
+
+@dataclass(slots=True)
+class MessageSpec:
+    name: str
+    key: int
+    frame_id: int
+    is_extended: bool
+    length: int
+    priority: int
+    default_source: int
+    senders: list[str]
+    receivers: set[str]
+    cycle_time_s: float | None
+    send_type: str
+    min_interval_s: float | None
+    program: str
+    comment: str
+    signals: list[SignalSpec]
+    multiplexer: SignalSpec | None = None
+    checksum_byte: int | None = None
+    has_counter: bool = False
+    mux_values: frozenset[int] = frozenset()
+    by_name: dict[str, SignalSpec] = field(default_factory=dict)
+
+
+class Decoded(NamedTuple):
+    """A decoded frame: message name, physical values, sender and destination address."""
+
+    name: str
+    values: dict[str, float]
+    source: int | None
+    destination: int | None
+
+
+def _attr(obj, name: str, default=None):
+    dbc = getattr(obj, "dbc", None)
+    if dbc is None or name not in dbc.attributes:
+        return default
+    return dbc.attributes[name].value
+
+
+def _compile_signal(sig) -> SignalSpec:
+    if sig.byte_order != "little_endian":
+        raise ValueError(f"signal {sig.name}: only little-endian (Intel) signals are used on these buses")
+    scale, offset = float(sig.scale), float(sig.offset)
+    raw_lo = -(1 << (sig.length - 1)) if sig.is_signed else 0
+    raw_hi = (1 << (sig.length - 1)) - 1 if sig.is_signed else (1 << sig.length) - 1
+    lo = sig.minimum if sig.minimum is not None else raw_lo * scale + offset
+    hi = sig.maximum if sig.maximum is not None else raw_hi * scale + offset
+    choices = {int(k): str(v) for k, v in (sig.choices or {}).items()}
+    comment = sig.comment if isinstance(sig.comment, str) else ""
+    return SignalSpec(
+        name=sig.name,
+        start=sig.start,
+        length=sig.length,
+        signed=bool(sig.is_signed) or bool(sig.is_float),
+        is_float=bool(sig.is_float),
+        scale=scale,
+        offset=offset,
+        minimum=float(lo),
+        maximum=float(hi),
+        unit=sig.unit or "",
+        comment=comment,
+        choices=choices,
+        mux_ids=frozenset(sig.multiplexer_ids) if sig.multiplexer_ids else None,
+        is_multiplexer=bool(sig.is_multiplexer),
+    )
+
+
+def _compile_message(msg) -> MessageSpec:
+    extended = bool(msg.is_extended_frame)
+    key = j1939.pgn_of(msg.frame_id) if extended else msg.frame_id
+    cycle = msg.cycle_time
+    delay = _attr(msg, "GenMsgDelayTime", 0)
+    program = _attr(msg, "ValveProgram", "Any")
+    if isinstance(program, int):
+        program = msg.dbc.attributes["ValveProgram"].definition.choices[program]
+    signals = [_compile_signal(s) for s in msg.signals]
+    spec = MessageSpec(
+        name=msg.name,
+        key=key,
+        frame_id=msg.frame_id,
+        is_extended=extended,
+        length=msg.length,
+        priority=j1939.priority_of(msg.frame_id) if extended else 0,
+        default_source=j1939.source_of(msg.frame_id) if extended else 0,
+        senders=list(msg.senders),
+        receivers={r for s in msg.signals for r in s.receivers},
+        cycle_time_s=cycle / 1000.0 if cycle else None,
+        send_type=str(msg.send_type),
+        min_interval_s=delay / 1000.0 if delay else None,
+        program=str(program),
+        comment=msg.comment if isinstance(msg.comment, str) else "",
+        signals=signals,
+    )
+    for s in signals:
+        spec.by_name[s.name] = s
+        if s.is_multiplexer:
+            spec.multiplexer = s
+    spec.mux_values = frozenset(i for s in signals if s.mux_ids for i in s.mux_ids)
+    checksum = spec.by_name.get("Checksum")
+    if checksum is not None:
+        if checksum.start % 8 or checksum.length != 8:
+            raise ValueError(f"{msg.name}: Checksum must be one whole byte")
+        spec.checksum_byte = checksum.start // 8
+    spec.has_counter = "Counter" in spec.by_name
+    # Multiplexer first so that decoding knows which multiplexed signals are present.
+    spec.signals.sort(key=lambda s: (not s.is_multiplexer, s.start))
+    return spec
+
+
+class Codec:
+    """Encoder/decoder for one bus, built from one DBC file."""
+
+    def __init__(self, database: cantools.database.Database, bus: str):
+        self.bus = bus
+        self.database = database
+        self.messages: dict[str, MessageSpec] = {}
+        self._by_key: dict[tuple[bool, int], MessageSpec] = {}
+        for msg in database.messages:
+            spec = _compile_message(msg)
+            self.messages[spec.name] = spec
+            self._by_key[(spec.is_extended, spec.key)] = spec
+        self.bitrate = int(_attr(database, "Baudrate", 250000))
+        self.node_addresses = {
+            node.name: int(node.dbc.attributes["NmStationAddress"].value)
+            for node in database.nodes
+            if node.dbc is not None and "NmStationAddress" in node.dbc.attributes
+        }
+
+    @classmethod
+    def load(cls, path: str | Path, bus: str | None = None) -> Codec:
+        path = Path(path)
+        return cls(cantools.database.load_file(str(path), strict=True), bus or path.stem)
+
+    def message(self, name: str) -> MessageSpec:
+        try:
+            return self.messages[name]
+        except KeyError:
+            raise UnknownMessageError(self.bus, name) from None
+
+    def lookup(self, arbitration_id: int, is_extended: bool) -> MessageSpec:
+        key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id
+        spec = self._by_key.get((is_extended, key))
+        if spec is None:
+            raise UnknownFrameError(self.bus, arbitration_id, is_extended)
+        return spec
+
+    # -- encoding ---------------------------------------------------------------
+
+    def arbitration_id(self, spec: MessageSpec, source: int | None = None, destination: int | None = None,
+                       priority: int | None = None) -> int:
+        if not spec.is_extended:
+            return spec.frame_id
+        return j1939.make_id(
+            spec.priority if priority is None else priority,
+            spec.key,
+            spec.default_source if source is None else source,
+            j1939.GLOBAL_ADDRESS if destination is None else destination,
+        )
+
+    def encode(self, name: str, values: dict[str, float]) -> bytes:
+        """Pack physical values into the message's data bytes (checksum filled in)."""
+        spec = self.message(name)
+        active = spec.signals
+        if spec.multiplexer is not None:
+            mux_value = values.get(spec.multiplexer.name)
+            if mux_value is None:
+                raise EncodeError(name, f"multiplexer {spec.multiplexer.name} missing")
+            if mux_value not in spec.mux_values:
+                raise self._mux_error(spec, mux_value)
+            active = [s for s in spec.signals if s.mux_ids is None or int(mux_value) in s.mux_ids]
+        for key in values:
+            if key not in spec.by_name:
+                raise EncodeError(name, f"no signal named {key!r}")
+        bits = (1 << (8 * spec.length)) - 1
+        checksum = spec.checksum_byte
+        for s in active:
+            if s.name == "Checksum" and checksum is not None:
+                continue
+            try:
+                value = values[s.name]
+            except KeyError:
+                raise EncodeError(name, f"signal {s.name} missing") from None
+            raw = self._to_raw(spec, s, value)
+            bits = (bits & ~(s.mask << s.start)) | (raw << s.start)
+        data = bits.to_bytes(spec.length, "little")
+        if checksum is not None:
+            buf = bytearray(data)
+            buf[checksum] = message_checksum(spec.key, data, checksum)
+            data = bytes(buf)
+        return data
+
+    @staticmethod
+    def _mux_error(spec: MessageSpec, value: float) -> SignalRangeError:
+        return SignalRangeError(spec.name, spec.multiplexer.name, value, min(spec.mux_values), max(spec.mux_values))
+
+    @staticmethod
+    def _to_raw(spec: MessageSpec, s: SignalSpec, value: float) -> int:
+        if value != value or not (s.minimum - abs(s.scale) * 0.5 <= value <= s.maximum + abs(s.scale) * 0.5):
+            raise SignalRangeError(spec.name, s.name, value, s.minimum, s.maximum)
+        if s.is_float:
+            return int.from_bytes(_FLOAT.pack(value), "little")
+        raw = round((value - s.offset) / s.scale)
+        if raw < s.raw_min or raw > s.raw_max:
+            raise SignalRangeError(spec.name, s.name, value, s.minimum, s.maximum)
+        return raw & s.mask
+
+    def encode_frame(self, name: str, values: dict[str, float], *, source: int | None = None,
+                     destination: int | None = None, priority: int | None = None,
+                     timestamp: float = 0.0) -> can.Message:
+        spec = self.message(name)
+        return can.Message(
+            timestamp=timestamp,
+            arbitration_id=self.arbitration_id(spec, source, destination, priority),
+            is_extended_id=spec.is_extended,
+            data=self.encode(name, values),
+        )
+
+    # -- decoding ---------------------------------------------------------------
+
+    def decode(self, arbitration_id: int, data: bytes, is_extended: bool) -> Decoded:
+        spec = self.lookup(arbitration_id, is_extended)
+        if len(data) != spec.length:
+            raise FrameLengthError(spec.name, spec.length, len(data))
+        if spec.checksum_byte is not None:
+            expected = message_checksum(spec.key, data, spec.checksum_byte)
+            if data[spec.checksum_byte] != expected:
+                raise ChecksumError(spec.name, expected, data[spec.checksum_byte])
+        bits = int.from_bytes(data, "little")
+        values: dict[str, float] = {}
+        mux = None
+        for s in spec.signals:
+            if s.mux_ids is not None and mux not in s.mux_ids:
+                continue
+            raw = (bits >> s.start) & s.mask
+            if s.is_float:
+                value = _FLOAT.unpack(raw.to_bytes(4, "little"))[0]
+            else:
+                if s.signed and raw >> (s.length - 1):
+                    raw -= 1 << s.length
+                value = raw * s.scale + s.offset if (s.scale != 1.0 or s.offset != 0.0) else raw
+            if value != value or not (s.minimum - abs(s.scale) * 0.5 <= value <= s.maximum + abs(s.scale) * 0.5):
+                raise SignalRangeError(spec.name, s.name, value, s.minimum, s.maximum)
+            if s.is_multiplexer:
+                mux = raw
+                if raw not in spec.mux_values:
+                    raise self._mux_error(spec, raw)
+            values[s.name] = value
+        if spec.is_extended:
+            return Decoded(spec.name, values, j1939.source_of(arbitration_id), j1939.destination_of(arbitration_id))
+        return Decoded(spec.name, values, None, None)
+
+    def decode_message(self, msg: can.Message) -> Decoded:
+        return self.decode(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
+
+
+def machine_codec() -> Codec:
+    """Codec for the machine bus (crane.dbc)."""
+    return Codec.load(MACHINE_DBC, "machine")
+
+
+def rig_codec() -> Codec:
+    """Codec for the rig I/O bus (rig.dbc)."""
+    return Codec.load(RIG_DBC, "rig")

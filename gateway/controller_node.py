@@ -1,0 +1,128 @@
+"""The central controller on the machine bus: decode operator and sensors, run the laws, command valves.
+
+Every 20 ms: supervise (operator input fresh and valid, dead-man pressed,
+sensors fresh), ramp the tool-centre velocity, resolve it into joint rates
+(elbow-and-extension strategy), close the joint loops and send one Auxiliary
+Valve Command per valve. Losing the operator or releasing the dead-man ramps
+to a stop; stale sensors stop at once (all valves blocked) and raise DM1.
+"""
+
+from __future__ import annotations
+
+from cranehil.dbc import dm1
+from cranehil.dbc.codec import Codec
+
+from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.model.kinematics import forward
+from cranehil.runtime.node import Node
+
+from .flow_sharing import sharing_factor
+from .joint_loop import STATE_BLOCKED, JointLoop
+from .resolved_motion import elbow_extension_rates
+from .setpoint import VelocityRamp
+
+MODE_OFF, MODE_MANUAL, MODE_COORDINATED, MODE_CALIBRATION, MODE_STOPPING, MODE_FAULT = range(6)
+OP_COORDINATED = 2
+DEADMAN_PRESSED = 1
+SENSORS = {"slew": ("SlewAngle", "SlewAngle"), "shoulder": ("ShoulderAngle", "ShoulderAngle"),
+           "elbow": ("ElbowAngle", "ElbowAngle"), "extension": ("ExtensionLength", "ExtensionLength")}
+
+
+class ControllerNode(Node):
+    period_s = 0.02
+
+    def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 0.25,
+                 kp_per_s: float = 1.5, ki_per_s2: float = 0.3):
+        super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
+        self.crane = crane
+        self.mode = MODE_OFF
+        self.ramp = VelocityRamp(max_accel_m_s2)
+        self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
+        self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
+        self.tool_ref: tuple[float, float] | None = None
+        self.sharing = 1.0
+        self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
+        self.faults = {"stale": False, "operator": False}
+        self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
+        self._sensors = {j: self.subscribe("machine", msg) for j, (msg, _) in SENSORS.items()}
+        for j in JOINTS:
+            n = crane.joint(j).valve_number
+            self.every("machine", f"AuxValveCommand_{n}", self._command_producer(j))
+        self.every("machine", "ControllerStatus", self._status)
+        self.every("machine", "ControllerReference", self._reference)
+        self.every("machine", "DM1", self._dm1)
+
+    def _command_producer(self, joint: str):
+        def produce(now: float) -> dict[str, float]:
+            pct, state = self.commands[joint]
+            return {"PortFlowCommand": round(pct / 0.4) * 0.4, "ValveState": state, "FailSafeMode": 0,
+                    "PortFlowCommandExt": pct}
+        return produce
+
+    def _measured(self) -> dict[str, float]:
+        return {j: sub.values[SENSORS[j][1]] for j, sub in self._sensors.items()}
+
+    def _block_all(self) -> None:
+        self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
+        for loop in self.loops.values():
+            loop.reference = None
+        self.ramp.reset()
+        self.tool_ref = None
+
+    def step(self, now: float) -> None:
+        stale = any(sub.is_stale(now) for sub in self._sensors.values())
+        self.faults["stale"] = stale
+        if stale:
+            self.mode = MODE_FAULT
+            self._block_all()
+            return
+        op = self._op.values
+        operator_ok = op is not None and not self._op.is_stale(now)
+        self.faults["operator"] = not operator_ok and self.mode in (MODE_COORDINATED, MODE_STOPPING)
+        engaged = operator_ok and op["Mode"] == OP_COORDINATED and op["DeadMan"] == DEADMAN_PRESSED
+        target = (op["ToolVelocityX"], op["ToolVelocityY"]) if engaged else (0.0, 0.0)
+        if engaged:
+            self.mode = MODE_COORDINATED
+        elif self.mode in (MODE_COORDINATED, MODE_STOPPING, MODE_FAULT):
+            self.mode = MODE_STOPPING if not self.ramp.stopped else MODE_OFF
+        if self.mode == MODE_OFF:
+            self._block_all()
+            return
+        q = self._measured()
+        vx, vy = self.ramp.update(*target, self.period_s)
+        try:
+            rates = dict(zip(("shoulder", "elbow", "extension"),
+                             elbow_extension_rates(self.crane.l1_m, q["shoulder"], q["elbow"], q["extension"], vx, vy),
+                             strict=True))
+        except ValueError:
+            self.mode = MODE_FAULT
+            self._block_all()
+            return
+        rates["slew"] = 0.0
+        demands = {j: self.loops[j].flow_demand(rates[j], q[j]) for j in JOINTS}
+        self.sharing = sharing_factor(demands, self._rated, self.crane.pump_flow_m3s)
+        if self.sharing < 1.0:
+            rates = {j: r * self.sharing for j, r in rates.items()}
+            vx, vy = vx * self.sharing, vy * self.sharing
+        if self.tool_ref is None:
+            self.tool_ref = forward(self.crane.l1_m, q["shoulder"], q["elbow"], q["extension"])
+        self.tool_ref = (self.tool_ref[0] + vx * self.period_s, self.tool_ref[1] + vy * self.period_s)
+        self.commands = {j: self.loops[j].update(rates[j], q[j], self.period_s) for j in JOINTS}
+
+    def _status(self, now: float) -> dict[str, float]:
+        return {"Mode": self.mode, "ActiveStrategy": 0, "FlowSharingFactor": self.sharing, "DeflectionEstimate": 0.0,
+                "NaturalFrequency": 0.0, "FaultSensorStale": int(self.faults["stale"]), "FaultSensorImplausible": 0,
+                "FaultValve": 0, "FaultOperatorLost": int(self.faults["operator"]),
+                "FlowLimited": int(self.sharing < 1.0)}
+
+    def _reference(self, now: float) -> dict[str, float]:
+        x, y = self.tool_ref or (0.0, 0.0)
+        return {"ToolRefX": x, "ToolRefY": y, "ToolVelRefX": self.ramp.vx, "ToolVelRefY": self.ramp.vy}
+
+    def _dm1(self, now: float) -> dict[str, float]:
+        dtcs = []
+        if self.faults["stale"]:
+            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE))
+        if self.faults["operator"]:
+            dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, dm1.FMI_UPDATE_RATE))
+        return dm1.dm1_values(dtcs, amber=bool(dtcs))

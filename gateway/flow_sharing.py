@@ -1,0 +1,21 @@
+"""Flow sharing (Münzer app. E): one factor scales every joint so the tool centre keeps its direction.
+
+Each joint's flow demand is its cylinder speed times the area that takes the
+pump's oil in that direction (piston side extending, rod side retracting; the
+rod side only for a regenerative extend). When the sum exceeds the pump, or one
+demand exceeds its valve section, all demands are scaled by the same
+K = min(1, q_pump / Σ|q_i|, min_i q_rated,i / |q_i|). Scaling every joint rate
+by one factor scales the tool-centre velocity and keeps its direction.
+"""
+
+from __future__ import annotations
+
+
+def sharing_factor(demands_m3s: dict[str, float], rated_m3s: dict[str, float], pump_m3s: float) -> float:
+    """The common scale factor K in (0, 1] for the given signed flow demands."""
+    total = sum(abs(q) for q in demands_m3s.values())
+    k = 1.0 if total <= pump_m3s else pump_m3s / total
+    for joint, q in demands_m3s.items():
+        if abs(q) > rated_m3s[joint]:
+            k = min(k, rated_m3s[joint] / abs(q))
+    return k

@@ -1,0 +1,51 @@
+"""Joint loop closed in the controller for valves running the factory program (Münzer §3.3, Bak & Hansen).
+
+The joint reference is the integral of the joint velocity reference. The joint
+rate command is feed-forward plus PI on the position error; the geometry term
+K_g turns it into a cylinder speed, the piston or rod area (by direction) into
+a flow, and the section's rated flow into the Auxiliary Valve Command's port
+flow percentage and state. The valve compensates its own dead-band.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from cranehil.model.crane import JointSpec
+
+STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT = 0, 1, 2
+
+
+@dataclass
+class JointLoop:
+    joint: JointSpec
+    kp_per_s: float
+    ki_per_s2: float
+    min_flow_pct: float = 0.5
+    reference: float | None = None
+    integral: float = 0.0
+
+    def reset(self, measured: float) -> None:
+        self.reference = measured
+        self.integral = 0.0
+
+    def flow_demand(self, rate: float, measured: float) -> float:
+        """Signed flow (m³/s) that moves the joint at `rate` from position `measured`."""
+        speed = self.joint.geometry.gain(measured) * rate
+        return speed * self.joint.areas.area(speed)
+
+    def update(self, rate_ref: float, measured: float, dt_s: float) -> tuple[float, int]:
+        """Port flow (%) and valve state for this cycle."""
+        if self.reference is None:
+            self.reset(measured)
+        self.reference = min(max(self.reference + rate_ref * dt_s, self.joint.minimum), self.joint.maximum)
+        error = self.reference - measured
+        rate = rate_ref + self.kp_per_s * error + self.ki_per_s2 * (self.integral + error * dt_s)
+        flow = self.flow_demand(rate, measured)
+        pct = abs(flow) / self.joint.rated_flow_m3s * 100.0
+        if pct < 100.0:
+            self.integral += error * dt_s  # conditional integration: no wind-up while saturated
+        pct = min(pct, 100.0)
+        if pct < self.min_flow_pct:
+            return 0.0, STATE_BLOCKED
+        return pct, STATE_EXTEND if flow > 0 else STATE_RETRACT

@@ -1,0 +1,122 @@
+"""Wiring a scenario's nodes onto the buses and running them in one process.
+
+Opens the machine and rig buses (the embedded `virtual` bus by default), builds
+the plant, one valve per joint, the controller, the scenario's operator and the
+recorder, runs them in lockstep (or real time), and returns the metrics with
+the pass flags of the scenario's bounds.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+import cantools
+import mcap
+from cranehil.dbc import MACHINE_DBC, RIG_DBC
+from cranehil.dbc.codec import Codec, machine_codec, rig_codec
+from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
+from cranehil.gateway.controller_node import ControllerNode
+
+import cranehil
+from cranehil.model.crane import JOINTS, load_crane
+from cranehil.model.kinematics import inverse_fixed_shoulder
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.node import Node
+from cranehil.runtime.port import BusPort
+from cranehil.runtime.runner import LocalRunner
+
+from .operator_node import OperatorNode
+from .plant_node import PlantNode
+from .recorder import Attachment, RecorderNode
+from .scenario import Scenario
+
+TICK_S = 0.01
+
+
+@dataclass
+class RunOptions:
+    machine_bus: str | None = "virtual"
+    rig_bus: str | None = "virtual"
+    out: Path | None = None
+    realtime: bool = False
+
+
+def git_revision() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
+                             text=True, timeout=5, check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
+def run_metadata(scenario: Scenario) -> dict[str, str]:
+    return {"scenario": scenario.name, "seed": str(scenario.seed), "cranehil": cranehil.__version__,
+            "python-can": can.__version__, "cantools": cantools.__version__, "mcap": mcap.__version__,
+            "python": platform.python_version(), "git_revision": git_revision(), "tick_s": str(TICK_S)}
+
+
+def attachments(scenario: Scenario) -> list[Attachment]:
+    return [Attachment("crane.dbc", "text/plain", MACHINE_DBC.read_bytes()),
+            Attachment("rig.dbc", "text/plain", RIG_DBC.read_bytes()),
+            Attachment(scenario.crane_path.name, "application/toml", scenario.crane_path.read_bytes()),
+            Attachment(f"scenario-{scenario.name}.toml", "application/toml", scenario.text.encode())]
+
+
+def default_out(scenario: Scenario) -> Path:
+    return Path("out") / f"{scenario.name}-seed{scenario.seed}.mcap"
+
+
+def build_nodes(scenario: Scenario, codecs: dict[str, Codec],
+                out: Path) -> tuple[list[Node], OperatorNode, RecorderNode]:
+    crane = load_crane(scenario.crane_path)
+    beta, l2 = inverse_fixed_shoulder(crane.l1_m, scenario.shoulder_rad, *scenario.start_xy)
+    initial = {"slew": 0.0, "shoulder": scenario.shoulder_rad, "elbow": beta, "extension": l2}
+    for j in JOINTS:
+        spec = crane.joint(j)
+        if not spec.minimum <= initial[j] <= spec.maximum:
+            raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
+    plant = PlantNode(crane, codecs, initial, scenario.seed)
+    valves = [ValveNode(crane.joint(j), ValveSettings(crane.joint(j).valve_number,
+                                                      VALVE_BASE_ADDRESS + crane.joint(j).valve_number), codecs)
+              for j in JOINTS]
+    controller = ControllerNode(crane, codecs)
+    operator = OperatorNode(scenario, codecs)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    recorder = RecorderNode(codecs, out, tick_period_s=TICK_S, attachments=attachments(scenario),
+                            metadata=run_metadata(scenario))
+    return [plant, *valves, controller, operator, recorder], operator, recorder
+
+
+def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    out = options.out or default_out(scenario)
+    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(options.machine_bus, "cranehil-machine"))),
+             "rig": BusPort("rig", open_bus(parse_bus_spec(options.rig_bus, "cranehil-rig")))}
+    try:
+        nodes, operator, recorder = build_nodes(scenario, codecs, out)
+        clock = Node("RigClock", codecs)
+        runner = LocalRunner(nodes, ports, TICK_S, clock_node=clock)
+        try:
+            if options.realtime:
+                stats = runner.run_realtime(scenario.duration_s, lambda: operator.done)
+            else:
+                stats = runner.run_lockstep(scenario.duration_s, lambda: operator.done)
+        finally:
+            for node in nodes:
+                node.close()
+    finally:
+        for port in ports.values():
+            port.close()
+    metrics = operator.metrics()
+    passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
+    return {
+        "scenario": scenario.name, "seed": scenario.seed, "sim_time_s": stats.sim_time_s,
+        "wall_time_s": stats.wall_time_s, **metrics, "passed": passed, "ticks": stats.ticks,
+        "frames": dict(recorder.frames), "mcap": str(out),
+    }

@@ -1,0 +1,62 @@
+"""The scenario's operator: plays the scenario's velocity script on the machine bus and judges the result.
+
+Sends the operator command (tool-centre velocity, coordinated mode, dead-man
+pressed) and the settings (load mass, strategy), and reads the plant truth from
+the rig bus to measure the path error while the script runs.
+"""
+
+from __future__ import annotations
+
+from cranehil.dbc.codec import Codec
+
+from cranehil.runtime.node import Node
+
+from .path_metrics import PathError
+from .scenario import Scenario
+
+MODE_COORDINATED = 2
+DEADMAN_RELEASED, DEADMAN_PRESSED = 0, 1
+
+
+class OperatorNode(Node):
+    period_s = 0.01
+
+    def __init__(self, scenario: Scenario, codecs: dict[str, Codec]):
+        super().__init__("Operator", codecs, codecs["machine"].node_addresses["Operator"])
+        self.scenario = scenario
+        self.path_error = PathError(scenario.waypoints)
+        self._schedule = []
+        t = scenario.lead_in_s
+        for seg in scenario.segments:
+            self._schedule.append((t, t + seg.duration_s, seg))
+            t += seg.duration_s
+        self.script_end_s = t
+        self._truth = self.subscribe("rig", "PlantTool")
+        self.every("machine", "OperatorCommand", self._command)
+        self.every("machine", "OperatorSettings", self._settings)
+
+    def velocity(self, now: float) -> tuple[float, float]:
+        for start, end, seg in self._schedule:
+            if start <= now + 1e-9 < end:
+                return seg.vx_m_s, seg.vy_m_s
+        return 0.0, 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.now >= self.scenario.duration_s - 1e-9
+
+    def step(self, now: float) -> None:
+        if self._truth.values is not None and now >= self.scenario.lead_in_s:
+            self.path_error.add(self._truth.values["ToolX"], self._truth.values["ToolY"])
+
+    def _command(self, now: float) -> dict[str, float]:
+        vx, vy = self.velocity(now)
+        return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": 0,
+                "Mode": MODE_COORDINATED, "DeadMan": DEADMAN_PRESSED}
+
+    def _settings(self, now: float) -> dict[str, float]:
+        return {"LoadMass": self.scenario.load_kg, "Strategy": 0, "DeflectionCompensation": 0,
+                "GainScheduling": 0, "ValveProgram": 0}
+
+    def metrics(self) -> dict[str, float]:
+        return {"path_error_rms_m": self.path_error.rms_m, "path_error_max_m": self.path_error.max_m}

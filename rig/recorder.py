@@ -1,0 +1,152 @@
+"""The recorder node: every frame of both buses, decoded, into one MCAP file.
+
+Channels: `/<bus>/frames` holds the raw frames (id, extended flag, DLC, data,
+error/remote flags, bus timestamp); `/<bus>/<Message>` holds the decoded
+signals of each DBC message, with a JSON schema generated from the DBC, so
+Foxglove plots them directly; plant truth and controller internals are among
+them (PlantTool, ControllerStatus, ...); `/log` holds protocol errors. The DBC
+files and configs are attachments; versions, seed and git revision are
+metadata. Frames are logged at the simulated time of the tick they were sent
+in and, within a tick, in (bus, identifier, arrival) order, the order bus
+arbitration gives them; so a lockstep run gives the same file in any process
+layout. Chunked, zstd-compressed.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import can
+from cranehil.dbc.codec import Codec, MessageSpec
+from cranehil.dbc.errors import ProtocolError
+from mcap.writer import CompressionType, Writer
+
+from cranehil.runtime.node import Node
+
+FRAME_SCHEMA = {
+    "title": "cranehil.CanFrame",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "number", "description": "bus timestamp, s"},
+        "id": {"type": "integer"},
+        "extended": {"type": "boolean"},
+        "dlc": {"type": "integer"},
+        "data": {"type": "string", "description": "data bytes, hex"},
+        "error": {"type": "boolean"},
+        "remote": {"type": "boolean"},
+    },
+}
+LOG_SCHEMA = {
+    "title": "cranehil.Log",
+    "type": "object",
+    "properties": {"level": {"type": "string"}, "name": {"type": "string"}, "message": {"type": "string"}},
+}
+BUS_ORDER = {"machine": 0, "rig": 1}
+
+
+def message_schema(bus: str, spec: MessageSpec) -> dict:
+    props: dict = {"source": {"type": ["integer", "null"], "description": "sender's J1939 source address"}}
+    for s in spec.signals:
+        desc = s.comment + (f" [{s.unit}]" if s.unit else "")
+        if s.choices:
+            desc += " (" + ", ".join(f"{k} {v}" for k, v in sorted(s.choices.items())) + ")"
+        props[s.name] = {"type": "number", "description": desc}
+    return {"title": f"cranehil.{bus}.{spec.name}", "type": "object", "properties": props}
+
+
+@dataclass(frozen=True)
+class Attachment:
+    name: str
+    media_type: str
+    data: bytes
+
+
+class RecorderNode(Node):
+    period_s = 0.01
+
+    def __init__(self, codecs: dict[str, Codec], output: str | Path | BinaryIO, *, tick_period_s: float,
+                 attachments: list[Attachment], metadata: dict[str, str]):
+        super().__init__("Recorder", codecs)
+        self.tick_period_s = tick_period_s
+        self.path = output if isinstance(output, str | Path) else None
+        self._stream = open(output, "wb") if self.path else output  # noqa: SIM115 - closed in close()
+        self.writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+        self.writer.start(profile="", library="cranehil")
+        self._frame_schema = self.writer.register_schema("cranehil.CanFrame", "jsonschema",
+                                                         json.dumps(FRAME_SCHEMA).encode())
+        self._raw = {bus: self.writer.register_channel(f"/{bus}/frames", "json", self._frame_schema) for bus in codecs}
+        log_schema = self.writer.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
+        self._log = self.writer.register_channel("/log", "json", log_schema)
+        self._decoded: dict[tuple[str, str], int] = {}
+        for bus, codec in codecs.items():
+            for spec in codec.messages.values():
+                sid = self.writer.register_schema(f"cranehil.{bus}.{spec.name}", "jsonschema",
+                                                  json.dumps(message_schema(bus, spec)).encode())
+                self._decoded[(bus, spec.name)] = self.writer.register_channel(f"/{bus}/{spec.name}", "json", sid)
+        self._seq: dict[int, int] = {}
+        for a in attachments:
+            self.writer.add_attachment(0, 0, a.name, a.media_type, a.data)
+        self.writer.add_metadata("run", metadata)
+        self._tick_id = codecs["rig"].message("Tick").frame_id
+        self._batch: list[tuple[int, int, int, int, str, can.Message]] = []
+        self._arrival = 0
+        self.frames = {bus: 0 for bus in codecs}
+        self.decode_errors = 0
+        self._unknown_logged: set[tuple[str, int]] = set()
+        self._closed = False
+
+    def handle_frame(self, bus: str, msg: can.Message) -> None:
+        time_s = self.now
+        if bus == "rig" and msg.arbitration_id == self._tick_id and not msg.is_extended_id:
+            time_s = int.from_bytes(bytes(msg.data[:4]), "little") * self.tick_period_s
+        self._arrival += 1
+        self._batch.append((round(time_s * 1e9), BUS_ORDER.get(bus, 9), msg.arbitration_id, self._arrival, bus, msg))
+
+    def on_sent(self, bus: str, msg: can.Message) -> None:
+        self.handle_frame(bus, msg)
+
+    def step(self, now: float) -> None:
+        self.flush_batch()
+
+    def _write(self, channel: int, time_ns: int, payload: dict) -> None:
+        seq = self._seq.get(channel, 0)
+        self._seq[channel] = seq + 1
+        self.writer.add_message(channel, time_ns, json.dumps(payload, separators=(",", ":")).encode(), time_ns, seq)
+
+    def _log_line(self, time_ns: int, level: str, text: str) -> None:
+        self._write(self._log, time_ns, {"level": level, "name": self.name, "message": text})
+
+    def flush_batch(self) -> None:
+        batch, self._batch = self._batch, []
+        batch.sort(key=lambda e: e[:4])
+        for time_ns, _, _, _, bus, msg in batch:
+            data = bytes(msg.data)
+            self.frames[bus] += 1
+            self._write(self._raw[bus], time_ns, {
+                "timestamp": time_ns / 1e9, "id": msg.arbitration_id, "extended": msg.is_extended_id,
+                "dlc": msg.dlc, "data": data.hex(), "error": msg.is_error_frame, "remote": msg.is_remote_frame,
+            })
+            if msg.is_error_frame or msg.is_remote_frame:
+                continue
+            try:
+                decoded = self.codecs[bus].decode(msg.arbitration_id, data, msg.is_extended_id)
+            except ProtocolError as exc:
+                self.decode_errors += 1
+                key = (bus, msg.arbitration_id)
+                if key not in self._unknown_logged:
+                    self._unknown_logged.add(key)
+                    self._log_line(time_ns, "warning", f"{bus}: {exc}")
+                continue
+            self._write(self._decoded[(bus, decoded.name)], time_ns, {"source": decoded.source, **decoded.values})
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.flush_batch()
+        self.writer.finish()
+        if self.path:
+            self._stream.close()

@@ -1,0 +1,130 @@
+"""Scenarios: a TOML file that says which crane, where the tool centre starts, and what the operator does.
+
+A path scenario gives `[path]` legs relative to the start, a speed and a pause
+at each corner; the operator commands each leg as a velocity step (as in the
+thesis's tests) and stops between legs. `[bounds]` gives the pass limits of the
+metrics. Any key may be overridden with `key=value` (dotted for tables), e.g.
+`load_kg=200` or `path.speed_m_s=0.2`. A bundled scenario is named without
+`.toml`; anything else is read as a path.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from cranehil.runtime.config import Config, ConfigError
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+CRANE_DIR = Path(__file__).resolve().parent / "cranes"
+
+
+@dataclass(frozen=True)
+class Segment:
+    vx_m_s: float
+    vy_m_s: float
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    source: str
+    crane_path: Path
+    seed: int
+    shoulder_rad: float
+    start_xy: tuple[float, float]
+    load_kg: float
+    lead_in_s: float
+    settle_s: float
+    segments: list[Segment]
+    waypoints: list[tuple[float, float]]
+    bounds: dict[str, float]
+    text: str
+
+    @property
+    def duration_s(self) -> float:
+        return self.lead_in_s + sum(s.duration_s for s in self.segments) + self.settle_s
+
+
+def bundled_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def resolve(name_or_path: str, folder: Path, what: str) -> Path:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    candidate = folder / f"{name_or_path}.toml"
+    if not candidate.exists():
+        known = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
+        raise ConfigError(f"no bundled {what} named {name_or_path!r} (bundled: {known})")
+    return candidate
+
+
+def _apply_override(data: dict, assignment: str) -> None:
+    key, sep, raw = assignment.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"override {assignment!r} must look like key=value")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    *parents, leaf = key.split(".")
+    node = data
+    for p in parents:
+        node = node.setdefault(p, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"override {assignment!r}: {p} is not a table")
+    node[leaf] = value
+
+
+def _segments(path: Config) -> tuple[list[Segment], list[tuple[float, float]]]:
+    speed = path.number("speed_m_s", minimum=1e-4, maximum=1.0)
+    pause = path.number("pause_s", minimum=0.0)
+    legs = path.get("legs_m", list)
+    segments, points = [], [(0.0, 0.0)]
+    for leg in legs:
+        if not (isinstance(leg, list) and len(leg) == 2 and all(isinstance(v, int | float) for v in leg)):
+            raise ConfigError(f"{path.source}: [{path.path}] legs_m entries must be [dx, dy] pairs, got {leg!r}")
+        dx, dy = float(leg[0]), float(leg[1])
+        length = math.hypot(dx, dy)
+        if length == 0:
+            raise ConfigError(f"{path.source}: [{path.path}] a leg of zero length")
+        segments.append(Segment(speed * dx / length, speed * dy / length, length / speed))
+        if pause:
+            segments.append(Segment(0.0, 0.0, pause))
+        points.append((points[-1][0] + dx, points[-1][1] + dy))
+    return segments, points
+
+
+def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
+    path = resolve(name_or_path, SCENARIO_DIR, "scenario")
+    base = Config.load(path)
+    data = base.data
+    for assignment in overrides or []:
+        _apply_override(data, assignment)
+    cfg = Config(data, str(path))
+    cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
+                     "start", "path", "bounds"})
+    start = cfg.section("start")
+    segments, rel = _segments(cfg.section("path"))
+    x0, y0 = start.number("x_m"), start.number("y_m")
+    bounds_cfg = cfg.section("bounds")
+    return Scenario(
+        name=cfg.get("name", str),
+        source=str(path),
+        crane_path=resolve(cfg.get("crane", str), CRANE_DIR, "crane"),
+        seed=int(cfg.number("seed", minimum=0)),
+        shoulder_rad=math.radians(cfg.number("shoulder_deg")),
+        start_xy=(x0, y0),
+        load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
+        lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
+        settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
+        segments=segments,
+        waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
+        bounds={k: bounds_cfg.number(k) for k in bounds_cfg},
+        text=Path(path).read_text(),
+    )

@@ -1,0 +1,1 @@
+"""Engineering tools over logs and valves: replay, re-simulation, analysis, calibration (later issues)."""
