@@ -88,7 +88,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec],
     controller = ControllerNode(crane, codecs)
     operator = OperatorNode(scenario, codecs)
     out.parent.mkdir(parents=True, exist_ok=True)
-    recorder = RecorderNode(codecs, out, tick_period_s=TICK_S, attachments=attachments(scenario),
+    recorder = RecorderNode(codecs, out, attachments=attachments(scenario),
                             metadata=run_metadata(scenario))
     return [plant, *valves, controller, operator, recorder], operator, recorder
 

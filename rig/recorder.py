@@ -6,10 +6,11 @@ signals of each DBC message, with a JSON schema generated from the DBC, so
 Foxglove plots them directly; plant truth and controller internals are among
 them (PlantTool, ControllerStatus, ...); `/log` holds protocol errors. The DBC
 files and configs are attachments; versions, seed and git revision are
-metadata. Frames are logged at the simulated time of the tick they were sent
-in and, within a tick, in (bus, identifier, arrival) order, the order bus
-arbitration gives them; so a lockstep run gives the same file in any process
-layout. Chunked, zstd-compressed.
+metadata. Frames are logged at the time the recorder received them (in
+lockstep: the simulated time of the tick after the one they were sent in; its
+own frames at the tick it sent them) and, within a tick, in (bus, identifier,
+arrival) order, the order bus arbitration gives them; so a lockstep run gives
+the same file in any process layout. Chunked, zstd-compressed.
 """
 
 from __future__ import annotations
@@ -67,10 +68,9 @@ class Attachment:
 class RecorderNode(Node):
     period_s = 0.01
 
-    def __init__(self, codecs: dict[str, Codec], output: str | Path | BinaryIO, *, tick_period_s: float,
+    def __init__(self, codecs: dict[str, Codec], output: str | Path | BinaryIO, *,
                  attachments: list[Attachment], metadata: dict[str, str]):
         super().__init__("Recorder", codecs)
-        self.tick_period_s = tick_period_s
         self.path = output if isinstance(output, str | Path) else None
         self._stream = open(output, "wb") if self.path else output  # noqa: SIM115 - closed in close()
         self.writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
@@ -90,7 +90,6 @@ class RecorderNode(Node):
         for a in attachments:
             self.writer.add_attachment(0, 0, a.name, a.media_type, a.data)
         self.writer.add_metadata("run", metadata)
-        self._tick_id = codecs["rig"].message("Tick").frame_id
         self._batch: list[tuple[int, int, int, int, str, can.Message]] = []
         self._arrival = 0
         self.frames = {bus: 0 for bus in codecs}
@@ -99,11 +98,8 @@ class RecorderNode(Node):
         self._closed = False
 
     def handle_frame(self, bus: str, msg: can.Message) -> None:
-        time_s = self.now
-        if bus == "rig" and msg.arbitration_id == self._tick_id and not msg.is_extended_id:
-            time_s = int.from_bytes(bytes(msg.data[:4]), "little") * self.tick_period_s
         self._arrival += 1
-        self._batch.append((round(time_s * 1e9), BUS_ORDER.get(bus, 9), msg.arbitration_id, self._arrival, bus, msg))
+        self._batch.append((round(self.now * 1e9), BUS_ORDER.get(bus, 9), msg.arbitration_id, self._arrival, bus, msg))
 
     def on_sent(self, bus: str, msg: can.Message) -> None:
         self.handle_frame(bus, msg)

@@ -125,6 +125,6 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
         segments=segments,
         waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
-        bounds={k: bounds_cfg.number(k) for k in bounds_cfg},
+        bounds={k: bounds_cfg.number(k) for k in bounds_cfg.keys()},  # noqa: SIM118 - Config is not a dict
         text=Path(path).read_text(),
     )

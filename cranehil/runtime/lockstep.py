@@ -25,7 +25,7 @@ from .node import Node
 
 STOP_TICK = 0xFFFFFFFF
 
-Wait = Callable[[float], object]
+Wait = Callable[[str, float], object]  # wait(bus, timeout_s): pump that bus, blocking up to timeout_s
 
 
 class LockstepTimeout(RuntimeError):
@@ -38,7 +38,7 @@ class LockstepStop(Exception):
     """The master ended the run."""
 
 
-def _no_wait(_timeout: float) -> None:
+def _no_wait(_bus: str, _timeout: float) -> None:
     return None
 
 
@@ -78,7 +78,7 @@ class LockstepMaster:
             if remaining <= 0:
                 raise LockstepTimeout(f"acknowledgement of tick {self.tick}",
                                       set(self.participants) - set(acks), self.ack_timeout_s)
-            wait(min(remaining, 0.05))
+            wait("rig", min(remaining, 0.05))
         self.machine_frames = sum(self._acks.pop(self.tick).values())
         self.tick += 1
 
@@ -108,20 +108,26 @@ class LockstepParticipant:
         self.tick: int | None = None
 
     def _next_tick(self, wait: Wait) -> tuple[int, int]:
+        """Wait for the next tick; hand the rig frames before it to the node, stamped with the tick's time."""
         inbox = self.node.inboxes["rig"]
         deadline = time.monotonic() + self.tick_timeout_s
+        before: list[can.Message] = []
         while True:
             while inbox:
                 msg = inbox.popleft()
+                before.append(msg)
                 if msg.arbitration_id == self._tick_id and not msg.is_extended_id:
                     v = self.rig.decode(msg.arbitration_id, bytes(msg.data), False).values
-                    self.node.handle_frame("rig", msg)
-                    return int(v["TickNumber"]), int(v["MachineFrames"])
-                self.node.handle_frame("rig", msg)
+                    tick = int(v["TickNumber"])
+                    if tick != STOP_TICK:
+                        self.node.now = tick * self.period_s
+                    for frame in before:
+                        self.node.handle_frame("rig", frame)
+                    return tick, int(v["MachineFrames"])
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise LockstepTimeout("tick", ["RigClock"], self.tick_timeout_s)
-            wait(min(remaining, 0.05))
+            wait("rig", min(remaining, 0.05))
 
     def _take_machine(self, count: int, wait: Wait) -> None:
         if "machine" not in self.node.inboxes:
@@ -135,7 +141,7 @@ class LockstepParticipant:
             if remaining <= 0:
                 raise LockstepTimeout(f"{count} machine-bus frames of tick {self.tick}", ["the bus"],
                                       self.tick_timeout_s)
-            wait(min(remaining, 0.05))
+            wait("machine", min(remaining, 0.05))
 
     def run_tick(self, wait: Wait = _no_wait) -> bool:
         """Handle the next tick; False when the master ended the run."""

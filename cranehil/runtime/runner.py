@@ -27,6 +27,28 @@ class RunStats:
     max_lateness_s: float = 0.0
 
 
+def pump_ports(ports: dict[str, BusPort], bus: str, timeout: float) -> None:
+    """Pump every port; block up to `timeout` only on the one being waited for."""
+    for name, port in ports.items():
+        port.pump(timeout if name == bus else 0.0)
+
+
+def serve_lockstep(node: Node, ports: dict[str, BusPort], period_s: float, tick_timeout_s: float = 10.0) -> int:
+    """Run one node as a lockstep participant on its own bus connections until the master ends the run.
+
+    This is the loop of a process (or thread) that hosts a single node; returns the ticks served.
+    """
+    node.attach(ports)
+    participant = LockstepParticipant(node, period_s, tick_timeout_s)
+    ticks = 0
+    try:
+        while participant.run_tick(lambda bus, timeout: pump_ports(ports, bus, timeout)):
+            ticks += 1
+    finally:
+        node.close()
+    return ticks
+
+
 class LocalRunner:
     def __init__(self, nodes: list[Node], ports: dict[str, BusPort], period_s: float, *,
                  clock_node: Node | None = None, remote_participants: tuple[str, ...] = (),
@@ -40,10 +62,11 @@ class LocalRunner:
         for node in nodes + ([clock_node] if clock_node else []):
             node.attach(ports)
 
-    def pump(self, timeout: float) -> None:
-        ports = list(self.ports.values())
-        for i, port in enumerate(ports):
-            port.pump(timeout if i == 0 else 0.0)
+    def pump(self, bus: str, timeout: float) -> None:
+        pump_ports(self.ports, bus, timeout)
+
+    def _pump_any(self, timeout: float) -> None:
+        pump_ports(self.ports, next(iter(self.ports)), timeout)
 
     def run_lockstep(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
         if self.clock_node is None:
@@ -70,14 +93,15 @@ class LocalRunner:
         t0 = time.perf_counter()
         now, ticks = 0.0, 0
         while now <= duration_s + 1e-9:
-            self.pump(0.0)
+            self._pump_any(0.0)
             for node in self.nodes:
+                node.now = now
                 for bus in node.inboxes:
                     node.drain(bus)
                 node.tick(now)
             ticks += 1
             if until is not None and until():
                 break
-            now = clock.wait_next(self.pump)
+            now = clock.wait_next(self._pump_any)
         late = max(clock.lateness, default=0.0)
         return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late)

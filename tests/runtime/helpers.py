@@ -1,0 +1,14 @@
+"""Shared test wiring: codecs and ports on a private virtual channel."""
+
+import uuid
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.port import BusPort
+
+CODECS = {"machine": machine_codec(), "rig": rig_codec()}
+
+
+def private_ports(tag: str | None = None) -> dict[str, BusPort]:
+    tag = tag or uuid.uuid4().hex
+    return {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:{tag}-{bus}"))) for bus in ("machine", "rig")}

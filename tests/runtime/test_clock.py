@@ -1,0 +1,55 @@
+"""The real-time clock keeps its schedule: late wake-ups do not accumulate, missed cycles are counted."""
+
+import time
+
+import numpy as np
+
+from cranehil.runtime.clock import RealTimeClock
+
+
+class FakeTime:
+    """A monotonic clock whose sleeps overshoot by a seeded random amount, like a loaded OS."""
+
+    def __init__(self, seed: int, max_overshoot_s: float):
+        self.t = 100.0
+        self.rng = np.random.default_rng(seed)
+        self.max_overshoot_s = max_overshoot_s
+
+    def monotonic(self) -> float:
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        self.t += dt + self.rng.uniform(0.0, self.max_overshoot_s)
+
+
+def test_no_drift_over_many_cycles_despite_late_wakeups():
+    fake = FakeTime(seed=3, max_overshoot_s=0.004)
+    clock = RealTimeClock(0.01, monotonic=fake.monotonic)
+    deadlines = [clock.wait_next(fake.sleep) for _ in range(100_000)]
+    assert deadlines[-1] == clock.deadline(100_000)
+    # every wake-up is within one overshoot of its own deadline: the error never accumulates
+    assert max(clock.lateness) <= 0.004 + 1e-9
+    assert clock.now() - deadlines[-1] <= 0.004 + 1e-9
+    assert clock.missed == 0
+
+
+def test_a_stall_is_counted_as_missed_cycles_and_the_schedule_resumes_on_the_grid():
+    fake = FakeTime(seed=1, max_overshoot_s=0.0)
+    clock = RealTimeClock(0.01, monotonic=fake.monotonic)
+    clock.wait_next(fake.sleep)
+    fake.t += 0.055  # the process was stopped for 55 ms
+    t = clock.wait_next(fake.sleep)
+    # deadlines 20..60 ms have passed: 20..50 ms are skipped, 60 ms is served 5 ms late
+    assert clock.missed == 4
+    assert t == clock.deadline(6)
+    assert abs(t / 0.01 - round(t / 0.01)) < 1e-9
+
+
+def test_real_monotonic_clock_stays_on_schedule():
+    clock = RealTimeClock(0.002)
+    for _ in range(250):
+        last = clock.wait_next(time.sleep)
+    # 0.5 s of 2 ms cycles: the final deadline is exactly on the grid and the clock is not behind it by a cycle
+    assert last == clock.deadline(250 + clock.missed)
+    assert clock.now() - last < 0.5
+    assert np.median(clock.lateness) < 0.002
