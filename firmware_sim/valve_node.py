@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
 from cranehil.dbc.errors import ProtocolError
-
 from cranehil.model.crane import JointSpec
 from cranehil.runtime.node import Node, Subscription
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
-
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
 from cranehil.runtime.node import Node

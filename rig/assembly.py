@@ -17,12 +17,12 @@ from pathlib import Path
 import can
 import cantools
 import mcap
+
+import cranehil
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
-
-import cranehil
 from cranehil.model.crane import JOINTS, load_crane
 from cranehil.model.kinematics import inverse_fixed_shoulder
 from cranehil.runtime.busspec import open_bus, parse_bus_spec

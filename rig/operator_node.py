@@ -8,7 +8,6 @@ the rig bus to measure the path error while the script runs.
 from __future__ import annotations
 
 from cranehil.dbc.codec import Codec
-
 from cranehil.runtime.node import Node
 
 from .path_metrics import PathError

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from cranehil.dbc.codec import Codec
 
+from cranehil.dbc.codec import Codec
 from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node

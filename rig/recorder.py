@@ -21,10 +21,10 @@ from pathlib import Path
 from typing import BinaryIO
 
 import can
-from cranehil.dbc.codec import Codec, MessageSpec
-from cranehil.dbc.errors import ProtocolError
 from mcap.writer import CompressionType, Writer
 
+from cranehil.dbc.codec import Codec, MessageSpec
+from cranehil.dbc.errors import ProtocolError
 from cranehil.runtime.node import Node
 
 FRAME_SCHEMA = {

@@ -118,7 +118,7 @@ def test_out_of_range_on_encode_and_decode_names_signal():
     with pytest.raises(SignalRangeError, match=r"OperatorCommand.ToolVelocityX = 1.5 outside \[-1.0, 1.0\]"):
         MACHINE.encode("OperatorCommand", {"ToolVelocityX": 1.5, "ToolVelocityY": 0, "SlewRate": 0,
                                            "ShoulderThumbwheel": 0, "Mode": 0, "DeadMan": 0, "Counter": 0})
-    with pytest.raises(SignalRangeError, match="AuxValveCommand_0.PortFlowCommand"):
+    with pytest.raises(SignalRangeError, match=r"AuxValveCommand_0\.PortFlowCommand"):
         arb = MACHINE.arbitration_id(MACHINE.message("AuxValveCommand_0"))
         data = bytearray(MACHINE.encode("AuxValveCommand_0", {"PortFlowCommand": 0, "ValveState": 0,
                                                               "FailSafeMode": 0, "PortFlowCommandExt": 0,

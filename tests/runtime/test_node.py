@@ -42,7 +42,7 @@ def run(nodes, t0, t1, dt=0.01):
 
 
 def test_cyclic_rate_follows_dbc_and_counter_advances():
-    ports, sensor, listener = wired()
+    _ports, sensor, listener = wired()
     run([sensor, listener], 0.0, 0.99)
     assert listener.angle.count == 50  # 20 ms cycle over 1 s
     counters = [d.values["Counter"] for d in listener.seen]
@@ -52,7 +52,7 @@ def test_cyclic_rate_follows_dbc_and_counter_advances():
 
 
 def test_staleness_after_three_cycles():
-    ports, sensor, listener = wired()
+    _ports, sensor, listener = wired()
     run([sensor, listener], 0.0, 0.1)
     assert not listener.angle.is_stale(0.1)
     run([listener], 0.11, 0.2)
@@ -60,7 +60,7 @@ def test_staleness_after_three_cycles():
 
 
 def test_malformed_unknown_and_out_of_sequence_frames_are_counted_not_raised():
-    ports, sensor, listener = wired()
+    ports, _sensor, listener = wired()
     bus = ports["machine"]
     angle = CODECS["machine"].message("ShoulderAngle")
     arb = j1939.make_id(3, angle.key, 0xA1)
