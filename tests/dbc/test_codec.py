@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cranehil.dbc import MACHINE_DBC, RIG_DBC, j1939
+from cranehil.dbc.checksum import message_checksum
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.dbc.errors import (
     ChecksumError,
@@ -118,16 +119,13 @@ def test_out_of_range_on_encode_and_decode_names_signal():
     with pytest.raises(SignalRangeError, match=r"OperatorCommand.ToolVelocityX = 1.5 outside \[-1.0, 1.0\]"):
         MACHINE.encode("OperatorCommand", {"ToolVelocityX": 1.5, "ToolVelocityY": 0, "SlewRate": 0,
                                            "ShoulderThumbwheel": 0, "Mode": 0, "DeadMan": 0, "Counter": 0})
-    with pytest.raises(SignalRangeError, match=r"AuxValveCommand_0\.PortFlowCommand"):
-        arb = MACHINE.arbitration_id(MACHINE.message("AuxValveCommand_0"))
-        data = bytearray(MACHINE.encode("AuxValveCommand_0", {"PortFlowCommand": 0, "ValveState": 0,
-                                                              "FailSafeMode": 0, "PortFlowCommandExt": 0,
-                                                              "Counter": 0}))
-        data[0] = 0xFF  # 102 % > 100 %
-        data[7] = 0
-        from cranehil.dbc.checksum import message_checksum
-        data[7] = message_checksum(MACHINE.message("AuxValveCommand_0").key, bytes(data), 7)
-        MACHINE.decode(arb, bytes(data), True)
+    spec = MACHINE.message("AuxValveCommand_0")
+    data = bytearray(MACHINE.encode(spec.name, {"PortFlowCommand": 0, "ValveState": 0, "FailSafeMode": 0,
+                                                "PortFlowCommandExt": 0, "Counter": 0}))
+    data[0] = 0xFF  # 102 % > 100 %, with a valid checksum
+    data[7] = message_checksum(spec.key, bytes(data), 7)
+    with pytest.raises(SignalRangeError, match=r"AuxValveCommand_0\.PortFlowCommand = 102"):
+        MACHINE.decode(MACHINE.arbitration_id(spec), bytes(data), True)
     with pytest.raises(SignalRangeError, match="ParamId"):
         MACHINE.encode("ParamRequest_0", {"Command": 0, "Counter": 0, "ParamId": 200})
 

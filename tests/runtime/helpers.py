@@ -9,6 +9,12 @@ from cranehil.runtime.port import BusPort
 CODECS = {"machine": machine_codec(), "rig": rig_codec()}
 
 
+OPEN: list[BusPort] = []
+
+
 def private_ports(tag: str | None = None) -> dict[str, BusPort]:
+    """Ports on fresh virtual channels; closed by the autouse fixture in conftest.py."""
     tag = tag or uuid.uuid4().hex
-    return {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:{tag}-{bus}"))) for bus in ("machine", "rig")}
+    ports = {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:{tag}-{bus}"))) for bus in ("machine", "rig")}
+    OPEN.extend(ports.values())
+    return ports
