@@ -86,6 +86,8 @@ class LocalRunner:
                     break
         finally:
             master.stop()
+        for p in parts:  # hand every node the frames of the last tick, as a separate process would get them
+            p.run_tick(self.pump)
         return RunStats(master.tick, (master.tick - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:

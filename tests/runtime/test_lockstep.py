@@ -20,7 +20,10 @@ class Plant(Sensor):
 
 
 class Controller(Listener):
-    pass
+    def __init__(self):
+        super().__init__()
+        self.timed = []
+        self.angle.handler = lambda d, now: self.timed.append((now, d))
 
 
 def test_frames_sent_in_a_tick_are_seen_in_the_next():
@@ -29,9 +32,11 @@ def test_frames_sent_in_a_tick_are_seen_in_the_next():
     runner = LocalRunner([ctrl, plant], ports, 0.01, clock_node=Node("RigClock", CODECS))
     stats = runner.run_lockstep(0.5)
     assert stats.ticks == 51
-    # the plant sends its angle (= its time) every 20 ms; the controller holds the one sent a tick earlier
-    assert ctrl.angle.rx_time == pytest.approx(0.49)
-    assert ctrl.angle.values["ShoulderAngle"] == pytest.approx(0.48)
+    # the plant sends its angle (= its time) every 20 ms; the controller gets each one tick later ...
+    seen = [(round(ctrl_now, 2), d.values["ShoulderAngle"]) for ctrl_now, d in ctrl.timed]
+    assert seen[:-1] == [(pytest.approx(t + 0.01), pytest.approx(t)) for t in [k * 0.02 for k in range(25)]]
+    # ... and the frames of the last tick with the end of the run
+    assert seen[-1] == (pytest.approx(0.5), pytest.approx(0.5))
 
 
 def test_silent_participant_is_named():

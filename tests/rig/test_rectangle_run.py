@@ -1,0 +1,110 @@
+"""The loop end to end: operator → controller → valves → plant → sensors, recorded to MCAP."""
+
+import json
+import subprocess
+import sys
+import threading
+import uuid
+
+import pytest
+from mcap.reader import make_reader
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.assembly import TICK_S, RunOptions, build_nodes, run_scenario
+from cranehil.rig.scenario import load_scenario
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.node import Node
+from cranehil.runtime.port import BusPort
+from cranehil.runtime.runner import LocalRunner, serve_lockstep
+
+SHORT = ["path.legs_m=[[0.3, 0.0], [0.0, 0.2]]", "path.pause_s=0.5", "settle_s=0.5"]
+
+
+def read_mcap(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        topics = {ch.topic for ch in summary.channels.values()}
+        counts = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
+        attachments = {a.name for a in reader.iter_attachments()}
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    return topics, counts, attachments, metadata
+
+
+@pytest.mark.slow
+def test_rectangle_cli_json_and_recording(tmp_path):
+    out = tmp_path / "rect.mcap"
+    proc = subprocess.run([sys.executable, "-m", "cranehil.cli", "run", "rectangle", "--seed", "4", "--json",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    for key in ("scenario", "seed", "sim_time_s", "wall_time_s", "path_error_rms_m", "path_error_max_m", "mcap"):
+        assert key in result
+    assert result["scenario"] == "rectangle" and result["seed"] == 4
+    assert result["sim_time_s"] == pytest.approx(41.0)
+    assert result["path_error_rms_m"] < 0.02 and result["path_error_max_m"] < 0.05
+    assert all(result["passed"].values())
+    topics, counts, attachments, metadata = read_mcap(result["mcap"])
+    assert {"/machine/frames", "/rig/frames", "/machine/AuxValveCommand_2", "/rig/PlantTool",
+            "/machine/ControllerStatus"} <= topics
+    assert counts["/machine/frames"] == result["frames"]["machine"]
+    # every cyclic message at its DBC rate: 50 Hz commands over 41 s
+    assert counts["/machine/AuxValveCommand_2"] == pytest.approx(41 * 50, abs=3)
+    assert {"crane.dbc", "rig.dbc", "hmf680.toml", "scenario-rectangle.toml"} <= attachments
+    assert metadata["run"]["seed"] == "4"
+
+
+def test_tool_centre_moves_along_the_short_path_and_valves_follow(tmp_path):
+    scenario = load_scenario("rectangle", SHORT)
+    result = run_scenario(scenario, RunOptions(out=tmp_path / "short.mcap"))
+    assert result["path_error_max_m"] < 0.02
+    with open(result["mcap"], "rb") as f:
+        tool = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantTool"])]
+    start, end = tool[0], tool[-1]
+    # the path is a +x leg and a +y leg: the tool centre ends 0.3 m out and 0.2 m up
+    assert end["ToolX"] - start["ToolX"] == pytest.approx(0.3, abs=0.01)
+    assert end["ToolY"] - start["ToolY"] == pytest.approx(0.2, abs=0.01)
+
+
+def test_same_seed_same_bytes_and_other_seed_differs(tmp_path):
+    a, b, c = tmp_path / "a.mcap", tmp_path / "b.mcap", tmp_path / "c.mcap"
+    run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=a))
+    run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=b))
+    run_scenario(load_scenario("rectangle", [*SHORT, "seed=2"]), RunOptions(out=c))
+    assert a.read_bytes() == b.read_bytes()
+    assert a.read_bytes() != c.read_bytes()
+
+
+def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
+    """Each node in its own thread with its own python-can connections, as separate processes would be."""
+    local, split = tmp_path / "local.mcap", tmp_path / "split.mcap"
+    scenario = load_scenario("rectangle", SHORT)
+    run_scenario(scenario, RunOptions(out=local))
+
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    tag = uuid.uuid4().hex
+    nodes, operator, _ = build_nodes(scenario, codecs, split)
+
+    def ports():
+        return {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:{tag}-{bus}"))) for bus in codecs}
+
+    node_ports = [ports() for _ in nodes]
+    master_ports = ports()
+    served = [0] * len(nodes)
+
+    def serve(i):
+        served[i] = serve_lockstep(nodes[i], node_ports[i], TICK_S)
+
+    threads = [threading.Thread(target=serve, args=(i,), daemon=True) for i in range(len(nodes))]
+    for t in threads:
+        t.start()
+    runner = LocalRunner([], master_ports, TICK_S, clock_node=Node("RigClock", codecs),
+                         remote_participants=tuple(n.name for n in nodes))
+    stats = runner.run_lockstep(scenario.duration_s, lambda: operator.done)
+    for t in threads:
+        t.join(30)
+    for p in [*node_ports, master_ports]:
+        for port in p.values():
+            port.close()
+    assert served == [stats.ticks] * len(nodes)
+    assert split.read_bytes() == local.read_bytes()
