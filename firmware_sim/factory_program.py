@@ -37,7 +37,7 @@ class FactoryProgram:
         q = self.demand_m3s(port_flow_pct, state)
         fraction = q / self.rated_flow_m3s
         on, off = self.on_fraction, 0.5 * self.on_fraction
-        if (self.direction > 0 and fraction < off) or (self.direction < 0 and fraction > -off):
+        if (self.direction > 0 and fraction <= off) or (self.direction < 0 and fraction >= -off):
             self.direction = 0
         if self.direction == 0:
             self.direction = 1 if fraction > on else -1 if fraction < -on else 0

@@ -15,6 +15,7 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
 from cranehil.dbc.errors import ProtocolError
 from cranehil.model.crane import JointSpec
+from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node, Subscription
 
 from .command_watchdog import CommandWatchdog
@@ -56,7 +57,7 @@ class ValveNode(Node):
         self.every("rig", f"SpoolReference_{n}", lambda now: {"SpoolReference": self.spool_reference})
         self.every("machine", f"AuxValveEstimatedFlow_{n}", self._estimated_flow)
         self.every("machine", f"ValveStatus_{n}", self._status)
-        self.every("machine", "DM1", self._dm1)
+        self.diagnostics = Dm1Reporter(self, self.dtcs)
 
     def _on_command(self, decoded: Decoded, now: float) -> None:
         self.watchdog.valid(now)
@@ -87,6 +88,7 @@ class ValveNode(Node):
             self.program.reset()
             self.state = STATE_FLOATING if self.settings.failsafe == FAILSAFE_FLOAT else STATE_BLOCKED
             self.spool_reference = 0.0
+        self.diagnostics.update()
 
     @property
     def mode(self) -> int:
@@ -118,6 +120,3 @@ class ValveNode(Node):
             "FaultParameters": 0, "ServiceUnlocked": 0, "ParamSetVersion": 0,
         }
 
-    def _dm1(self, now: float) -> dict[str, float]:
-        dtcs = self.dtcs()
-        return dm1.dm1_values(dtcs, amber=bool(dtcs))

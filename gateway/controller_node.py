@@ -4,7 +4,9 @@ Every 20 ms: supervise (operator input fresh and valid, dead-man pressed,
 sensors fresh), ramp the tool-centre velocity, resolve it into joint rates
 (elbow-and-extension strategy), close the joint loops and send one Auxiliary
 Valve Command per valve. Losing the operator or releasing the dead-man ramps
-to a stop; stale sensors stop at once (all valves blocked) and raise DM1.
+to a stop; stale sensors stop at once (all valves blocked) and raise DM1,
+except during the first second when sensors that were never heard from are
+still starting up.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
+from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
 from .flow_sharing import sharing_factor
@@ -23,6 +26,7 @@ from .setpoint import VelocityRamp
 MODE_OFF, MODE_MANUAL, MODE_COORDINATED, MODE_CALIBRATION, MODE_STOPPING, MODE_FAULT = range(6)
 OP_COORDINATED = 2
 DEADMAN_PRESSED = 1
+STARTUP_GRACE_S = 1.0  # sensors not yet heard from are not a fault during start-up
 SENSORS = {"slew": ("SlewAngle", "SlewAngle"), "shoulder": ("ShoulderAngle", "ShoulderAngle"),
            "elbow": ("ElbowAngle", "ElbowAngle"), "extension": ("ExtensionLength", "ExtensionLength")}
 
@@ -49,7 +53,7 @@ class ControllerNode(Node):
             self.every("machine", f"AuxValveCommand_{n}", self._command_producer(j))
         self.every("machine", "ControllerStatus", self._status)
         self.every("machine", "ControllerReference", self._reference)
-        self.every("machine", "DM1", self._dm1)
+        self.diagnostics = Dm1Reporter(self, self.dtcs)
 
     def _command_producer(self, joint: str):
         def produce(now: float) -> dict[str, float]:
@@ -69,10 +73,15 @@ class ControllerNode(Node):
         self.tool_ref = None
 
     def step(self, now: float) -> None:
-        stale = any(sub.is_stale(now) for sub in self._sensors.values())
-        self.faults["stale"] = stale
+        self._control(now)
+        self.diagnostics.update()
+
+    def _control(self, now: float) -> None:
+        stale = [sub for sub in self._sensors.values() if sub.is_stale(now)]
+        starting = now < STARTUP_GRACE_S and all(sub.rx_time is None for sub in stale)
+        self.faults["stale"] = bool(stale) and not starting
         if stale:
-            self.mode = MODE_FAULT
+            self.mode = MODE_OFF if starting else MODE_FAULT
             self._block_all()
             return
         op = self._op.values
@@ -118,10 +127,10 @@ class ControllerNode(Node):
         x, y = self.tool_ref or (0.0, 0.0)
         return {"ToolRefX": x, "ToolRefY": y, "ToolVelRefX": self.ramp.vx, "ToolVelRefY": self.ramp.vy}
 
-    def _dm1(self, now: float) -> dict[str, float]:
+    def dtcs(self) -> list[dm1.Dtc]:
         dtcs = []
         if self.faults["stale"]:
             dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE))
         if self.faults["operator"]:
             dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, dm1.FMI_UPDATE_RATE))
-        return dm1.dm1_values(dtcs, amber=bool(dtcs))
+        return dtcs

@@ -139,7 +139,11 @@ class Node:
             arb = codec.arbitration_id(spec, src, destination)
         else:
             arb = spec.frame_id
-        msg = can.Message(timestamp=self.now, arbitration_id=arb, is_extended_id=spec.is_extended, data=data)
+        return self.send_frame(bus, can.Message(timestamp=self.now, arbitration_id=arb,
+                                                is_extended_id=spec.is_extended, data=data))
+
+    def send_frame(self, bus: str, msg: can.Message) -> bool:
+        """Send a frame as it is (counted for lockstep like every other frame of this node)."""
         self.sent[bus] += 1
         self.on_sent(bus, msg)
         return self.ports[bus].send(msg, self.inboxes[bus])

@@ -1,0 +1,86 @@
+"""The valve on the buses: command time-out to the cycle in lockstep, counter/checksum rejection, DM1."""
+
+import can
+import pytest
+
+from cranehil.dbc import dm1
+from cranehil.firmware_sim.valve_node import MODE_FAILSAFE, MODE_OPERATIONAL, ValveNode, ValveSettings
+from cranehil.model.crane import load_crane
+from cranehil.rig.scenario import CRANE_DIR
+from cranehil.runtime.node import Node
+from cranehil.runtime.runner import LocalRunner
+from tests.runtime.helpers import CODECS, private_ports
+
+CRANE = load_crane(CRANE_DIR / "hmf680.toml")
+VALVE = 1
+AVC = f"AuxValveCommand_{VALVE}"
+
+
+class Commander(Node):
+    """Sends the valve's command until `stop_s`, optionally corrupting it, and listens to the valve."""
+
+    period_s = 0.01
+
+    def __init__(self, stop_s: float, corrupt: str | None = None):
+        super().__init__("Controller", CODECS, 0x20)
+        self.stop_s, self.corrupt = stop_s, corrupt
+        self.sent_at = []
+        self.dm1 = self.subscribe("machine", "DM1", handler=lambda d, now: self.dm1_log.append((now, d)))
+        self.dm1_log = []
+        self.status = self.subscribe("machine", f"ValveStatus_{VALVE}")
+        self.every("machine", AVC, self.command)
+
+    def command(self, now):
+        if now > self.stop_s + 1e-9:
+            return None
+        values = {"PortFlowCommand": 20, "ValveState": 1, "FailSafeMode": 0, "PortFlowCommandExt": 20}
+        if self.corrupt is None:
+            self.sent_at.append(now)
+            return values
+        codec = CODECS["machine"]
+        counter = len(self.sent_at) % 16 if self.corrupt == "checksum" else 7  # "counter": frozen at 7
+        self.sent_at.append(now)
+        data = bytearray(codec.encode(AVC, {**values, "Counter": counter}))
+        if self.corrupt == "checksum":
+            data[7] ^= 0x5A
+        self.send_frame("machine", can.Message(arbitration_id=codec.arbitration_id(codec.message(AVC), 0x20),
+                                               data=bytes(data), is_extended_id=True))
+        return None
+
+
+def run(commander, duration_s=0.6, timeout_s=0.1):
+    valve = ValveNode(CRANE.joint("shoulder"), ValveSettings(VALVE, 0x81, command_timeout_s=timeout_s), CODECS)
+    trace = []
+
+    def sample():
+        trace.append((valve.now, valve.mode, valve.spool_reference))
+        return False
+
+    runner = LocalRunner([commander, valve], private_ports(), 0.01, clock_node=Node("RigClock", CODECS))
+    runner.run_lockstep(duration_s, sample)
+    return valve, trace
+
+
+def test_fail_safe_within_time_out_plus_one_cycle_with_dm1():
+    commander = Commander(stop_s=0.2)
+    valve, trace = run(commander)
+    operational = [t for t, mode, _ in trace if mode == MODE_OPERATIONAL]
+    assert operational and min(operational) <= 0.05 and all(s > 0.1 for t, m, s in trace if m == MODE_OPERATIONAL)
+    last_rx = commander.sent_at[-1] + 0.01  # one tick on the bus
+    failsafe = min(t for t, mode, _ in trace if mode == MODE_FAILSAFE)
+    assert last_rx + 0.1 < failsafe <= last_rx + 0.1 + valve.period_s + 1e-9
+    assert all(s == 0.0 for t, _, s in trace if t >= failsafe)
+    dtcs = [dm1.dtc_of(d.values) for _, d in commander.dm1_log if d.source == 0x81]
+    assert dtcs[0] is None  # before the trip: DM1 with no active fault
+    assert dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, dm1.FMI_UPDATE_RATE, 1) in dtcs
+    assert commander.status.values["FaultCommandTimeout"] == 1 and commander.status.values["Mode"] == MODE_FAILSAFE
+
+
+@pytest.mark.parametrize("corrupt", ["checksum", "counter"])
+def test_bad_checksum_or_frozen_counter_never_drives_the_spool(corrupt):
+    commander = Commander(stop_s=10.0, corrupt=corrupt)
+    valve, trace = run(commander, duration_s=0.4)
+    assert all(mode != MODE_OPERATIONAL and spool == 0.0 for _, mode, spool in trace)
+    assert valve.subscription("machine", AVC).rejected >= 15
+    assert commander.status.values["FaultSequence"] == 1
+    assert dm1.dtc_of(commander.dm1_log[-1][1].values).spn == dm1.SPN_COMMAND_SEQUENCE

@@ -1,0 +1,74 @@
+"""Resolved-motion math: Jacobian against finite differences, elbow-extension rates, flow sharing, ramps."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from cranehil.gateway.flow_sharing import sharing_factor
+from cranehil.gateway.resolved_motion import elbow_extension_rates
+from cranehil.gateway.setpoint import VelocityRamp, ramp_accel_limit
+from cranehil.model.kinematics import forward, inverse_fixed_shoulder, jacobian
+
+L1 = 3.2
+angles = st.floats(-math.pi / 2, math.pi / 2)
+elbows = st.floats(-2.7, -0.3)
+lengths = st.floats(2.0, 7.0)
+
+
+@given(angles, elbows, lengths)
+def test_jacobian_matches_finite_differences(a, b, l2):
+    j = jacobian(L1, a, b, l2)
+    h = 1e-6
+    q = np.array([a, b, l2])
+    for i in range(3):
+        dq = np.zeros(3)
+        dq[i] = h
+        fd = (np.array(forward(L1, *(q + dq))) - np.array(forward(L1, *(q - dq)))) / (2 * h)
+        assert np.allclose(j[:, i], fd, atol=1e-6)
+
+
+@given(angles, elbows, lengths, st.floats(-0.5, 0.5), st.floats(-0.5, 0.5))
+def test_elbow_extension_rates_give_the_commanded_velocity_with_the_shoulder_locked(a, b, l2, vx, vy):
+    rates = elbow_extension_rates(L1, a, b, l2, vx, vy)
+    assert rates[0] == 0.0
+    v = jacobian(L1, a, b, l2) @ np.array(rates)
+    assert v == pytest.approx([vx, vy], abs=1e-9)
+
+
+def test_near_zero_extension_is_refused_not_blown_up():
+    with pytest.raises(ValueError, match="near singular"):
+        elbow_extension_rates(L1, 0.3, -0.5, 0.1, 0.1, 0.0)
+
+
+def test_inverse_kinematics_round_trip():
+    b, l2 = inverse_fixed_shoulder(L1, 0.5, 5.0, 1.0)
+    assert forward(L1, 0.5, b, l2) == pytest.approx((5.0, 1.0))
+
+
+@given(st.dictionaries(st.sampled_from(["shoulder", "elbow", "extension", "slew"]),
+                       st.floats(-1e-3, 1e-3), min_size=1))
+def test_flow_sharing_keeps_direction_and_respects_pump_and_sections(demands):
+    rated = dict.fromkeys(demands, 4.17e-4)
+    pump = 5e-4
+    k = sharing_factor(demands, rated, pump)
+    assert 0 < k <= 1
+    scaled = {j: q * k for j, q in demands.items()}
+    assert sum(abs(q) for q in scaled.values()) <= pump * (1 + 1e-9)
+    assert all(abs(q) <= rated[j] * (1 + 1e-9) for j, q in scaled.items())
+    if k < 1:  # the limit binds: either the pump or one section is exactly full
+        full = [abs(sum(abs(q) for q in scaled.values()) - pump) < 1e-12] + [
+            abs(abs(q) - rated[j]) < 1e-12 for j, q in scaled.items()]
+        assert any(full)
+
+
+def test_ramp_keeps_direction_and_bounds_acceleration():
+    ramp = VelocityRamp(0.2)
+    out = [ramp.update(0.3, 0.4, 0.02) for _ in range(200)]
+    acc = [math.hypot(b[0] - a[0], b[1] - a[1]) / 0.02 for a, b in zip(out, out[1:], strict=False)]
+    assert max(acc) <= 0.2 + 1e-9
+    assert all(abs(vx * 0.4 - vy * 0.3) < 1e-12 for vx, vy in out)
+    assert out[-1] == pytest.approx((0.3, 0.4))
+    assert ramp_accel_limit(0.1, 1.0) == pytest.approx(0.1 / (6 / (2 * math.pi)))
