@@ -1,5 +1,7 @@
 """Controller supervision on the bus: stale sensors stop every valve at once; releasing the dead-man ramps to a stop."""
 
+import itertools
+
 import pytest
 
 from cranehil.dbc import dm1
@@ -68,11 +70,11 @@ def test_stale_sensors_block_all_valves_within_the_staleness_time_and_raise_dm1(
 
 
 def test_dead_man_release_ramps_to_a_stop():
-    ctrl, op, trace = run(sensor_stop_s=10.0, release_s=1.0, duration_s=2.0)
+    _ctrl, _op, trace = run(sensor_stop_s=10.0, release_s=1.0, duration_s=2.0)
     speeds = [(t, vx) for t, _, vx, _ in trace]
     at_release = max(vx for t, vx in speeds if t <= 1.02)
     assert at_release == pytest.approx(0.1)
     after = [vx for t, vx in speeds if t > 1.02]
-    assert all(b <= a for a, b in zip(after, after[1:], strict=False)) and after[-1] == 0.0
+    assert all(b <= a for a, b in itertools.pairwise(after)) and after[-1] == 0.0
     decel_time = min(t for t, vx in speeds if t > 1.0 and vx == 0.0) - 1.0
     assert decel_time == pytest.approx(0.1 / 0.25, abs=0.05)

@@ -1,5 +1,6 @@
 """Resolved-motion math: Jacobian against finite differences, elbow-extension rates, flow sharing, ramps."""
 
+import itertools
 import math
 
 import numpy as np
@@ -67,7 +68,7 @@ def test_flow_sharing_keeps_direction_and_respects_pump_and_sections(demands):
 def test_ramp_keeps_direction_and_bounds_acceleration():
     ramp = VelocityRamp(0.2)
     out = [ramp.update(0.3, 0.4, 0.02) for _ in range(200)]
-    acc = [math.hypot(b[0] - a[0], b[1] - a[1]) / 0.02 for a, b in zip(out, out[1:], strict=False)]
+    acc = [math.hypot(b[0] - a[0], b[1] - a[1]) / 0.02 for a, b in itertools.pairwise(out)]
     assert max(acc) <= 0.2 + 1e-9
     assert all(abs(vx * 0.4 - vy * 0.3) < 1e-12 for vx, vy in out)
     assert out[-1] == pytest.approx((0.3, 0.4))
