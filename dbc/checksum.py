@@ -19,12 +19,12 @@ def _table() -> tuple[int, ...]:
     return tuple(table)
 
 
-_TABLE = _table()
+CRC8_TABLE = _table()
 
 
 def crc8_j1850(data: bytes, crc: int = 0xFF) -> int:
     for byte in data:
-        crc = _TABLE[crc ^ byte]
+        crc = CRC8_TABLE[crc ^ byte]
     return crc ^ 0xFF
 
 

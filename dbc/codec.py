@@ -1,8 +1,7 @@
 """Fast, strict frame codec over a cantools database.
 
-cantools parses the DBC; this module compiles each message into a flat list of
-little-endian bit fields so that encoding and decoding are a few integer
-operations per signal. J1939 frames are matched by PGN, ignoring priority, source
+cantools parses the DBC; `compiled` turns each message into a generated
+encoder and decoder, a few integer operations per signal. J1939 frames are matched by PGN, ignoring priority, source
 and (for PDU1) destination address, which cantools cannot do (cantools issue
 #736); the sender's address comes back with the decoded values and is filled in
 on encode. Checksums are computed and verified here; unused bits are sent as 1
@@ -13,7 +12,7 @@ tables are on `SignalSpec.choices`.
 
 from __future__ import annotations
 
-import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -22,17 +21,8 @@ import can
 import cantools
 
 from . import MACHINE_DBC, RIG_DBC, j1939
-from .checksum import message_checksum
-from .errors import (
-    ChecksumError,
-    EncodeError,
-    FrameLengthError,
-    SignalRangeError,
-    UnknownFrameError,
-    UnknownMessageError,
-)
-
-_FLOAT = struct.Struct("<f")
+from .compiled import build_decoder, build_encoder
+from .errors import UnknownFrameError, UnknownMessageError
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,6 +77,8 @@ class MessageSpec:
     has_counter: bool = False
     mux_values: frozenset[int] = frozenset()
     by_name: dict[str, SignalSpec] = field(default_factory=dict)
+    encoder: Callable[[dict[str, float]], bytes] = field(default=None, repr=False)
+    decoder: Callable[[bytes], dict[str, float]] = field(default=None, repr=False)
 
 
 class Decoded(NamedTuple):
@@ -170,8 +162,8 @@ def _compile_message(msg) -> MessageSpec:
             raise ValueError(f"{msg.name}: Checksum must be one whole byte")
         spec.checksum_byte = checksum.start // 8
     spec.has_counter = "Counter" in spec.by_name
-    # Multiplexer first so that decoding knows which multiplexed signals are present.
-    spec.signals.sort(key=lambda s: (not s.is_multiplexer, s.start))
+    spec.encoder = build_encoder(spec)
+    spec.decoder = build_decoder(spec)
     return spec
 
 
@@ -183,6 +175,7 @@ class Codec:
         self.database = database
         self.messages: dict[str, MessageSpec] = {}
         self._by_key: dict[tuple[bool, int], MessageSpec] = {}
+        self._routes: dict[int, tuple[MessageSpec, int | None, int | None]] = {}
         for msg in database.messages:
             spec = _compile_message(msg)
             self.messages[spec.name] = spec
@@ -227,50 +220,7 @@ class Codec:
 
     def encode(self, name: str, values: dict[str, float]) -> bytes:
         """Pack physical values into the message's data bytes (checksum filled in)."""
-        spec = self.message(name)
-        active = spec.signals
-        if spec.multiplexer is not None:
-            mux_value = values.get(spec.multiplexer.name)
-            if mux_value is None:
-                raise EncodeError(name, f"multiplexer {spec.multiplexer.name} missing")
-            if mux_value not in spec.mux_values:
-                raise self._mux_error(spec, mux_value)
-            active = [s for s in spec.signals if s.mux_ids is None or int(mux_value) in s.mux_ids]
-        for key in values:
-            if key not in spec.by_name:
-                raise EncodeError(name, f"no signal named {key!r}")
-        bits = (1 << (8 * spec.length)) - 1
-        checksum = spec.checksum_byte
-        for s in active:
-            if s.name == "Checksum" and checksum is not None:
-                continue
-            try:
-                value = values[s.name]
-            except KeyError:
-                raise EncodeError(name, f"signal {s.name} missing") from None
-            raw = self._to_raw(spec, s, value)
-            bits = (bits & ~(s.mask << s.start)) | (raw << s.start)
-        data = bits.to_bytes(spec.length, "little")
-        if checksum is not None:
-            buf = bytearray(data)
-            buf[checksum] = message_checksum(spec.key, data, checksum)
-            data = bytes(buf)
-        return data
-
-    @staticmethod
-    def _mux_error(spec: MessageSpec, value: float) -> SignalRangeError:
-        return SignalRangeError(spec.name, spec.multiplexer.name, value, min(spec.mux_values), max(spec.mux_values))
-
-    @staticmethod
-    def _to_raw(spec: MessageSpec, s: SignalSpec, value: float) -> int:
-        if value != value or not (s.minimum - abs(s.scale) * 0.5 <= value <= s.maximum + abs(s.scale) * 0.5):
-            raise SignalRangeError(spec.name, s.name, value, s.minimum, s.maximum)
-        if s.is_float:
-            return int.from_bytes(_FLOAT.pack(value), "little")
-        raw = round((value - s.offset) / s.scale)
-        if raw < s.raw_min or raw > s.raw_max:
-            raise SignalRangeError(spec.name, s.name, value, s.minimum, s.maximum)
-        return raw & s.mask
+        return self.message(name).encoder(values)
 
     def encode_frame(self, name: str, values: dict[str, float], *, source: int | None = None,
                      destination: int | None = None, priority: int | None = None,
@@ -285,37 +235,22 @@ class Codec:
 
     # -- decoding ---------------------------------------------------------------
 
-    def decode(self, arbitration_id: int, data: bytes, is_extended: bool) -> Decoded:
+    def _route(self, arbitration_id: int, is_extended: bool) -> tuple[MessageSpec, int | None, int | None]:
         spec = self.lookup(arbitration_id, is_extended)
-        if len(data) != spec.length:
-            raise FrameLengthError(spec.name, spec.length, len(data))
-        if spec.checksum_byte is not None:
-            expected = message_checksum(spec.key, data, spec.checksum_byte)
-            if data[spec.checksum_byte] != expected:
-                raise ChecksumError(spec.name, expected, data[spec.checksum_byte])
-        bits = int.from_bytes(data, "little")
-        values: dict[str, float] = {}
-        mux = None
-        for s in spec.signals:
-            if s.mux_ids is not None and mux not in s.mux_ids:
-                continue
-            raw = (bits >> s.start) & s.mask
-            if s.is_float:
-                value = _FLOAT.unpack(raw.to_bytes(4, "little"))[0]
-            else:
-                if s.signed and raw >> (s.length - 1):
-                    raw -= 1 << s.length
-                value = raw * s.scale + s.offset if (s.scale != 1.0 or s.offset != 0.0) else raw
-            if value != value or not (s.minimum - abs(s.scale) * 0.5 <= value <= s.maximum + abs(s.scale) * 0.5):
-                raise SignalRangeError(spec.name, s.name, value, s.minimum, s.maximum)
-            if s.is_multiplexer:
-                mux = raw
-                if raw not in spec.mux_values:
-                    raise self._mux_error(spec, raw)
-            values[s.name] = value
-        if spec.is_extended:
-            return Decoded(spec.name, values, j1939.source_of(arbitration_id), j1939.destination_of(arbitration_id))
-        return Decoded(spec.name, values, None, None)
+        if is_extended:
+            route = (spec, j1939.source_of(arbitration_id), j1939.destination_of(arbitration_id))
+        else:
+            route = (spec, None, None)
+        # at most (messages x 256 source addresses x destinations) entries, only for identifiers in the DBC
+        self._routes[arbitration_id if is_extended else ~arbitration_id] = route
+        return route
+
+    def decode(self, arbitration_id: int, data: bytes, is_extended: bool) -> Decoded:
+        route = self._routes.get(arbitration_id if is_extended else ~arbitration_id)
+        if route is None:
+            route = self._route(arbitration_id, is_extended)
+        spec, source, destination = route
+        return Decoded(spec.name, spec.decoder(data), source, destination)
 
     def decode_message(self, msg: can.Message) -> Decoded:
         return self.decode(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)

@@ -72,8 +72,8 @@ def default_out(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}-seed{scenario.seed}.mcap"
 
 
-def build_nodes(scenario: Scenario, codecs: dict[str, Codec],
-                out: Path) -> tuple[list[Node], OperatorNode, RecorderNode]:
+def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path,
+                realtime: bool = False) -> tuple[list[Node], OperatorNode, RecorderNode]:
     crane = load_crane(scenario.crane_path)
     beta, l2 = inverse_fixed_shoulder(crane.l1_m, scenario.shoulder_rad, *scenario.start_xy)
     initial = {"slew": 0.0, "shoulder": scenario.shoulder_rad, "elbow": beta, "extension": l2}
@@ -89,7 +89,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec],
     operator = OperatorNode(scenario, codecs)
     out.parent.mkdir(parents=True, exist_ok=True)
     recorder = RecorderNode(codecs, out, attachments=attachments(scenario),
-                            metadata=run_metadata(scenario))
+                            metadata=run_metadata(scenario), sim_time=not realtime)
     return [plant, *valves, controller, operator, recorder], operator, recorder
 
 
@@ -99,7 +99,7 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(options.machine_bus, "cranehil-machine"))),
              "rig": BusPort("rig", open_bus(parse_bus_spec(options.rig_bus, "cranehil-rig")))}
     try:
-        nodes, operator, recorder = build_nodes(scenario, codecs, out)
+        nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
         clock = Node("RigClock", codecs)
         runner = LocalRunner(nodes, ports, TICK_S, clock_node=clock)
         try:

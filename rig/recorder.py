@@ -16,6 +16,8 @@ the same file in any process layout. Chunked, zstd-compressed.
 from __future__ import annotations
 
 import json
+import operator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -31,7 +33,7 @@ FRAME_SCHEMA = {
     "title": "cranehil.CanFrame",
     "type": "object",
     "properties": {
-        "timestamp": {"type": "number", "description": "bus timestamp, s"},
+        "timestamp": {"type": "number", "description": "bus timestamp, s (simulated time in lockstep runs)"},
         "id": {"type": "integer"},
         "extended": {"type": "boolean"},
         "dlc": {"type": "integer"},
@@ -46,6 +48,24 @@ LOG_SCHEMA = {
     "properties": {"level": {"type": "string"}, "name": {"type": "string"}, "message": {"type": "string"}},
 }
 BUS_ORDER = {"machine": 0, "rig": 1}
+_FRAME_JSON = '{"timestamp":%r,"id":%d,"extended":%s,"dlc":%d,"data":"%s","error":%s,"remote":%s}'
+_BOOL = {False: "false", True: "true"}
+
+
+def _json(payload: dict) -> bytes:
+    return json.dumps(payload, separators=(",", ":")).encode()
+
+
+def values_serializer(spec: MessageSpec) -> Callable[[int | None, dict[str, float]], bytes]:
+    """JSON for a decoded message; a fixed template unless the signals present depend on a multiplexer."""
+    if spec.multiplexer is not None:
+        return lambda source, values: _json({"source": source, **values})
+    names = [s.name for s in spec.signals]
+    template = '{"source":%s,' + ",".join(f'"{n}":%r' for n in names) + "}"
+    pick = operator.itemgetter(*names)
+    if len(names) == 1:
+        return lambda source, values: (template % ("null" if source is None else source, pick(values))).encode()
+    return lambda source, values: (template % ("null" if source is None else source, *pick(values))).encode()
 
 
 def message_schema(bus: str, spec: MessageSpec) -> dict:
@@ -69,8 +89,9 @@ class RecorderNode(Node):
     period_s = 0.01
 
     def __init__(self, codecs: dict[str, Codec], output: str | Path | BinaryIO, *,
-                 attachments: list[Attachment], metadata: dict[str, str]):
+                 attachments: list[Attachment], metadata: dict[str, str], sim_time: bool = True):
         super().__init__("Recorder", codecs)
+        self.sim_time = sim_time
         self.path = output if isinstance(output, str | Path) else None
         self._stream = open(output, "wb") if self.path else output  # noqa: SIM115 - closed in close()
         self.writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
@@ -80,12 +101,13 @@ class RecorderNode(Node):
         self._raw = {bus: self.writer.register_channel(f"/{bus}/frames", "json", self._frame_schema) for bus in codecs}
         log_schema = self.writer.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
         self._log = self.writer.register_channel("/log", "json", log_schema)
-        self._decoded: dict[tuple[str, str], int] = {}
+        self._decoded: dict[tuple[str, str], tuple[int, Callable]] = {}
         for bus, codec in codecs.items():
             for spec in codec.messages.values():
                 sid = self.writer.register_schema(f"cranehil.{bus}.{spec.name}", "jsonschema",
                                                   json.dumps(message_schema(bus, spec)).encode())
-                self._decoded[(bus, spec.name)] = self.writer.register_channel(f"/{bus}/{spec.name}", "json", sid)
+                channel = self.writer.register_channel(f"/{bus}/{spec.name}", "json", sid)
+                self._decoded[(bus, spec.name)] = (channel, values_serializer(spec))
         self._seq: dict[int, int] = {}
         for a in attachments:
             self.writer.add_attachment(0, 0, a.name, a.media_type, a.data)
@@ -107,13 +129,13 @@ class RecorderNode(Node):
     def step(self, now: float) -> None:
         self.flush_batch()
 
-    def _write(self, channel: int, time_ns: int, payload: dict) -> None:
+    def _write(self, channel: int, time_ns: int, payload: bytes) -> None:
         seq = self._seq.get(channel, 0)
         self._seq[channel] = seq + 1
-        self.writer.add_message(channel, time_ns, json.dumps(payload, separators=(",", ":")).encode(), time_ns, seq)
+        self.writer.add_message(channel, time_ns, payload, time_ns, seq)
 
     def _log_line(self, time_ns: int, level: str, text: str) -> None:
-        self._write(self._log, time_ns, {"level": level, "name": self.name, "message": text})
+        self._write(self._log, time_ns, _json({"level": level, "name": self.name, "message": text}))
 
     def flush_batch(self) -> None:
         batch, self._batch = self._batch, []
@@ -121,10 +143,10 @@ class RecorderNode(Node):
         for time_ns, _, _, _, bus, msg in batch:
             data = bytes(msg.data)
             self.frames[bus] += 1
-            self._write(self._raw[bus], time_ns, {
-                "timestamp": time_ns / 1e9, "id": msg.arbitration_id, "extended": msg.is_extended_id,
-                "dlc": msg.dlc, "data": data.hex(), "error": msg.is_error_frame, "remote": msg.is_remote_frame,
-            })
+            stamp = time_ns / 1e9 if self.sim_time else msg.timestamp
+            self._write(self._raw[bus], time_ns, (_FRAME_JSON % (
+                stamp, msg.arbitration_id, _BOOL[msg.is_extended_id], msg.dlc, data.hex(),
+                _BOOL[msg.is_error_frame], _BOOL[msg.is_remote_frame])).encode())
             if msg.is_error_frame or msg.is_remote_frame:
                 continue
             try:
@@ -136,7 +158,8 @@ class RecorderNode(Node):
                     self._unknown_logged.add(key)
                     self._log_line(time_ns, "warning", f"{bus}: {exc}")
                 continue
-            self._write(self._decoded[(bus, decoded.name)], time_ns, {"source": decoded.source, **decoded.values})
+            channel, serialize = self._decoded[(bus, decoded.name)]
+            self._write(channel, time_ns, serialize(decoded.source, decoded.values))
 
     def close(self) -> None:
         if self._closed:

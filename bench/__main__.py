@@ -1,0 +1,22 @@
+"""Run every benchmark, or those named on the command line: `python -m bench [codec] [rig]`."""
+
+import sys
+
+from . import bench_codec, bench_rig
+
+BENCHES = {"codec": bench_codec.main, "rig": bench_rig.main}
+
+
+def main(argv: list[str]) -> int:
+    names = argv or list(BENCHES)
+    unknown = [n for n in names if n not in BENCHES]
+    if unknown:
+        print(f"unknown benchmark(s): {', '.join(unknown)}; known: {', '.join(BENCHES)}", file=sys.stderr)
+        return 2
+    for name in names:
+        print(f"== {name}")
+        BENCHES[name]()
+    return 0
+
+
+sys.exit(main(sys.argv[1:]))

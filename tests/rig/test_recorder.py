@@ -1,0 +1,44 @@
+"""The MCAP recording: valid JSON on every channel, decoded channels agree with the raw frames, schemas from the DBC."""
+
+import json
+from collections import Counter
+
+import cantools
+from mcap.reader import make_reader
+
+from cranehil.dbc import MACHINE_DBC, RIG_DBC
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.scenario import load_scenario
+
+from .test_rectangle_run import SHORT
+
+
+def _norm(values):
+    return json.dumps({k: round(float(v), 9) for k, v in values.items()}, sort_keys=True)
+
+
+def test_decoded_channels_match_raw_frames_decoded_by_cantools(tmp_path):
+    result = run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=tmp_path / "r.mcap"))
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    dbs = {"machine": cantools.database.load_file(str(MACHINE_DBC)), "rig": cantools.database.load_file(str(RIG_DBC))}
+    raw_count, decoded = Counter(), {}
+    expected = Counter()
+    with open(result["mcap"], "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages():
+            payload = json.loads(message.data)
+            bus, name = channel.topic.strip("/").split("/")
+            if name == "frames":
+                raw_count[bus] += 1
+                spec = codecs[bus].lookup(payload["id"], payload["extended"])
+                values = dbs[bus].decode_message(spec.frame_id, bytes.fromhex(payload["data"]), decode_choices=False)
+                expected[(bus, spec.name, message.log_time, _norm(values))] += 1
+            elif bus in codecs:
+                assert set(json.loads(schema.data)["properties"]) == {"source", *payload}
+                values = {k: v for k, v in payload.items() if k != "source"}
+                decoded[(bus, name, message.log_time, _norm(values))] = 1
+    assert dict(raw_count) == result["frames"]
+    mismatched = [k for k in expected if k not in decoded]
+    assert not mismatched, mismatched[:3]
+    assert sum(expected.values()) == sum(raw_count.values())
