@@ -119,4 +119,5 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
         "scenario": scenario.name, "seed": scenario.seed, "sim_time_s": stats.sim_time_s,
         "wall_time_s": stats.wall_time_s, **metrics, "passed": passed, "ticks": stats.ticks,
         "frames": dict(recorder.frames), "mcap": str(out),
+        **({"missed_cycles": stats.missed_cycles, "max_lateness_s": stats.max_lateness_s} if options.realtime else {}),
     }

@@ -1,0 +1,18 @@
+"""The same nodes paced by the wall clock instead of lockstep ticks."""
+
+import pytest
+
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.scenario import load_scenario
+
+
+@pytest.mark.slow
+def test_realtime_run_follows_the_path_and_takes_real_time(tmp_path):
+    scenario = load_scenario("rectangle", ["path.legs_m=[[0.05, 0.0]]", "path.pause_s=0.0", "lead_in_s=0.3",
+                                           "settle_s=0.3"])
+    result = run_scenario(scenario, RunOptions(out=tmp_path / "rt.mcap", realtime=True))
+    assert result["wall_time_s"] >= scenario.duration_s - 0.02
+    assert result["sim_time_s"] == pytest.approx(scenario.duration_s, abs=0.02)
+    assert result["path_error_max_m"] < 0.02
+    assert result["missed_cycles"] < 10
+    assert result["frames"]["machine"] > 100
