@@ -1,31 +1,52 @@
-"""One smart valve on the buses: the adapter between frames and the firmware's programs.
+"""One smart valve on the buses: the adapter between frames and the firmware's layers.
 
-Machine bus: takes Auxiliary Valve Commands (rolling counter and checksum
-checked), sends Estimated Flow, its status, its converted analog inputs, DM1
-and its address claim. Rig bus: sends the spool reference to the plant's
-physical spool and reads back the actual spool position and the two analog
-input voltages. All decisions are in `FactoryProgram` and `CommandWatchdog`.
+Machine bus: Auxiliary Valve Commands (factory program) or joint velocity
+references (joint velocity program), both with rolling counter and checksum
+checked; gain-scheduled damping; parameter get / set / commit and the
+service-unlock exchange; address claim. It sends Estimated and Measured Flow,
+its status, its converted analog inputs and DM1. Rig bus: the spool reference
+to the plant's physical spool out, the actual spool position and the two
+analog input voltages in. The decisions live in the plain classes it holds.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from pathlib import Path
+
+import can
+import numpy as np
 
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
-from cranehil.dbc.errors import ProtocolError
+from cranehil.dbc.errors import ProtocolError, SignalRangeError
+from cranehil.model import analog
 from cranehil.model.crane import JointSpec
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node, Subscription
 
+from . import parameters as P
+from .address_claim import AddressClaim
 from .command_watchdog import CommandWatchdog
+from .damping import DampingGains, DampingUnit
+from .deadband import DeadbandCompensator
 from .factory_program import STATE_BLOCKED, STATE_FLOATING, FactoryProgram
+from .joint_velocity_program import JointVelocityProgram
+from .param_store import ParamStore, ParamStoreError
+from .service_access import ServiceAccess
+from .spool_monitor import SpoolMonitor
 
 VALVE_BASE_ADDRESS = 0x80
-MODE_INIT, MODE_OPERATIONAL, MODE_FAILSAFE = 0, 1, 2
+NULL_ADDRESS = 0xFE
+ADDRESS_CLAIMED_PGN = 0xEE00
+MODE_INIT, MODE_OPERATIONAL, MODE_FAILSAFE, MODE_FAULT, MODE_SERVICE = range(5)
+PROGRAM_FACTORY, PROGRAM_JOINT_VELOCITY = 0, 1
 FAILSAFE_BLOCK, FAILSAFE_FLOAT = 0, 1
-# J1939 NAME fields of the emulated valve: function 129 (off-vehicle gateway range
-# is 128+; here "auxiliary valve control"), industry group 5 (construction).
+CMD_GET, CMD_SET, CMD_COMMIT, CMD_RESTORE = range(4)
+STEP_SEED, STEP_KEY, STEP_LOCK = 1, 2, 3
+REF_HOLD = 0
+# J1939 NAME of the emulated valve: function 129, industry group 5 (construction), no manufacturer code.
 NAME_FUNCTION, NAME_INDUSTRY_GROUP, NAME_MANUFACTURER = 129, 5, 0x7FF
 
 
@@ -33,8 +54,8 @@ NAME_FUNCTION, NAME_INDUSTRY_GROUP, NAME_MANUFACTURER = 129, 5, 0x7FF
 class ValveSettings:
     number: int
     source_address: int
-    command_timeout_s: float = 0.1
-    failsafe: int = FAILSAFE_BLOCK
+    store_path: Path | None = None  # where committed parameters persist; None keeps them in RAM only
+    seed: int = 0
     identity: int = 0
 
 
@@ -43,55 +64,234 @@ class ValveNode(Node):
 
     def __init__(self, joint: JointSpec, settings: ValveSettings, codecs: dict[str, Codec]):
         super().__init__(f"Valve{settings.number}", codecs, settings.source_address)
+        n = settings.number
         self.joint = joint
         self.settings = settings
-        self.program = FactoryProgram(joint.flow, joint.rated_flow_m3s)
-        self.watchdog = CommandWatchdog(settings.command_timeout_s)
+        self.rng = np.random.default_rng([settings.seed, n])
+        self.params = P.ValveParameters(P.parameter_defs(codecs["machine"], n), P.factory_defaults(joint))
+        self.store = ParamStore(settings.store_path) if settings.store_path else None
+        self.param_fault = self._load_parameters()
+        self.access = ServiceAccess(self.rng)
+        self.claim = AddressClaim(settings.source_address, {
+            "IdentityNumber": settings.identity, "ManufacturerCode": NAME_MANUFACTURER, "EcuInstance": 0,
+            "FunctionInstance": n, "Function": NAME_FUNCTION, "VehicleSystem": 0, "VehicleSystemInstance": 0,
+            "IndustryGroup": NAME_INDUSTRY_GROUP, "ArbitraryAddressCapable": 0})
+        self.damping = DampingUnit(self.period_s)
+        self.scheduled_damping: dict[int, DampingGains] = {}
+        self.watchdog = CommandWatchdog(self.params.values["CommandTimeout"])
+        self.monitor = SpoolMonitor()
+        self._apply_parameters()
         self.spool_reference = 0.0
         self.spool_position = 0.0
+        self.position: float | None = None
+        self.force = 0.0
+        self.voltages = (0.0, 0.0)
+        self.rate_estimate = 0.0
         self.state = STATE_BLOCKED
         self.sequence_fault = False
-        n = settings.number
-        self._cmd = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command)
+        inputs = codecs["machine"].message(f"ValveAnalogInputs_{n}").by_name
+        self.position_scale = analog.LENGTH if inputs["Input1Converted"].unit == "m" else analog.ANGLE
+        self.force_scale = analog.STRAIN if inputs["Input2Converted"].unit == "um/m" else analog.PRESSURE
+        self._avc = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command)
+        self._jvr = self.subscribe("machine", f"JointVelocityReference_{n}", check_sequence=True,
+                                   handler=self._on_command)
+        self._commands = (self._avc, self._jvr)
+        self.subscribe("machine", f"ValveDamping_{n}", check_sequence=True, handler=self._on_damping)
+        self._param = self.subscribe("machine", f"ParamRequest_{n}", handler=self._on_param)
+        self.subscribe("machine", f"ServiceUnlockRequest_{n}", handler=self._on_unlock)
+        self.subscribe("machine", "AddressClaimed", handler=self._on_claim)
+        self.subscribe("machine", "Request", handler=self._on_request)
         self._io = self.subscribe("rig", f"ValveInputs_{n}", handler=self._on_inputs)
         self.every("rig", f"SpoolReference_{n}", lambda now: {"SpoolReference": self.spool_reference})
         self.every("machine", f"AuxValveEstimatedFlow_{n}", self._estimated_flow)
+        self.every("machine", f"AuxValveMeasuredFlow_{n}", self._measured_flow)
         self.every("machine", f"ValveStatus_{n}", self._status)
+        self.every("machine", f"ValveAnalogInputs_{n}", self._analog_inputs)
         self.diagnostics = Dm1Reporter(self, self.dtcs)
 
-    def _on_command(self, decoded: Decoded, now: float) -> None:
-        self.watchdog.valid(now)
-        self.sequence_fault = False
+    # -- parameters -------------------------------------------------------------
 
-    def on_rejected(self, sub: Subscription, exc: ProtocolError) -> None:
-        if sub is self._cmd:
+    def _load_parameters(self) -> bool:
+        """Load the committed set; True (parameter fault, defaults in use) if it is unusable."""
+        if self.store is None:
+            return False
+        try:
+            stored = self.store.load()
+        except ParamStoreError:
+            return True
+        if stored is None:
+            return False
+        values, version = stored
+        merged = {**self.params.defaults, **values}
+        if self.params.validate(merged) is not None:
+            return True
+        self.params.values, self.params.version = merged, version
+        return False
+
+    def _apply_parameters(self) -> None:
+        v = self.params.values
+        compensator = DeadbandCompensator(self.params.flow_characteristic(), self.joint.rated_flow_m3s,
+                                          v["HysteresisBand"])
+        self.compensator = compensator
+        self.factory = FactoryProgram(compensator)
+        self.joint_program = JointVelocityProgram(self.joint, compensator, v["JointKp"], v["JointKi"])
+        self.program = int(v["ActiveProgram"])
+        self.watchdog.timeout_s = v["CommandTimeout"]
+        self.monitor.tolerance, self.monitor.time_s = v["SpoolMonitorTolerance"], v["SpoolMonitorTime"]
+        self.damping.extend = self.scheduled_damping.get(0) or DampingGains(v["DampGainExtend"], v["DampTauExtend"])
+        self.damping.retract = self.scheduled_damping.get(1) or DampingGains(v["DampGainRetract"], v["DampTauRetract"])
+
+    def _respond(self, request: dict[str, float], status: int, pid: int, value: float) -> None:
+        name = self.params.defs[pid].name
+        self.send("machine", f"ParamResponse_{self.settings.number}", {
+            "Status": status, "Counter": int(request["Counter"]), "ParamId": pid, name: value,
+            "ParamSetVersion": self.params.version % 256})
+
+    def _on_param(self, decoded: Decoded, now: float) -> None:
+        req = decoded.values
+        cmd, pid = int(req["Command"]), int(req["ParamId"])
+        status, value = self.params.get(pid)
+        if cmd != CMD_GET:
+            if not self.access.unlocked:
+                status = P.STATUS_LOCKED
+            elif cmd == CMD_SET:
+                status = self.params.set(pid, req[self.params.defs[pid].name])
+                if status == P.STATUS_OK and self.params.validate() is None:
+                    self._apply_parameters()  # live at once; an inconsistent set (a flow curve half
+                    # written) stays staged and the last consistent one keeps running
+            elif cmd == CMD_COMMIT:
+                status = self._commit()
+            elif cmd == CMD_RESTORE:
+                self.params.restore_defaults()
+                self._apply_parameters()
+            else:
+                status = P.STATUS_BAD_REQUEST
+            value = self.params.values[self.params.defs[pid].name]
+        self._respond(req, status, pid, value)
+
+    def _commit(self) -> int:
+        if self.params.validate() is not None:
+            return P.STATUS_COMMIT_FAILED
+        version = self.params.version + 1
+        if self.store is not None:
+            try:
+                self.store.commit(self.params.values, version)
+            except ParamStoreError:
+                return P.STATUS_COMMIT_FAILED
+        self.params.version = version
+        self.param_fault = False
+        return P.STATUS_OK
+
+    def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
+        if sub in self._commands:
             self.watchdog.invalid()
             self.sequence_fault = True
+        elif sub is self._param and isinstance(exc, SignalRangeError) and exc.signal != "ParamId":
+            # a set with a value outside the parameter's range: answer, with the value left as it was
+            data = bytes(msg.data)
+            pid = data[1]
+            if pid in self.params.defs:
+                self._respond({"Counter": data[0] >> 4}, P.STATUS_OUT_OF_RANGE, pid, self.params.get(pid)[1])
+
+    def _on_unlock(self, decoded: Decoded, now: float) -> None:
+        req = decoded.values
+        step, seed = int(req["Step"]), 0
+        if step == STEP_SEED:
+            result, seed = self.access.request_seed(now)
+        elif step == STEP_KEY:
+            result = self.access.send_key(int(req["Key"]), now)
+        else:
+            result = self.access.lock()
+        self.send("machine", f"ServiceUnlockResponse_{self.settings.number}", {
+            "Result": result, "Counter": int(req["Counter"]), "Seed": seed, "AttemptsLeft": self.access.attempts_left})
+
+    def _on_damping(self, decoded: Decoded, now: float) -> None:
+        v = decoded.values
+        self.scheduled_damping[int(v["Direction"])] = DampingGains(v["DampGain"], v["DampTau"])
+        self._apply_parameters()
+
+    # -- address claim ----------------------------------------------------------------
+
+    def _send_claim(self) -> None:
+        self.send("machine", "AddressClaimed", self.claim.name_fields,
+                  source=self.claim.address if not self.claim.lost else NULL_ADDRESS)
+        self.claim.claimed = not self.claim.lost
+
+    def _on_claim(self, decoded: Decoded, now: float) -> None:
+        was_lost = self.claim.lost
+        if self.claim.contend(decoded.values, decoded.source):
+            self._send_claim()
+        elif self.claim.lost and not was_lost:
+            self._send_claim()  # "cannot claim" from the null address, then silence
+
+    def _on_request(self, decoded: Decoded, now: float) -> None:
+        if int(decoded.values["RequestedPGN"]) == ADDRESS_CLAIMED_PGN and decoded.destination in (None, 0xFF,
+                                                                                                self.claim.address):
+            self._send_claim()
+
+    def send(self, bus: str, name: str, values: dict[str, float], *, source: int | None = None,
+             destination: int | None = None) -> bool:
+        if self.claim.lost and source != NULL_ADDRESS:
+            return False  # a node without an address stays off the bus
+        return super().send(bus, name, values, source=source, destination=destination)
+
+    # -- inputs and control -------------------------------------------------------------
+
+    def _on_command(self, decoded: Decoded, now: float) -> None:
+        mine = self._jvr if self.program == PROGRAM_JOINT_VELOCITY else self._avc
+        if self.subscription("machine", decoded.name) is mine:
+            self.watchdog.valid(now)
+            self.sequence_fault = False
+            if not self.watchdog.active:
+                self.monitor.clear(self.spool_position)
 
     def _on_inputs(self, decoded: Decoded, now: float) -> None:
-        self.spool_position = decoded.values["SpoolPosition"]
+        v = decoded.values
+        self.spool_position = v["SpoolPosition"]
+        self.voltages = (v["AnalogInput1"], v["AnalogInput2"])
+        position = self.position_scale.from_volts(v["AnalogInput1"])
+        if self.position is not None:
+            rate = (position - self.position) / self.period_s
+            self.rate_estimate += 0.2 * (rate - self.rate_estimate)
+        self.position = position
+        self.force = self.force_scale.from_volts(v["AnalogInput2"])
+
+    @property
+    def sensor_fault(self) -> bool:
+        return self._io.is_stale(self.now) or not all(analog.AnalogScale.plausible(u) for u in self.voltages)
 
     def start(self, now: float) -> None:
-        s = self.settings
-        self.send("machine", "AddressClaimed", {
-            "IdentityNumber": s.identity, "ManufacturerCode": NAME_MANUFACTURER, "EcuInstance": 0,
-            "FunctionInstance": s.number, "Function": NAME_FUNCTION, "VehicleSystem": 0,
-            "VehicleSystemInstance": 0, "IndustryGroup": NAME_INDUSTRY_GROUP, "ArbitraryAddressCapable": 0,
-        })
+        self._send_claim()
 
     def step(self, now: float) -> None:
-        if self.watchdog.update(now):
-            cmd = self._cmd.values
-            self.state = int(cmd["ValveState"])
-            self.spool_reference = self.program.spool_reference(cmd["PortFlowCommandExt"], self.state)
+        commanded = self.watchdog.update(now)
+        healthy = self.monitor.update(now, self.spool_reference, self.spool_position)
+        needs_position = self.program == PROGRAM_JOINT_VELOCITY
+        if commanded and healthy and not self.claim.lost and not (needs_position and self.sensor_fault):
+            if self.program == PROGRAM_JOINT_VELOCITY:
+                cmd = self._jvr.values
+                self.state = STATE_BLOCKED
+                base = self.joint_program.spool_reference(cmd["JointVelocityRef"], self.position, self.period_s,
+                                                          hold=int(cmd["RefMode"]) == REF_HOLD)
+            else:
+                cmd = self._avc.values
+                self.state = int(cmd["ValveState"])
+                base = self.factory.spool_reference(cmd["PortFlowCommandExt"], self.state)
+            correction = self.damping.output(self.force, 1 if base >= 0 else -1) if base else 0.0
+            self.spool_reference = min(max(base + correction, -1.0), 1.0)
         else:
-            self.program.reset()
-            self.state = STATE_FLOATING if self.settings.failsafe == FAILSAFE_FLOAT else STATE_BLOCKED
+            self.factory.reset()
+            self.joint_program.reset()
+            self.damping.reset()
+            failsafe_float = int(self.params.values["FailSafeState"]) == FAILSAFE_FLOAT
+            self.state = STATE_FLOATING if failsafe_float else STATE_BLOCKED
             self.spool_reference = 0.0
         self.diagnostics.update()
 
     @property
     def mode(self) -> int:
+        if self.monitor.faulted or self.claim.lost:
+            return MODE_FAULT
         if self.watchdog.active:
             return MODE_OPERATIONAL
         return MODE_FAILSAFE if self.watchdog.tripped else MODE_INIT
@@ -100,23 +300,50 @@ class ValveNode(Node):
         out = []
         if self.watchdog.tripped:
             out.append(dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, dm1.FMI_UPDATE_RATE, self.watchdog.trips))
+        if self.monitor.faulted:
+            out.append(dm1.Dtc(dm1.SPN_SPOOL_MONITOR, dm1.FMI_MECHANICAL, self.monitor.occurrences))
         if self.sequence_fault:
-            out.append(dm1.Dtc(dm1.SPN_COMMAND_SEQUENCE, dm1.FMI_NETWORK_DATA, self._cmd.rejected))
+            out.append(dm1.Dtc(dm1.SPN_COMMAND_SEQUENCE, dm1.FMI_NETWORK_DATA, sum(s.rejected for s in self._commands)))
+        if self._io.rx_time is not None and self.sensor_fault:
+            out.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE if self._io.is_stale(self.now) else dm1.FMI_ERRATIC))
+        if self.param_fault:
+            out.append(dm1.Dtc(dm1.SPN_PARAMETERS, dm1.FMI_OUT_OF_CALIBRATION))
         return out
 
+    # -- outputs ------------------------------------------------------------------
+
+    def _pct(self, flow_m3s: float) -> float:
+        return 100.0 * flow_m3s / self.joint.rated_flow_m3s
+
     def _estimated_flow(self, now: float) -> dict[str, float]:
-        pct = 100.0 * self.joint.flow.flow(self.spool_position) / self.joint.rated_flow_m3s
-        return {
-            "ExtendEstimatedFlow": round(max(pct, 0.0)), "RetractEstimatedFlow": round(max(-pct, 0.0)),
-            "ValveState": self.state, "FailSafeMode": self.settings.failsafe, "LimitStatus": 0,
-        }
+        pct = self._pct(self.compensator.flow.flow(self.spool_position))
+        return {"ExtendEstimatedFlow": round(min(max(pct, 0.0), 125.0)),
+                "RetractEstimatedFlow": round(min(max(-pct, 0.0), 125.0)),
+                "ValveState": self.state, "FailSafeMode": int(self.params.values["FailSafeState"]), "LimitStatus": 0}
+
+    def _measured_flow(self, now: float) -> dict[str, float]:
+        speed = self.joint.geometry.gain(self.position or 0.0) * self.rate_estimate
+        pct = self._pct(speed * self.joint.areas.area(speed))
+        pressure = self.force if self.force_scale is analog.PRESSURE else 0.0
+        return {"ExtendMeasuredFlow": round(min(max(pct, 0.0), 125.0)),
+                "RetractMeasuredFlow": round(min(max(-pct, 0.0), 125.0)),
+                "ExtendPortPressure": min(max(pressure, 0.0), 50e6), "RetractPortPressure": 0.0,
+                "ReturnPortPressure": 0.0, "LimitStatus": 0}
 
     def _status(self, now: float) -> dict[str, float]:
         return {
             "SpoolReference": self.spool_reference, "SpoolPosition": max(-1.2, min(1.2, self.spool_position)),
-            "Program": 0, "Mode": self.mode, "FaultCommandTimeout": int(self.watchdog.tripped),
-            "FaultSpoolMonitor": 0, "FaultSequence": int(self.sequence_fault),
-            "FaultSensor": int(self._io.is_stale(now)),
-            "FaultParameters": 0, "ServiceUnlocked": 0, "ParamSetVersion": 0,
+            "Program": self.program, "Mode": self.mode, "FaultCommandTimeout": int(self.watchdog.tripped),
+            "FaultSpoolMonitor": int(self.monitor.faulted), "FaultSequence": int(self.sequence_fault),
+            "FaultSensor": int(self.sensor_fault), "FaultParameters": int(self.param_fault),
+            "ServiceUnlocked": int(self.access.unlocked), "ParamSetVersion": self.params.version % 256,
         }
 
+    def _analog_inputs(self, now: float) -> dict[str, float] | None:
+        if self.position is None or not math.isfinite(self.position):
+            return None
+        s1, s2 = self.position_scale, self.force_scale
+        return {"Input1Converted": min(max(self.position, s1.lo), s1.hi),
+                "Input2Converted": min(max(self.force, s2.lo), s2.hi),
+                "Input1Voltage": min(max(self.voltages[0], 0.0), 6.0),
+                "Input2Voltage": min(max(self.voltages[1], 0.0), 6.0)}

@@ -172,7 +172,7 @@ class Node:
         except ProtocolError as exc:
             sub.rejected += 1
             self._count_error(bus, exc, sub.name)
-            self.on_rejected(sub, exc)
+            self.on_rejected(sub, exc, msg)
             return
         sub.values = decoded.values
         sub.source = decoded.source
@@ -191,7 +191,7 @@ class Node:
             self.handle_frame(bus, inbox.popleft())
         return n
 
-    def on_rejected(self, sub: Subscription, exc: ProtocolError) -> None:
+    def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
         """Called for a frame of a subscribed message that failed decoding or the counter check."""
 
     def _count_error(self, bus: str, exc: ProtocolError, name: str) -> None:

@@ -108,5 +108,5 @@ def test_rig_bus_ids_are_standard_and_every_participant_can_ack():
     tick = codec.message("Tick")
     acks = [s for s in codec.messages.values() if s.name.startswith("TickAck_")]
     assert {a.senders[0] for a in acks} == {"Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller",
-                                             "Operator", "Recorder"}
+                                             "Operator", "Recorder", "ServiceTool"}
     assert all(a.frame_id > tick.frame_id for a in acks), "the tick must win arbitration over its acks"

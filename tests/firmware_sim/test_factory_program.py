@@ -2,6 +2,7 @@
 
 import pytest
 
+from cranehil.firmware_sim.deadband import DeadbandCompensator
 from cranehil.firmware_sim.factory_program import STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, FactoryProgram
 from cranehil.model.crane import load_crane
 from cranehil.rig.scenario import CRANE_DIR
@@ -10,7 +11,7 @@ JOINT = load_crane(CRANE_DIR / "hmf680.toml").joint("shoulder")
 
 
 def program():
-    return FactoryProgram(JOINT.flow, JOINT.rated_flow_m3s, on_fraction=0.02)
+    return FactoryProgram(DeadbandCompensator(JOINT.flow, JOINT.rated_flow_m3s, on_fraction=0.02))
 
 
 @pytest.mark.parametrize("pct", [5.0, 25.0, 50.0, 99.0])

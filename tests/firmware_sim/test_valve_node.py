@@ -49,7 +49,8 @@ class Commander(Node):
 
 
 def run(commander, duration_s=0.6, timeout_s=0.1):
-    valve = ValveNode(CRANE.joint("shoulder"), ValveSettings(VALVE, 0x81, command_timeout_s=timeout_s), CODECS)
+    valve = ValveNode(CRANE.joint("shoulder"), ValveSettings(VALVE, 0x81), CODECS)
+    valve.watchdog.timeout_s = timeout_s
     trace = []
 
     def sample():
