@@ -1,10 +1,10 @@
-"""Run every benchmark, or those named on the command line: `python -m bench [codec] [rig]`."""
+"""Run every benchmark, or those named on the command line: `python -m bench [codec] [valve] [rig]`."""
 
 import sys
 
-from . import bench_codec, bench_rig
+from . import bench_codec, bench_rig, bench_valve
 
-BENCHES = {"codec": bench_codec.main, "rig": bench_rig.main}
+BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "rig": bench_rig.main}
 
 
 def main(argv: list[str]) -> int:

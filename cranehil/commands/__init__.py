@@ -1,5 +1,5 @@
 """The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
 
-from . import protocol, run
+from . import protocol, run, valve
 
-COMMANDS = (run, protocol)
+COMMANDS = (run, valve, protocol)

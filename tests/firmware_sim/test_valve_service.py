@@ -15,6 +15,7 @@ from cranehil.dbc.checksum import message_checksum
 from cranehil.firmware_sim.param_store import ParamStore, ParamStoreError
 from cranehil.firmware_sim.valve_node import MODE_INIT
 from cranehil.runtime.node import Node
+from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.service_client import Result
 from tests.runtime.helpers import CODECS, private_ports
 
@@ -150,7 +151,6 @@ def test_full_disk_keeps_the_old_set(tmp_path, monkeypatch):
 
 CRASH_WRITER = """
 import sys
-from cranehil.dbc.checksum import message_checksum
 from cranehil.firmware_sim.param_store import ParamStore
 store = ParamStore(sys.argv[1])
 version = 0
@@ -176,3 +176,22 @@ def test_killed_mid_commit_leaves_the_old_or_the_new_set(tmp_path):
         assert values["JointKp"] == float(version) == values["Padding"]
         seen.add(version)
     assert len(seen) > 1  # the kills landed at different points of the commit loop
+
+
+def test_gain_scheduled_damping_is_taken_at_run_time_without_unlock_or_commit():
+    valve = make_valve()
+
+    class Scheduler(Node):
+        def __init__(self):
+            super().__init__("Controller", CODECS, 0x20)
+            self.turn = 0
+            self.every("machine", "ValveDamping_1", self.gains)
+
+        def gains(self, now):
+            self.turn ^= 1
+            return {"Direction": self.turn, "DampGain": 2e-8 * (1 + self.turn), "DampTau": 0.2 + 0.1 * self.turn}
+
+    LocalRunner([Scheduler(), valve], private_ports(), 0.01, clock_node=Node("RigClock", CODECS)).run_lockstep(1.0)
+    assert valve.damping.retract.gain == pytest.approx(4e-8) and valve.damping.retract.tau_s == pytest.approx(0.3)
+    assert valve.damping.extend.gain == pytest.approx(2e-8) and valve.damping.extend.tau_s == pytest.approx(0.2)
+    assert valve.params.values["DampGainExtend"] == 0.0 and valve.params.version == 0

@@ -1,0 +1,71 @@
+"""`cranehil valve`: run one emulated smart valve on a bus, as its own process.
+
+Real time by default (what a real valve does); `--lockstep` makes it a
+participant of a lockstep rig whose clock runs elsewhere on the rig bus.
+Ctrl-C stops it cleanly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
+from cranehil.model.crane import JOINTS, load_crane
+from cranehil.rig.assembly import TICK_S
+from cranehil.rig.scenario import CRANE_DIR, resolve
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.port import BusPort
+from cranehil.runtime.runner import LocalRunner, serve_lockstep
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("valve", help="run one emulated smart valve (one process per valve)",
+                       description=__doc__.split("\n")[0])
+    p.add_argument("--name", required=True, choices=JOINTS, help="which joint's valve section")
+    p.add_argument("--crane", default="hmf680", help="crane parameter set: bundled name or TOML path")
+    p.add_argument("--bus", default="virtual", help="machine bus, e.g. socketcan:vcan0 (default: virtual)")
+    p.add_argument("--rig-bus", default="virtual", help="rig I/O bus, e.g. socketcan:vcan1 (default: virtual)")
+    p.add_argument("--number", type=int, help="valve number 0..15 (default: the crane file's)")
+    p.add_argument("--address", type=lambda s: int(s, 0), help="J1939 source address (default: 0x80 + number)")
+    p.add_argument("--store", type=Path, help="parameter file (default: ./valve-NAME.json)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the valve's random numbers (service seeds)")
+    p.add_argument("--lockstep", action="store_true", help="take part in a lockstep rig instead of real time")
+    p.add_argument("--duration", type=float, default=math.inf, help="stop after this many seconds (real time)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    crane = load_crane(resolve(args.crane, CRANE_DIR, "crane"))
+    joint = crane.joint(args.name)
+    number = joint.valve_number if args.number is None else args.number
+    if not 0 <= number <= 15:
+        raise ValueError(f"valve number {number} outside 0..15")
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    settings = ValveSettings(number, VALVE_BASE_ADDRESS + number if args.address is None else args.address,
+                             args.store or Path(f"valve-{args.name}.json"), args.seed)
+    valve = ValveNode(joint, settings, codecs)
+    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus, "cranehil-machine"))),
+             "rig": BusPort("rig", open_bus(parse_bus_spec(args.rig_bus, "cranehil-rig")))}
+    print(f"valve {number} ({args.name}) at address 0x{settings.source_address:02X} on {args.bus} / {args.rig_bus}, "
+          f"parameters {settings.store_path} (version {valve.params.version})", flush=True)
+    try:
+        if args.lockstep:
+            ticks = serve_lockstep(valve, ports, TICK_S)
+            print(f"valve {number}: {ticks} lockstep ticks")
+        else:
+            runner = LocalRunner([valve], ports, valve.period_s)
+            try:
+                stats = runner.run_realtime(args.duration)
+            except KeyboardInterrupt:
+                print(f"valve {number}: stopped")
+                return 0
+            finally:
+                valve.close()
+            print(f"valve {number}: {stats.ticks} cycles, {stats.missed_cycles} missed, mode {valve.mode}")
+    finally:
+        for port in ports.values():
+            port.close()
+    return 0
