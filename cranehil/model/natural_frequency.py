@@ -1,0 +1,44 @@
+"""Natural frequencies of the crane at a configuration (Münzer §2.5, eq. 2.36-2.39).
+
+Each cylinder is replaced by its hydraulic spring K_h = β(A_p²/V_p + A_r²/V_r),
+turned into a joint stiffness by the geometry term (K_h·K_g²) and put in
+series with the structural spring of its beam (shoulder: 3EI/L1 from the tube
+section; extension: 3EI/L2). With the 2×2 mass matrix of the shoulder and
+elbow coordinates (rods L1, L2 and the point load at the tip) the frequencies
+are the square roots of the eigenvalues of M⁻¹K. A plain function of numbers,
+so that the plant's tests, the controller's gain scheduler and the tools use
+the same estimate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def mass_matrix(l1_m: float, l2_m: float, beta: float, m1_kg: float, m2_kg: float, load_kg: float) -> np.ndarray:
+    """Mass matrix of (α, β) from the kinetic energies of eq. 2.13-2.15 (kg m²)."""
+    c = math.cos(beta)
+    m_aa = m1_kg * l1_m**2 / 3 + m2_kg * (l1_m**2 + l2_m**2 / 3 + l1_m * l2_m * c) \
+        + load_kg * (l1_m**2 + l2_m**2 + 2 * l1_m * l2_m * c)
+    m_ab = m2_kg * (l2_m**2 / 3 + l1_m * l2_m * c / 2) + load_kg * (l2_m**2 + l1_m * l2_m * c)
+    m_bb = m2_kg * l2_m**2 / 3 + load_kg * l2_m**2
+    return np.array([[m_aa, m_ab], [m_ab, m_bb]])
+
+
+def hydraulic_stiffness(bulk_pa: float, piston_m2: float, rod_side_m2: float, piston_volume_m3: float,
+                        rod_volume_m3: float) -> float:
+    """K_h of a cylinder with both chambers closed (N/m), eq. 2.36."""
+    return bulk_pa * (piston_m2**2 / piston_volume_m3 + rod_side_m2**2 / rod_volume_m3)
+
+
+def series(*stiffnesses: float) -> float:
+    return 1.0 / sum(1.0 / k for k in stiffnesses)
+
+
+def natural_frequencies_hz(mass: np.ndarray, k_shoulder: float, k_elbow: float) -> tuple[float, float]:
+    """(lowest, second) natural frequency in Hz for joint stiffnesses in N m/rad."""
+    eig = np.linalg.eigvals(np.linalg.solve(mass, np.diag([k_shoulder, k_elbow])))
+    w = np.sqrt(np.sort(np.real(eig)))
+    return float(w[0] / (2 * math.pi)), float(w[1] / (2 * math.pi))
