@@ -29,27 +29,14 @@ from cranehil.dbc.codec import Codec, MessageSpec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.runtime.node import Node
 
-FRAME_SCHEMA = {
-    "title": "cranehil.CanFrame",
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "number", "description": "bus timestamp, s (simulated time in lockstep runs)"},
-        "id": {"type": "integer"},
-        "extended": {"type": "boolean"},
-        "dlc": {"type": "integer"},
-        "data": {"type": "string", "description": "data bytes, hex"},
-        "error": {"type": "boolean"},
-        "remote": {"type": "boolean"},
-    },
-}
+from .mcap_frames import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json
+
 LOG_SCHEMA = {
     "title": "cranehil.Log",
     "type": "object",
     "properties": {"level": {"type": "string"}, "name": {"type": "string"}, "message": {"type": "string"}},
 }
 BUS_ORDER = {"machine": 0, "rig": 1}
-_FRAME_JSON = '{"timestamp":%r,"id":%d,"extended":%s,"dlc":%d,"data":"%s","error":%s,"remote":%s}'
-_BOOL = {False: "false", True: "true"}
 
 
 def _json(payload: dict) -> bytes:
@@ -96,7 +83,7 @@ class RecorderNode(Node):
         self._stream = open(output, "wb") if self.path else output  # noqa: SIM115 - closed in close()
         self.writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="cranehil")
-        self._frame_schema = self.writer.register_schema("cranehil.CanFrame", "jsonschema",
+        self._frame_schema = self.writer.register_schema(FRAME_SCHEMA_NAME, "jsonschema",
                                                          json.dumps(FRAME_SCHEMA).encode())
         self._raw = {bus: self.writer.register_channel(f"/{bus}/frames", "json", self._frame_schema) for bus in codecs}
         log_schema = self.writer.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
@@ -143,10 +130,7 @@ class RecorderNode(Node):
         for time_ns, _, _, _, bus, msg in batch:
             data = bytes(msg.data)
             self.frames[bus] += 1
-            stamp = time_ns / 1e9 if self.sim_time else msg.timestamp
-            self._write(self._raw[bus], time_ns, (_FRAME_JSON % (
-                stamp, msg.arbitration_id, _BOOL[msg.is_extended_id], msg.dlc, data.hex(),
-                _BOOL[msg.is_error_frame], _BOOL[msg.is_remote_frame])).encode())
+            self._write(self._raw[bus], time_ns, frame_json(msg, time_ns / 1e9 if self.sim_time else msg.timestamp))
             if msg.is_error_frame or msg.is_remote_frame:
                 continue
             try:
