@@ -7,6 +7,7 @@ import logging
 import sys
 
 from cranehil.dbc.errors import ProtocolError
+from cranehil.rig.recorder import RecordingError
 from cranehil.runtime.busspec import BusSpecError
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.lockstep import LockstepTimeout
@@ -29,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, BusSpecError, ProtocolError, LockstepTimeout, ValueError, OSError) as exc:
+    except (ConfigError, BusSpecError, ProtocolError, LockstepTimeout, RecordingError, ValueError, OSError) as exc:
         print(f"cranehil {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -103,16 +103,21 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
         clock = Node("RigClock", codecs)
         runner = LocalRunner(nodes, ports, TICK_S, clock_node=clock)
         try:
+            def until() -> bool:
+                return operator.done or recorder.error is not None
+
             if options.realtime:
-                stats = runner.run_realtime(scenario.duration_s, lambda: operator.done)
+                stats = runner.run_realtime(scenario.duration_s, until)
             else:
-                stats = runner.run_lockstep(scenario.duration_s, lambda: operator.done)
+                stats = runner.run_lockstep(scenario.duration_s, until)
         finally:
             for node in nodes:
                 node.close()
     finally:
         for port in ports.values():
             port.close()
+    if recorder.error is not None:
+        raise recorder.error
     metrics = operator.metrics()
     passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
     return {

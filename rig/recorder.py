@@ -15,6 +15,7 @@ the same file in any process layout. Chunked, zstd-compressed.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import operator
 from collections.abc import Callable
@@ -72,6 +73,13 @@ class Attachment:
     data: bytes
 
 
+class RecordingError(RuntimeError):
+    """The recording had to stop (a full disk, a write error); what was written before is kept."""
+
+
+FLUSH_EVERY_S = 1.0  # finish a chunk at least this often, so a killed recorder loses at most about a second
+
+
 class RecorderNode(Node):
     period_s = 0.01
 
@@ -105,6 +113,8 @@ class RecorderNode(Node):
         self.decode_errors = 0
         self._unknown_logged: set[tuple[str, int]] = set()
         self._closed = False
+        self._last_flush = 0.0
+        self.error: RecordingError | None = None
 
     def handle_frame(self, bus: str, msg: can.Message) -> None:
         self._arrival += 1
@@ -114,7 +124,19 @@ class RecorderNode(Node):
         self.handle_frame(bus, msg)
 
     def step(self, now: float) -> None:
-        self.flush_batch()
+        if self.error is not None:
+            self._batch.clear()
+            return
+        try:
+            self.flush_batch()
+            if now - self._last_flush >= FLUSH_EVERY_S:
+                self.writer.flush()
+                self._last_flush = now
+        except OSError as exc:
+            self.error = RecordingError(f"{self.path or 'recording'}: recording stopped at t = {now:.2f} s: "
+                                        f"{exc.strerror or exc}; what was written before is kept "
+                                        f"(`cranehil recover` makes the file whole)")
+            self._batch.clear()
 
     def _write(self, channel: int, time_ns: int, payload: bytes) -> None:
         seq = self._seq.get(channel, 0)
@@ -149,7 +171,14 @@ class RecorderNode(Node):
         if self._closed:
             return
         self._closed = True
-        self.flush_batch()
-        self.writer.finish()
-        if self.path:
-            self._stream.close()
+        try:
+            if self.error is None:
+                self.flush_batch()
+                self.writer.finish()
+        except OSError as exc:
+            self.error = RecordingError(f"{self.path or 'recording'}: could not finish the file: "
+                                        f"{exc.strerror or exc}; `cranehil recover` makes it whole")
+        finally:
+            if self.path:
+                with contextlib.suppress(OSError):  # what could be written is on disk; self.error says the rest
+                    self._stream.close()

@@ -1,5 +1,5 @@
 """The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
 
-from . import protocol, run, valve
+from . import protocol, recover, run, valve
 
-COMMANDS = (run, valve, protocol)
+COMMANDS = (run, valve, recover, protocol)

@@ -1,0 +1,104 @@
+"""Recorder crash safety: SIGTERM finishes the file, SIGKILL loses at most the last chunk, a full disk stops cleanly."""
+
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from cranehil.tools.recover import recover
+
+RUN = [sys.executable, "-m", "cranehil.cli", "run", "rectangle"]
+
+
+def start(out, **kwargs):
+    return subprocess.Popen([*RUN, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            **kwargs)
+
+
+def wait_for_file(path, size, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and path.stat().st_size > size:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} never grew past {size} bytes")
+
+
+def summary_and_count(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        return summary, sum(summary.statistics.channel_message_counts.values())
+
+
+@pytest.mark.slow
+def test_sigterm_finishes_the_recording(tmp_path):
+    out = tmp_path / "term.mcap"
+    proc = start(out)
+    wait_for_file(out, 300_000)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err
+    summary, count = summary_and_count(out)
+    assert summary is not None and count > 1000
+
+
+@pytest.mark.slow
+def test_sigkill_leaves_a_file_that_recovers(tmp_path):
+    out, fixed = tmp_path / "kill.mcap", tmp_path / "fixed.mcap"
+    proc = start(out)
+    wait_for_file(out, 600_000)
+    proc.kill()
+    proc.wait(timeout=30)
+    size_at_kill = out.stat().st_size
+    report = recover(out, fixed)
+    summary, count = summary_and_count(fixed)
+    assert count == report.messages > 5000
+    assert {"/machine/frames", "/rig/frames"} <= {c.topic for c in summary.channels.values()}
+    with open(fixed, "rb") as f:
+        assert {a.name for a in make_reader(f).iter_attachments()} >= {"crane.dbc", "rig.dbc"}
+    # chunks are finished at least every simulated second (and every 256 KiB): little is lost
+    assert fixed.stat().st_size > 0.5 * size_at_kill
+
+
+def _limit_file_size():
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # writes past the limit fail with EFBIG instead
+    resource.setrlimit(resource.RLIMIT_FSIZE, (700_000, 700_000))
+
+
+@pytest.mark.slow
+def test_full_disk_stops_the_recording_with_a_clear_error_and_keeps_what_was_written(tmp_path):
+    out, fixed = tmp_path / "full.mcap", tmp_path / "fixed.mcap"
+    proc = start(out, preexec_fn=_limit_file_size)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert "recording stopped at t =" in err and str(out) in err
+    assert out.stat().st_size <= 700_000
+    report = recover(out, fixed)
+    assert report.messages > 1000
+
+
+def test_recover_command_on_a_truncated_file(tmp_path):
+    from cranehil.rig.assembly import RunOptions, run_scenario
+    from cranehil.rig.scenario import load_scenario
+
+    whole = tmp_path / "whole.mcap"
+    run_scenario(load_scenario("rectangle", ["path.legs_m=[[0.2, 0.0]]", "path.pause_s=0"]), RunOptions(out=whole))
+    cut = tmp_path / "cut.mcap"
+    data = whole.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    proc = subprocess.run([sys.executable, "-m", "cranehil.cli", "recover", str(cut)], capture_output=True, text=True,
+                          timeout=60, check=False)
+    assert proc.returncode == 0, proc.stderr
+    recovered = tmp_path / "cut-recovered.mcap"
+    assert f"{recovered}: " in proc.stdout and "messages on" in proc.stdout
+    _, count = summary_and_count(recovered)
+    _, full = summary_and_count(whole)
+    assert 0.3 * full < count < full
+    proc = subprocess.run([sys.executable, "-m", "cranehil.cli", "recover", str(tmp_path / "absent.mcap")],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 2 and "no such file" in proc.stderr
