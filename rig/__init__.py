@@ -2,7 +2,7 @@
 
 Data path: the operator (`operator_node`) drives the controller over the
 machine bus; valves send spool references over the rig bus to the plant
-(`plant_node`, physics in `rigid_plant`), whose sensors go back on both buses;
+(`plant_node`, physics in `plant/`), whose sensors go back on both buses;
 `recorder` writes everything to MCAP; `assembly` wires a scenario's nodes and
 runs them.
 """

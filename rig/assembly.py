@@ -81,7 +81,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path,
         spec = crane.joint(j)
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
-    plant = PlantNode(crane, codecs, initial, scenario.seed)
+    plant = PlantNode(crane, codecs, initial, scenario.seed, scenario.load_kg)
     valves = [ValveNode(crane.joint(j), ValveSettings(crane.joint(j).valve_number,
                                                       VALVE_BASE_ADDRESS + crane.joint(j).valve_number), codecs)
               for j in JOINTS]

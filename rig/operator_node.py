@@ -2,7 +2,9 @@
 
 Sends the operator command (tool-centre velocity, coordinated mode, dead-man
 pressed) and the settings (load mass, strategy), and reads the plant truth from
-the rig bus to measure the path error while the script runs.
+the rig bus to measure the path error while the script runs. The reference
+path is anchored at the true tool centre when the run starts: with a load the
+crane sags below the nominal start point, and the path is about shape.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ class OperatorNode(Node):
     def __init__(self, scenario: Scenario, codecs: dict[str, Codec]):
         super().__init__("Operator", codecs, codecs["machine"].node_addresses["Operator"])
         self.scenario = scenario
-        self.path_error = PathError(scenario.waypoints)
+        self.path_error: PathError | None = None
         self._schedule = []
         t = scenario.lead_in_s
         for seg in scenario.segments:
@@ -45,8 +47,15 @@ class OperatorNode(Node):
         return self.now >= self.scenario.duration_s - 1e-9
 
     def step(self, now: float) -> None:
-        if self._truth.values is not None and now >= self.scenario.lead_in_s:
-            self.path_error.add(self._truth.values["ToolX"], self._truth.values["ToolY"])
+        truth = self._truth.values
+        if truth is None:
+            return
+        if self.path_error is None:  # the path starts where the (sagging) tool centre really is
+            x0, y0 = truth["ToolX"], truth["ToolY"]
+            sx, sy = self.scenario.start_xy
+            self.path_error = PathError([(x - sx + x0, y - sy + y0) for x, y in self.scenario.waypoints])
+        if now >= self.scenario.lead_in_s:
+            self.path_error.add(truth["ToolX"], truth["ToolY"])
 
     def _command(self, now: float) -> dict[str, float]:
         vx, vy = self.velocity(now)
@@ -58,4 +67,6 @@ class OperatorNode(Node):
                 "GainScheduling": 0, "ValveProgram": 0}
 
     def metrics(self) -> dict[str, float]:
+        if self.path_error is None:
+            return {"path_error_rms_m": float("nan"), "path_error_max_m": float("nan")}
         return {"path_error_rms_m": self.path_error.rms_m, "path_error_max_m": self.path_error.max_m}

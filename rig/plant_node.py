@@ -1,15 +1,18 @@
 """The plant on the buses: physical spools in, sensors and truth out.
 
 Rig bus: reads each valve's spool reference (a stale reference is taken as
-zero, a dead valve leaves its spool centred), sends each valve its actual spool
-position and analog input voltages, the plant truth (joints, tool centre) and
-the lab's wire-transducer measurement. Machine bus: emulates the CAN sensors
-(joint angles, extension length, strain) with their own source addresses.
+zero: a dead valve leaves its spool centred), sends each valve its actual
+spool position and its two analog input voltages (the joint's position sensor;
+the piston-side pressure, or the strain gauge for the elbow), the plant truth
+(tool centre, joints, deflections, supply and energy) and the lab's
+wire-transducer measurement. Machine bus: emulates the CAN sensors (joint
+angles, extension length, strain, cylinder pressures at the cylinder and at
+the valve) with their own source addresses. Every sensor has its noise,
+calibration offset and resolution from the crane file, all drawn from one
+seeded generator.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -18,70 +21,128 @@ from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
 
-from .rigid_plant import PlantState, RigidCrane
+from .plant.crane_plant import CranePlant
+from .plant.physics import wire_lengths
 from .sensors import SensorModel
 
-WIRE_BASE_M = 10.0  # distance between the two wire transducers on the ground (Münzer app. F)
 SPOOL_REF_STALE_S = 0.05
+ANGLE_SENSORS = (("SlewAngle", "slew", "SlewSensor"), ("ShoulderAngle", "shoulder", "ShoulderSensor"),
+                 ("ElbowAngle", "elbow", "ElbowSensor"), ("ExtensionLength", "extension", "LengthSensor"))
+PRESSURE_MESSAGES = (("CylinderPressures_Shoulder", "shoulder"), ("CylinderPressures_Elbow", "elbow"),
+                     ("CylinderPressures_Extension", "extension"))
 
 
 class PlantNode(Node):
     period_s = 0.01
 
     def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,
-                 angle_noise_rad: float = 2e-4, length_noise_m: float = 5e-4):
+                 load_kg: float = 0.0):
         super().__init__("Plant", codecs)
         self.crane = crane
-        self.model = RigidCrane(crane)
-        self.state = PlantState(dict(initial))
+        self.plant = CranePlant(crane, load_kg, tick_s=self.period_s)
+        self.plant.reset(initial)
         self.rng = np.random.default_rng(seed)
-        self.angle_sensor = SensorModel(angle_noise_rad)
-        self.length_sensor = SensorModel(length_noise_m)
+        spec = self.plant.physics.sensors
+        self.position_sensors = {
+            j: SensorModel(spec.length_noise_m if j == "extension" else spec.angle_noise_rad, spec.offsets[i],
+                           0.0 if j == "extension" else spec.angle_resolution_rad)
+            for i, j in enumerate(JOINTS)}
+        self.pressure_sensor = SensorModel(spec.pressure_noise_pa)
+        self.strain_sensor = SensorModel(spec.strain_noise_um_m)
+        self.wire_sensor = SensorModel(spec.wire_noise_m)
+        self._measured: dict[str, float] = {}
         self._refs = {j: self.subscribe("rig", f"SpoolReference_{crane.joint(j).valve_number}",
                                         stale_after_s=SPOOL_REF_STALE_S) for j in JOINTS}
         sa = codecs["machine"].node_addresses
-        for name, joint, sensor, src in (("SlewAngle", "slew", self.angle_sensor, "SlewSensor"),
-                                         ("ShoulderAngle", "shoulder", self.angle_sensor, "ShoulderSensor"),
-                                         ("ElbowAngle", "elbow", self.angle_sensor, "ElbowSensor"),
-                                         ("ExtensionLength", "extension", self.length_sensor, "LengthSensor")):
-            self.every("machine", name, self._sensor_producer(name, joint, sensor), source=sa[src])
-        self.every("machine", "BeamStrain", lambda now: {"BeamStrain": 0.0, "SensorStatus": 0},
+        for name, joint, sensor in ANGLE_SENSORS:
+            self.every("machine", name, self._position_producer(name, joint), source=sa[sensor])
+        self.every("machine", "BeamStrain", lambda now: {"BeamStrain": self._strain(), "SensorStatus": 0},
                    source=sa["StrainSensor"])
+        for name, joint in PRESSURE_MESSAGES:
+            self.every("machine", name, self._pressure_producer(joint), source=sa["PressureSensor"])
         for j in JOINTS:
             self.every("rig", f"ValveInputs_{crane.joint(j).valve_number}", self._inputs_producer(j))
         self.every("rig", "PlantTool", self._tool)
         self.every("rig", "PlantJoints", self._joints)
         self.every("rig", "WireTransducers", self._wires)
+        self.every("rig", "PlantHydraulics", self._hydraulics)
+        self.every("rig", "PlantDeflection", self._deflection)
 
-    def _sensor_producer(self, name: str, joint: str, sensor: SensorModel):
-        def produce(now: float) -> dict[str, float]:
-            return {name: sensor.measure(self.state.q[joint], self.rng), "SensorStatus": 0}
-        return produce
-
-    def _inputs_producer(self, joint: str):
-        scale = analog.LENGTH if joint == "extension" else analog.ANGLE
-
-        def produce(now: float) -> dict[str, float]:
-            return {"SpoolPosition": self.state.spool[joint], "AnalogInput1": scale.to_volts(self.state.q[joint]),
-                    "AnalogInput2": analog.PRESSURE.to_volts(0.0) if joint != "elbow" else analog.STRAIN.to_volts(0.0)}
-        return produce
+    # -- physics ----------------------------------------------------------------
 
     def step(self, now: float) -> None:
         refs = {j: (0.0 if sub.is_stale(now) else sub.values["SpoolReference"]) for j, sub in self._refs.items()}
-        self.state = self.model.advance(self.state, refs, self.period_s)
+        self.plant.advance(refs)
+        self._measured = {j: self.position_sensors[j].measure(v, self.rng)
+                          for j, v in self.plant.joint_sensors().items()}
 
     def tool_centre(self) -> tuple[float, float]:
-        return self.model.tool_centre(self.state)
+        return self.plant.tool_centre()
+
+    # -- sensors ------------------------------------------------------------------
+
+    def _position(self, joint: str) -> float:
+        if not self._measured:
+            self._measured = {j: self.position_sensors[j].measure(v, self.rng)
+                              for j, v in self.plant.joint_sensors().items()}
+        return self._measured[joint]
+
+    def _strain(self) -> float:
+        return min(max(self.strain_sensor.measure(self.plant.strain(), self.rng), -3000.0), 3000.0)
+
+    def _position_producer(self, name: str, joint: str):
+        def produce(now: float) -> dict[str, float]:
+            return {name: self._position(joint), "SensorStatus": 0}
+        return produce
+
+    def _pressure_producer(self, joint: str):
+        hose = self.plant.physics.hose_pa_per_m3s
+
+        def produce(now: float) -> dict[str, float]:
+            pa, pb = self.plant.pressures(joint)
+            q = self.plant.valve_flow(joint)  # + extend: into A at the valve, out of B
+            values = (pa, pb, pa + hose * q, pb - hose * q)
+            clipped = [min(max(self.pressure_sensor.measure(v, self.rng), 0.0), 50e6) for v in values]
+            return dict(zip(("PistonPressure", "RodPressure", "PistonPressureAtValve", "RodPressureAtValve"),
+                            clipped, strict=True))
+        return produce
+
+    def _inputs_producer(self, joint: str):
+        position_scale = analog.LENGTH if joint == "extension" else analog.ANGLE
+
+        def produce(now: float) -> dict[str, float]:
+            if joint == "elbow":
+                force = analog.STRAIN.to_volts(self._strain())
+            else:
+                force = analog.PRESSURE.to_volts(self.pressure_sensor.measure(self.plant.pressures(joint)[0],
+                                                                              self.rng))
+            return {"SpoolPosition": self.plant.spools()[joint],
+                    "AnalogInput1": position_scale.to_volts(self._position(joint)), "AnalogInput2": force}
+        return produce
+
+    # -- truth ---------------------------------------------------------------------
 
     def _tool(self, now: float) -> dict[str, float]:
         x, y = self.tool_centre()
         return {"ToolX": x, "ToolY": y}
 
     def _joints(self, now: float) -> dict[str, float]:
-        q = self.state.q
+        q = self.plant.joint_sensors()
         return {"SlewAngle": q["slew"], "ShoulderAngle": q["shoulder"], "ElbowAngle": q["elbow"],
                 "ExtensionLength": q["extension"]}
 
     def _wires(self, now: float) -> dict[str, float]:
-        x, y = self.tool_centre()
-        return {"WireLength1": math.hypot(x, y), "WireLength2": math.hypot(WIRE_BASE_M - x, y)}
+        d1, d2 = wire_lengths(*self.tool_centre(), self.plant.physics.sensors.wire_base_m)
+        return {"WireLength1": self.wire_sensor.measure(d1, self.rng),
+                "WireLength2": self.wire_sensor.measure(d2, self.rng)}
+
+    def _hydraulics(self, now: float) -> dict[str, float]:
+        return {"PumpPressure": min(self.plant.pump_pressure, 50e6),
+                "PumpFlowDelivered": min(max(self.plant.pump_flow_delivered, 0.0), 6.5e-4),
+                "PumpEnergy": min(self.plant.pump_energy_j, 4294967295.0)}
+
+    def _deflection(self, now: float) -> dict[str, float]:
+        links, joints = self.plant.links(), self.plant.joint_sensors()
+        return {"ElbowDeflection": self.plant.deflection(),
+                "ShoulderDeflection": links["shoulder"] - joints["shoulder"],
+                "ElbowTorque": min(max(self.plant.elbow_torque(), -1e6), 1e6)}

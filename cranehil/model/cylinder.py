@@ -46,18 +46,26 @@ class CylinderGeometry:
 
 @dataclass(frozen=True)
 class CylinderAreas:
-    """Areas that take the valve's flow, by direction (m²)."""
+    """Piston and annulus areas (m²), and which of them take the valve's flow in each direction."""
 
-    extend_m2: float
-    retract_m2: float
+    piston_m2: float
+    annulus_m2: float
+    regenerative: bool = False
 
     @classmethod
     def from_bore(cls, bore_m: float, rod_m: float, regenerative: bool = False) -> CylinderAreas:
         piston = math.pi * bore_m * bore_m / 4
-        rod = math.pi * rod_m * rod_m / 4
+        return cls(piston, piston - math.pi * rod_m * rod_m / 4, regenerative)
+
+    @property
+    def extend_m2(self) -> float:
         # A regenerative circuit feeds the rod-side oil back to the piston side when extending,
         # so the pump only fills the rod volume: more speed per flow extending.
-        return cls(rod if regenerative else piston, piston - rod)
+        return self.piston_m2 - self.annulus_m2 if self.regenerative else self.piston_m2
+
+    @property
+    def retract_m2(self) -> float:
+        return self.annulus_m2
 
     def area(self, speed_or_flow: float) -> float:
         return self.extend_m2 if speed_or_flow >= 0 else self.retract_m2

@@ -54,12 +54,12 @@ def test_joint_velocity_program_tracks_a_ramp_on_the_plant():
 
     def sample():
         if plant.now > 0.6:
-            errors.append(plant.state.q["elbow"] - ref.position_ref)
+            errors.append(plant.plant.joint_sensors()["elbow"] - ref.position_ref)
         return False
 
     LocalRunner([ref, valve, plant], private_ports(), 0.01, clock_node=Node("RigClock", CODECS)).run_lockstep(6.0,
                                                                                                            sample)
-    travelled = plant.state.q["elbow"] - START["elbow"]
+    travelled = plant.plant.joint_sensors()["elbow"] - START["elbow"]
     assert travelled == pytest.approx(0.05 * 3.0, rel=0.05)  # the area under the ramp
     assert max(abs(e) for e in errors) < 0.01  # rad, about 3 cm at 3 m
     assert abs(errors[-1]) < 0.002

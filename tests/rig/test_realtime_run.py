@@ -13,6 +13,7 @@ def test_realtime_run_follows_the_path_and_takes_real_time(tmp_path):
     result = run_scenario(scenario, RunOptions(out=tmp_path / "rt.mcap", realtime=True))
     assert result["wall_time_s"] >= scenario.duration_s - 0.02
     assert result["sim_time_s"] == pytest.approx(scenario.duration_s, abs=0.02)
-    assert result["path_error_max_m"] < 0.02
+    assert result["path_error_max_m"] < scenario.bounds["path_error_max_m"]
+    assert result["path_error_rms_m"] < scenario.bounds["path_error_rms_m"]
     assert result["missed_cycles"] < 10
     assert result["frames"]["machine"] > 100

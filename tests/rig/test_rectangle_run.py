@@ -57,7 +57,8 @@ def test_rectangle_cli_json_and_recording(tmp_path):
 def test_tool_centre_moves_along_the_short_path_and_valves_follow(tmp_path):
     scenario = load_scenario("rectangle", SHORT)
     result = run_scenario(scenario, RunOptions(out=tmp_path / "short.mcap"))
-    assert result["path_error_max_m"] < 0.02
+    assert result["path_error_max_m"] < scenario.bounds["path_error_max_m"]
+    assert result["path_error_rms_m"] < scenario.bounds["path_error_rms_m"]
     with open(result["mcap"], "rb") as f:
         tool = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantTool"])]
     start, end = tool[0], tool[-1]

@@ -1,0 +1,78 @@
+"""The crane's structure as the natural-frequency estimate needs it: masses, beam stiffnesses, oil springs.
+
+Read from the crane file's `[mechanics]` and `[hydraulics]` tables (units at
+the edge: GPa, bar, L), so the plant, the controller's gain scheduler and the
+tools estimate with the same numbers. `estimate_hz` applies Münzer §2.5 at a
+configuration given by the joint sensors.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from cranehil.runtime.config import Config, ConfigError
+
+from .crane import BAR, CraneSpec
+from .natural_frequency import hydraulic_stiffness, mass_matrix, natural_frequencies_hz, series
+
+
+@dataclass(frozen=True)
+class StructureSpec:
+    shoulder_mass_kg: float
+    extension_mass_kg: float
+    extension_moving_mass_kg: float
+    extension_ei_n_m2: float
+    shoulder_stiffness_n_m_per_rad: float   # beam from its tube section, in series with the base if given
+    bulk_modulus_pa: float
+    dead_volume_m3: float
+
+    def extension_stiffness(self, l2_m: float) -> float:
+        """K(l) = 3EI/l (Münzer eq. 2.11), N m/rad."""
+        return 3.0 * self.extension_ei_n_m2 / l2_m
+
+
+def load_structure(crane: CraneSpec) -> StructureSpec:
+    cfg = Config.load(crane.source)
+    mech, hyd = cfg.section("mechanics"), cfg.section("hydraulics")
+    tube = mech.get("shoulder_tube_m", list)
+    if len(tube) != 3 or not all(isinstance(v, int | float) for v in tube):
+        raise ConfigError(f"{cfg.source}: [mechanics] key 'shoulder_tube_m' must be [width, height, wall] in m")
+    b, h, w = (float(v) for v in tube)
+    if not 0 < 2 * w < min(b, h):
+        raise ConfigError(f"{cfg.source}: [mechanics] shoulder_tube_m wall too thick for the section")
+    inertia = (b * h**3 - (b - 2 * w) * (h - 2 * w) ** 3) / 12.0  # Münzer eq. 2.12
+    k_beam = 3.0 * mech.number("youngs_modulus_gpa", minimum=1.0) * 1e9 * inertia / crane.l1_m
+    k_base = mech.number("base_stiffness_n_m_per_rad", 0.0, minimum=0.0)
+    return StructureSpec(
+        shoulder_mass_kg=mech.number("shoulder_mass_kg", minimum=0.0),
+        extension_mass_kg=mech.number("extension_mass_kg", minimum=0.0),
+        extension_moving_mass_kg=mech.number("extension_moving_mass_kg", minimum=1.0),
+        extension_ei_n_m2=mech.number("extension_ei_n_m2", minimum=1e3),
+        shoulder_stiffness_n_m_per_rad=k_beam if k_base == 0 else series(k_beam, k_base),
+        bulk_modulus_pa=hyd.number("bulk_modulus_bar", minimum=100.0) * BAR,
+        dead_volume_m3=hyd.number("dead_volume_l", minimum=0.01) * 1e-3,
+    )
+
+
+def _joint_stiffness(crane: CraneSpec, s: StructureSpec, joint: str, angle: float) -> float:
+    spec = crane.joint(joint)
+    g = spec.geometry
+    lo, hi = sorted((g.length(spec.minimum), g.length(spec.maximum)))
+    length = g.length(angle)
+    a_p, a_r = spec.areas.piston_m2, spec.areas.annulus_m2
+    k_h = hydraulic_stiffness(s.bulk_modulus_pa, a_p, a_r, s.dead_volume_m3 + a_p * (length - lo),
+                              s.dead_volume_m3 + a_r * (hi - length))
+    return k_h * g.gain(angle) ** 2
+
+
+def estimate_hz(crane: CraneSpec, s: StructureSpec, shoulder: float, elbow: float, extension_m: float,
+                load_kg: float) -> tuple[float, float]:
+    """(lowest, second) natural frequency (Hz) at joint angles `shoulder`, `elbow` (rad) and `extension_m`."""
+    k_m = series(_joint_stiffness(crane, s, "shoulder", shoulder), s.shoulder_stiffness_n_m_per_rad)
+    k_e = series(_joint_stiffness(crane, s, "elbow", elbow), s.extension_stiffness(extension_m))
+    mass = mass_matrix(crane.l1_m, extension_m, elbow, s.shoulder_mass_kg, s.extension_mass_kg, load_kg)
+    f1, f2 = natural_frequencies_hz(mass, k_m, k_e)
+    if not math.isfinite(f1):
+        raise ValueError("natural frequency estimate is not finite at this configuration")
+    return f1, f2

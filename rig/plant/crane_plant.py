@@ -1,0 +1,149 @@
+"""The crane plant as an object: static start, spool references in, state advanced, measurements out.
+
+Wraps the compiled dynamics: holds the state vector and the spool references'
+electrical delay line, starts in static equilibrium at given joint-sensor
+readings (the cylinders' pressures hold the load, the beams hang deflected),
+and reports what sensors and the lab's instruments would see: the joint
+angles at the joints (without the beams' deflection), the extension, the
+strain on the fixed extension segment (∝ beam torque), the cylinder
+pressures, the true tool centre and the pump's energy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from cranehil.model.crane import JOINTS, CraneSpec
+
+from . import dynamics as D
+from .physics import G, PlantPhysics, load_physics
+
+STANDBY_PRESSURE_PA = 15e5  # the unloaded chamber starts with a little pressure, as a closed-centre valve leaves it
+
+
+class CranePlant:
+    def __init__(self, crane: CraneSpec, load_kg: float = 0.0, *, physics: PlantPhysics | None = None,
+                 dt_s: float = 1e-4, tick_s: float = 0.01):
+        self.crane = crane
+        self.physics = physics or load_physics(crane, load_kg)
+        self.physics.scalars[D.LOAD] = load_kg
+        self.dt_s = dt_s
+        self.tick_s = tick_s
+        self.x = np.zeros(D.N_STATE)
+        self.aux = np.zeros(D.N_AUX)
+        self._u = np.zeros(4)
+        n_delay = round(self.physics.delay_s / tick_s)
+        self._delay: deque[np.ndarray] = deque([np.zeros(4)] * n_delay, maxlen=n_delay + 1)
+
+    @property
+    def load_kg(self) -> float:
+        return float(self.physics.scalars[D.LOAD])
+
+    # -- start -------------------------------------------------------------------
+
+    def reset(self, joints: dict[str, float]) -> None:
+        """Static equilibrium with the joints (as their sensors would read them) at `joints`."""
+        p = self.physics
+        x = np.zeros(D.N_STATE)
+        x[D.SLEW], x[D.EXT] = joints["slew"], joints["extension"]
+        theta_c = {"shoulder": joints["shoulder"], "elbow": joints["elbow"]}
+        x[D.ALPHA], x[D.BETA] = theta_c["shoulder"], theta_c["elbow"]
+        sc, l1, l2 = p.scalars, self.crane.l1_m, joints["extension"]
+        m1, m2, ml = sc[D.M1], sc[D.M2], sc[D.LOAD]
+        for _ in range(20):  # the deflection changes the gravity torques a little: iterate to the fixed point
+            a, b = x[D.ALPHA], x[D.BETA]
+            g_b = G * (m2 * l2 / 2 + ml * l2) * math.cos(a + b)
+            g_a = G * (m1 * l1 / 2 * math.cos(a) + m2 * (l1 * math.cos(a) + l2 / 2 * math.cos(a + b))
+                       + ml * (l1 * math.cos(a) + l2 * math.cos(a + b)))
+            # link angle = sensor angle − F·K_g/K_s, with F·K_g = the gravity torque
+            x[D.ALPHA] = theta_c["shoulder"] - g_a / p.shoulder_stiffness
+            x[D.BETA] = theta_c["elbow"] - g_b / p.extension_stiffness(l2)
+        for j, torque in ((1, g_a), (2, g_b)):
+            _, kg = D.cylinder_length_gain(p.geo, j, theta_c[JOINTS[j]])
+            self._hold(x, j, torque / kg)
+        self._hold(x, 3, (sc[D.M_EXT] + ml) * G * math.sin(x[D.ALPHA] + x[D.BETA]))
+        x[D.PRESSURE], x[D.PRESSURE + 1] = STANDBY_PRESSURE_PA, STANDBY_PRESSURE_PA
+        self.x = x
+        self._delay = deque([np.zeros(4)] * (self._delay.maxlen - 1), maxlen=self._delay.maxlen)
+        D.derivatives(self.x, p.scalars, p.geo, p.hyd, p.flow, p.lim, np.zeros(4), np.zeros(D.N_STATE), self.aux,
+                      np.zeros((6, 4)))
+
+    def _hold(self, x: np.ndarray, j: int, force_n: float) -> None:
+        """Chamber pressures that give `force_n` (+ pushing), the unloaded side at the standby pressure."""
+        a_piston, a_annulus = self.physics.hyd[j, 0], self.physics.hyd[j, 1]
+        p0 = STANDBY_PRESSURE_PA
+        if force_n >= a_piston * p0 - a_annulus * p0:
+            x[D.PRESSURE + 2 * j], x[D.PRESSURE + 2 * j + 1] = (force_n + a_annulus * p0) / a_piston, p0
+        else:  # the load pulls: the rod side carries it
+            x[D.PRESSURE + 2 * j], x[D.PRESSURE + 2 * j + 1] = p0, (a_piston * p0 - force_n) / a_annulus
+
+    # -- run ---------------------------------------------------------------------
+
+    def advance(self, spool_refs: dict[str, float], duration_s: float | None = None) -> None:
+        """One rig tick: the references go into the delay line, the oldest one drives the spools."""
+        self._delay.append(np.array([min(max(spool_refs.get(j, 0.0), -1.0), 1.0) for j in JOINTS]))
+        self._u[:] = self._delay.popleft() if len(self._delay) > 1 else self._delay[-1]
+        steps = max(1, round((duration_s or self.tick_s) / self.dt_s))
+        p = self.physics
+        D.advance(self.x, p.scalars, p.geo, p.hyd, p.flow, p.lim, self._u, self.dt_s, steps, self.aux)
+
+    # -- what can be measured --------------------------------------------------------
+
+    def joint_sensors(self) -> dict[str, float]:
+        """True joint coordinates at the joints (what ideal angle and length sensors read)."""
+        return {"slew": float(self.x[D.SLEW]), "shoulder": float(self.aux[D.AUX_THETA_C_SHOULDER]),
+                "elbow": float(self.aux[D.AUX_THETA_C_ELBOW]), "extension": float(self.x[D.EXT])}
+
+    def links(self) -> dict[str, float]:
+        """The beams' real angles (deflection included) and the extension."""
+        return {"slew": float(self.x[D.SLEW]), "shoulder": float(self.x[D.ALPHA]), "elbow": float(self.x[D.BETA]),
+                "extension": float(self.x[D.EXT])}
+
+    def tool_centre(self) -> tuple[float, float]:
+        a, b, l2 = self.x[D.ALPHA], self.x[D.BETA], self.x[D.EXT]
+        l1 = self.crane.l1_m
+        return float(l1 * math.cos(a) + l2 * math.cos(a + b)), float(l1 * math.sin(a) + l2 * math.sin(a + b))
+
+    def elbow_torque(self) -> float:
+        """Torque carried by the extension beam at the elbow (N m), what the strain gauge measures."""
+        return float(self.aux[D.AUX_TORQUE_ELBOW])
+
+    def strain(self) -> float:
+        """Strain on the fixed extension segment (µm/m), proportional to the beam torque."""
+        return self.physics.strain_per_torque * self.elbow_torque()
+
+    def deflection(self) -> float:
+        """Elbow deflection angle θ_d = link angle − joint angle (rad)."""
+        return float(self.x[D.BETA] - self.aux[D.AUX_THETA_C_ELBOW])
+
+    def pressures(self, joint: str) -> tuple[float, float]:
+        """(piston side, rod side) pressure of a joint's cylinder (Pa)."""
+        j = JOINTS.index(joint)
+        return float(self.x[D.PRESSURE + 2 * j]), float(self.x[D.PRESSURE + 2 * j + 1])
+
+    def valve_flow(self, joint: str) -> float:
+        """Flow the pump delivers into the joint's valve section (m³/s, + extend)."""
+        return float(self.aux[D.AUX_FLOW0 + JOINTS.index(joint)])
+
+    def spools(self) -> dict[str, float]:
+        return {j: float(self.x[D.SPOOL + i]) for i, j in enumerate(JOINTS)}
+
+    @property
+    def pump_pressure(self) -> float:
+        return float(self.aux[D.AUX_PUMP_PRESSURE])
+
+    @property
+    def pump_flow_delivered(self) -> float:
+        """Flow the valve sections draw from the pump (m³/s); the rest goes over the bypass."""
+        return float(self.aux[D.AUX_PUMP_DELIVERED])
+
+    @property
+    def pump_energy_j(self) -> float:
+        return float(self.x[D.E_PUMP])
+
+    @property
+    def actuator_energy_j(self) -> float:
+        return float(self.x[D.E_ACTUATORS])
