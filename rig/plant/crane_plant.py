@@ -46,6 +46,11 @@ class CranePlant:
 
     def reset(self, joints: dict[str, float]) -> None:
         """Static equilibrium with the joints (as their sensors would read them) at `joints`."""
+        for name in JOINTS:
+            spec = self.crane.joint(name)
+            if not spec.minimum <= joints[name] <= spec.maximum:
+                raise ValueError(f"plant start: {name} at {joints[name]:.4f} outside its end stops "
+                                 f"[{spec.minimum:.4f}, {spec.maximum:.4f}]")
         p = self.physics
         x = np.zeros(D.N_STATE)
         x[D.SLEW], x[D.EXT] = joints["slew"], joints["extension"]
