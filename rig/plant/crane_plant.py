@@ -26,7 +26,7 @@ STANDBY_PRESSURE_PA = 15e5  # the unloaded chamber starts with a little pressure
 
 class CranePlant:
     def __init__(self, crane: CraneSpec, load_kg: float = 0.0, *, physics: PlantPhysics | None = None,
-                 dt_s: float = 1e-4, tick_s: float = 0.01):
+                 dt_s: float = 2e-4, tick_s: float = 0.01):
         self.crane = crane
         self.physics = physics or load_physics(crane, load_kg)
         self.physics.scalars[D.LOAD] = load_kg

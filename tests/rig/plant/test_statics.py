@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cranehil.model.crane import load_crane
+from cranehil.model.structure import load_structure
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.scenario import CRANE_DIR
@@ -25,7 +26,7 @@ def settled(plant, seconds=25.0):
 
 
 def test_start_outside_the_end_stops_is_refused():
-    with pytest.raises(ValueError, match="elbow at -0.0500 outside its end stops"):
+    with pytest.raises(ValueError, match=r"elbow at -0\.0500 outside its end stops"):
         CranePlant(CRANE).reset({**POSE, "elbow": -0.05, "extension": 5.0})
 
 
@@ -56,16 +57,11 @@ def test_deflection_is_linear_in_torque_and_stiffness_linear_in_inverse_length()
         span = max(deflections) - min(deflections)
         assert np.max(np.abs(residual)) < 0.01 * span, l2  # linear in torque
         stiffness[l2] = -1.0 / slope
-    inv_l = np.array([1 / l for l in stiffness])
+    inv_l = np.array([1 / length for length in stiffness])
     k = np.array(list(stiffness.values()))
     fit = np.polyfit(inv_l, k, 1)
     assert np.max(np.abs(np.polyval(fit, inv_l) - k)) < 0.01 * k.max()  # linear in 1/l
-    assert fit[0] == pytest.approx(3 * CRANE_EI(), rel=0.02)  # the slope is 3EI
-
-
-def CRANE_EI():
-    plant = CranePlant(CRANE)
-    return float(plant.physics.scalars[D.EI_EXT])
+    assert fit[0] == pytest.approx(3 * load_structure(CRANE).extension_ei_n_m2, rel=0.02)  # the slope is 3EI
 
 
 def test_tip_deflection_with_400_kg_at_full_reach_is_up_to_half_a_metre():
