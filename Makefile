@@ -21,8 +21,15 @@ $(STAMP): $(BIN)/python pyproject.toml
 run: $(STAMP)
 	$(BIN)/cranehil run rectangle
 
+# The SocketCAN tests need vcan0/vcan1: run directly where the kernel has them, else in a small VM.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+	@if [ -e /sys/class/net/vcan0 ] && [ -e /sys/class/net/vcan1 ]; then \
+	  echo "vcan0/vcan1 present: the SocketCAN tests ran above"; \
+	else \
+	  $(BIN)/python -m tests.vcan.vm --timeout 2400 -- \
+	    $(BIN)/python -m pytest -q -p no:cacheprovider --color=no -m vcan tests/vcan; \
+	fi
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

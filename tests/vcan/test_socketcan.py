@@ -1,0 +1,167 @@
+"""SocketCAN for real: python-can on vcan0, the rig split over processes on vcan0/vcan1, can-utils.
+
+These run where the kernel has vcan0 (a CI runner after `modprobe vcan`, or the
+guest that `python -m tests.vcan.vm` boots); elsewhere they are skipped, and
+`make test` runs them in the guest.
+"""
+
+import multiprocessing as mp
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from cranehil.dbc import MACHINE_DBC
+from cranehil.rig.assembly import TICK_S, RunOptions, build_nodes, run_scenario
+from cranehil.rig.scenario import load_scenario
+
+HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
+pytestmark = [pytest.mark.vcan,
+              pytest.mark.skipif(not HAVE_VCAN, reason="no vcan0/vcan1 (make test runs these in a VM)")]
+SHORT = ["path.legs_m=[[0.1, 0.0]]", "path.pause_s=0", "lead_in_s=0.5", "settle_s=0.3"]
+
+
+def test_python_can_socketcan_round_trip():
+    a = can.Bus(interface="socketcan", channel="vcan0")
+    b = can.Bus(interface="socketcan", channel="vcan0")
+    try:
+        sent = [can.Message(arbitration_id=0x18FF8100 + i, data=bytes([i] * 8), is_extended_id=True) for i in range(50)]
+        for msg in sent:
+            a.send(msg)
+        got = [b.recv(2.0) for _ in sent]
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(m.arbitration_id, bytes(m.data)) for m in sent]
+        assert b.recv(0.05) is None
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
+def _serve(index: int, out: str, ready, go) -> None:
+    from cranehil.dbc.codec import machine_codec, rig_codec
+    from cranehil.runtime.busspec import open_bus, parse_bus_spec
+    from cranehil.runtime.port import BusPort
+    from cranehil.runtime.runner import serve_lockstep
+
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    scenario = load_scenario("rectangle", SHORT)
+    nodes, _, recorder = build_nodes(scenario, codecs, Path(out) if index == -1 else Path(out + f".unused{index}"))
+    node = recorder if index == -1 else nodes[index]
+    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec("socketcan:vcan0"))),
+             "rig": BusPort("rig", open_bus(parse_bus_spec("socketcan:vcan1")))}
+    ready.set()
+    go.wait(600)
+    try:
+        serve_lockstep(node, ports, TICK_S, tick_timeout_s=120.0)
+    finally:
+        for port in ports.values():
+            port.close()
+
+
+@pytest.mark.slow
+def test_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path):
+    from cranehil.dbc.codec import machine_codec, rig_codec
+    from cranehil.runtime.busspec import open_bus, parse_bus_spec
+    from cranehil.runtime.node import Node
+    from cranehil.runtime.port import BusPort
+    from cranehil.runtime.runner import LocalRunner
+
+    scenario = load_scenario("rectangle", SHORT)
+    local = tmp_path / "local.mcap"
+    run_scenario(scenario, RunOptions(out=local))
+    split = tmp_path / "split.mcap"
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    names = [n.name for n in build_nodes(scenario, codecs, tmp_path / "names.mcap")[0]]
+    ctx = mp.get_context("spawn")
+    go = ctx.Event()
+    children = []
+    for i, name in enumerate(names):
+        ready = ctx.Event()
+        p = ctx.Process(target=_serve, args=(-1 if name == "Recorder" else i, str(split), ready, go), name=name)
+        p.start()
+        children.append((p, ready))
+    for p, ready in children:
+        assert ready.wait(600), f"{p.name} did not start"
+    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec("socketcan:vcan0"))),
+             "rig": BusPort("rig", open_bus(parse_bus_spec("socketcan:vcan1")))}
+    go.set()
+    runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),
+                         ack_timeout_s=60.0)
+    t0 = time.perf_counter()
+    stats = runner.run_lockstep(scenario.duration_s)
+    wall = time.perf_counter() - t0
+    for p, _ in children:
+        p.join(120)
+        assert p.exitcode == 0, f"{p.name} exited {p.exitcode}"
+    for port in ports.values():
+        port.close()
+    print(f"multi-process lockstep on vcan0/vcan1: {stats.sim_time_s:.2f} s simulated in {wall:.2f} s "
+          f"({stats.sim_time_s / wall:.2f}x real time, {len(names)} processes)")
+    assert split.read_bytes() == local.read_bytes()
+
+
+@pytest.mark.skipif(shutil.which("candump") is None, reason="can-utils not installed")
+def test_candump_log_decodes_with_our_dbc(tmp_path):
+    log = tmp_path / "candump.log"
+    with open(log, "w") as f:
+        dump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=f)
+        time.sleep(0.3)
+        try:
+            run_scenario(load_scenario("rectangle", SHORT),
+                         RunOptions("socketcan:vcan0", "socketcan:vcan1", tmp_path / "r.mcap"))
+            time.sleep(0.3)
+        finally:
+            dump.terminate()
+            dump.wait(10)
+    lines = log.read_text().splitlines()
+    assert len(lines) > 500
+    proc = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line", str(MACHINE_DBC)],
+                          input="\n".join(lines), capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    decoded = [ln for ln in proc.stdout.splitlines() if "::" in ln]
+    assert any("ShoulderAngle(" in ln for ln in decoded) and any("AuxValveCommand_2(" in ln for ln in decoded)
+    assert len(decoded) > 0.9 * len(lines)  # all but the frames from other senders' addresses (cantools #736)
+
+
+@pytest.mark.skipif(shutil.which("cangen") is None, reason="can-utils not installed")
+def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
+    from cranehil.dbc.codec import machine_codec, rig_codec
+    from cranehil.firmware_sim.valve_node import MODE_OPERATIONAL, ValveNode, ValveSettings
+    from cranehil.model.crane import load_crane
+    from cranehil.rig.scenario import CRANE_DIR
+
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    valve = ValveNode(load_crane(CRANE_DIR / "hmf680.toml").joint("shoulder"), ValveSettings(1, 0x81), codecs)
+    bus = can.Bus(interface="socketcan", channel="vcan0")
+    gen = subprocess.Popen(["cangen", "vcan0", "-g", "0", "-I", "r", "-L", "r", "-D", "r", "-e", "-n", "20000"])
+    handled, t = 0, 0.0
+    try:
+        deadline = time.monotonic() + 60
+        while gen.poll() is None and time.monotonic() < deadline:
+            msg = bus.recv(0.05)
+            if msg is not None:
+                valve.handle_frame("machine", msg)
+                handled += 1
+    finally:
+        gen.kill()
+        gen.wait()
+        bus.shutdown()
+    assert handled > 1000
+    codec = codecs["machine"]
+    spec = codec.message("AuxValveCommand_1")
+    from cranehil.runtime.busspec import open_bus, parse_bus_spec
+    from cranehil.runtime.port import BusPort
+
+    valve.attach({"machine": BusPort("machine", open_bus(parse_bus_spec("virtual:cangen-m"))),
+                  "rig": BusPort("rig", open_bus(parse_bus_spec("virtual:cangen-r")))})
+    for k in range(4):
+        data = codec.encode(spec.name, {"PortFlowCommand": 40, "ValveState": 1, "FailSafeMode": 0,
+                                        "PortFlowCommandExt": 40, "Counter": k})
+        valve.handle_frame("machine", can.Message(arbitration_id=codec.arbitration_id(spec, 0x20), data=data,
+                                                  is_extended_id=True))
+        t += 0.01
+        valve.tick(t)
+    assert valve.mode == MODE_OPERATIONAL and valve.spool_reference > 0.15

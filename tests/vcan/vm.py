@@ -1,0 +1,183 @@
+"""Run a command inside a small qemu guest whose kernel has SocketCAN, with vcan0 and vcan1 up.
+
+Where the host kernel has no CAN (this machine, many containers and WSL), the
+SocketCAN tests run here instead: a stock Debian kernel (its .deb unpacked, no
+install), a busybox initramfs that loads virtio, 9p, overlay, can, can-raw and
+vcan, the host's root shared read-only over virtio-9p under a tmpfs overlay,
+no network device, software emulation (TCG; KVM here is PVM, where a stock
+kernel crawls). The command runs in the host's root with the same working
+directory; its exit status comes back over a second serial port. A boot that
+fails or a guest that hangs ends with a clear error, never a green run.
+
+    python -m tests.vcan.vm [--timeout S] -- COMMAND...
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import io
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+KERNEL_PACKAGE = "linux-image-6.1.0-58-amd64"
+KERNEL_VERSION = "6.1.0-58-amd64"
+MODULES = ["virtio_ring", "virtio", "virtio_pci_legacy_dev", "virtio_pci_modern_dev", "virtio_pci", "netfs",
+           "fscache", "9pnet", "9pnet_virtio", "9p", "overlay", "can", "can-raw", "can-dev", "vcan"]
+HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-static", "cpio": "cpio"}
+CACHE = Path(os.environ.get("CRANEHIL_VM_CACHE", Path.home() / ".cache" / "cranehil-vm"))
+
+
+class VmError(RuntimeError):
+    """The guest could not be prepared, did not boot, or did not finish in time."""
+
+
+def _ensure_host_tools() -> None:
+    missing = [pkg for cmd, pkg in HOST_PACKAGES.items() if shutil.which(cmd) is None]
+    if not missing:
+        return
+    if os.geteuid() != 0:
+        raise VmError(f"missing host packages {' '.join(missing)} (install them, or run as root)")
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", *missing]):
+        if subprocess.run(cmd, env=env, capture_output=True, check=False).returncode != 0:
+            raise VmError(f"could not install {' '.join(missing)} with apt-get")
+
+
+def _ensure_kernel() -> Path:
+    """Unpack the Debian kernel package once into the cache; return its root."""
+    root = CACHE / KERNEL_PACKAGE
+    if (root / "boot" / f"vmlinuz-{KERNEL_VERSION}").exists():
+        return root
+    CACHE.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=CACHE) as tmp:
+        proc = subprocess.run(["apt-get", "download", "-q", KERNEL_PACKAGE], cwd=tmp, capture_output=True, text=True,
+                              check=False)
+        debs = list(Path(tmp).glob("*.deb"))
+        if proc.returncode != 0 or not debs:
+            raise VmError(f"apt-get download {KERNEL_PACKAGE} failed: {proc.stderr.strip()[-300:]}")
+        staging = Path(tmp) / "root"
+        subprocess.run(["dpkg-deb", "-x", str(debs[0]), str(staging)], check=True)
+        staging.rename(root)
+    return root
+
+
+INIT = r"""#!/bin/busybox sh
+/bin/busybox --install -s /bin
+mount -t proc proc /proc
+mount -t sysfs sys /sys
+mount -t devtmpfs dev /dev
+for m in {modules}; do insmod /modules/$m.ko || echo "insmod $m failed"; done
+mkdir -p /host /rw /merged
+mount -t 9p -o trans=virtio,version=9p2000.L,ro,msize=262144,cache=loose hostroot /host || echo "9p mount failed"
+mount -t tmpfs -o size=1g tmpfs /rw
+mkdir -p /rw/upper /rw/work
+mount -t overlay overlay -o lowerdir=/host,upperdir=/rw/upper,workdir=/rw/work /merged || echo "overlay failed"
+mount -t proc proc /merged/proc
+mount -t sysfs sys /merged/sys
+mount -t devtmpfs dev /merged/dev
+mkdir -p /merged/dev/shm /merged/dev/pts
+mount -t tmpfs -o size=256m tmpfs /merged/dev/shm
+mount -t tmpfs tmpfs /merged/run
+cp /run-cmd.sh /merged/run/cranehil-cmd.sh
+chroot /merged /bin/sh /run/cranehil-cmd.sh
+echo "cranehil-vm-exit $?" > /dev/ttyS1
+sync
+poweroff -f
+"""
+
+
+def _initramfs(kernel_root: Path, command: list[str], cwd: str, env: dict[str, str], out: Path) -> None:
+    mods = kernel_root / "lib" / "modules" / KERNEL_VERSION / "kernel"
+    found = {p.name.removesuffix(".ko"): p for p in mods.rglob("*.ko")}
+    missing = [m for m in MODULES if m not in found]
+    if missing:
+        raise VmError(f"kernel modules missing from {KERNEL_PACKAGE}: {', '.join(missing)}")
+    exports = "".join(f"export {k}={shlex.quote(v)}\n" for k, v in env.items())
+    run_cmd = ("#!/bin/sh\nset -e\n" + exports
+               + "ip link add dev vcan0 type vcan && ip link set up vcan0\n"
+               + "ip link add dev vcan1 type vcan && ip link set up vcan1\n"
+               + f"cd {shlex.quote(cwd)}\nset +e\n{shlex.join(command)}\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        for d in ("bin", "proc", "sys", "dev", "modules"):
+            (t / d).mkdir()
+        shutil.copy(shutil.which("busybox"), t / "bin" / "busybox")
+        for m in MODULES:
+            shutil.copy(found[m], t / "modules" / f"{m}.ko")
+        (t / "init").write_text(INIT.format(modules=" ".join(MODULES)))
+        (t / "init").chmod(0o755)
+        (t / "run-cmd.sh").write_text(run_cmd)
+        files = subprocess.run(["find", "."], cwd=t, capture_output=True, text=True, check=True).stdout
+        archive = subprocess.run(["cpio", "-o", "-H", "newc", "--quiet"], cwd=t, input=files.encode(),
+                                 capture_output=True, check=True).stdout
+    out.write_bytes(gzip.compress(archive, 1))
+
+
+def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> int:
+    """Run `command` in the guest from the current directory; return its exit status."""
+    _ensure_host_tools()
+    kernel_root = _ensure_kernel()
+    keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV")}
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        _initramfs(kernel_root, command, os.getcwd(), keep, t / "initrd.gz")
+        status = t / "status.txt"
+        console = t / "console.log"
+        qemu = ["qemu-system-x86_64", "-machine", "q35,accel=tcg", "-cpu", "max", "-smp", "2", "-m", str(memory_mb),
+                "-kernel", str(kernel_root / "boot" / f"vmlinuz-{KERNEL_VERSION}"), "-initrd", str(t / "initrd.gz"),
+                "-append", "console=ttyS0 panic=-1 quiet loglevel=3", "-nic", "none", "-display", "none",
+                "-no-reboot", "-monitor", "none",
+                "-virtfs", "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap",
+                "-serial", "stdio", "-serial", f"file:{status}"]
+        proc = subprocess.Popen(qemu, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        out = io.BytesIO()
+
+        def pump() -> None:  # the guest's console, echoed as it comes (a silent guest must not block the time-out)
+            for chunk in iter(lambda: proc.stdout.read1(65536), b""):
+                out.write(chunk)
+                sys.stdout.buffer.write(chunk)
+                sys.stdout.flush()
+
+        reader = threading.Thread(target=pump, daemon=True)
+        reader.start()
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            raise VmError(f"guest did not finish within {timeout_s:g} s") from None
+        finally:
+            reader.join(5)
+        console.write_bytes(out.getvalue())
+        text = status.read_text(errors="replace") if status.exists() else ""
+        for line in text.splitlines():
+            if line.startswith("cranehil-vm-exit "):
+                return int(line.split()[1])
+        tail = out.getvalue().decode(errors="replace")[-2000:]
+        raise VmError(f"guest ended without an exit status (qemu exit {proc.returncode}); console tail:\n{tail}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--timeout", type=float, default=900.0, help="seconds before the guest is killed")
+    parser.add_argument("command", nargs=argparse.REMAINDER)
+    args = parser.parse_args(argv)
+    command = args.command[1:] if args.command[:1] == ["--"] else args.command
+    if not command:
+        parser.error("give the command to run after --")
+    try:
+        return run(command, args.timeout)
+    except VmError as exc:
+        print(f"vcan vm: error: {exc}", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())
