@@ -18,6 +18,7 @@ import argparse
 import gzip
 import io
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -31,6 +32,7 @@ KERNEL_VERSION = "6.1.0-58-amd64"
 MODULES = ["virtio_ring", "virtio", "virtio_pci_legacy_dev", "virtio_pci_modern_dev", "virtio_pci", "netfs",
            "fscache", "9pnet", "9pnet_virtio", "9p", "overlay", "can", "can-raw", "can-dev", "vcan"]
 HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-static", "cpio": "cpio"}
+KERNEL_LINE = re.compile(rb"^\s*\[\s*\d+\.\d+\]")
 CACHE = Path(os.environ.get("CRANEHIL_VM_CACHE", Path.home() / ".cache" / "cranehil-vm"))
 
 
@@ -140,10 +142,11 @@ def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> 
         out = io.BytesIO()
 
         def pump() -> None:  # the guest's console, echoed as it comes (a silent guest must not block the time-out)
-            for chunk in iter(lambda: proc.stdout.read1(65536), b""):
-                out.write(chunk)
-                sys.stdout.buffer.write(chunk)
-                sys.stdout.flush()
+            for line in iter(proc.stdout.readline, b""):
+                out.write(line)
+                if not KERNEL_LINE.match(line):  # kernel messages go to the log only
+                    sys.stdout.buffer.write(line)
+                    sys.stdout.flush()
 
         reader = threading.Thread(target=pump, daemon=True)
         reader.start()
