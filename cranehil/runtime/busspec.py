@@ -3,8 +3,8 @@
 A bus is named `interface[:channel]`: `virtual` or `virtual:NAME` (python-can's
 in-process bus, the embedded default), `socketcan:vcan0`, `slcan:/dev/ttyACM0`
 (pyserial; `@BITRATE` may follow the device), `pcan:PCAN_USBBUS1`, and anything
-else python-can opens. `None` means python-can's own configuration (environment
-variables `CAN_INTERFACE`, `CAN_CHANNEL`, `CAN_BITRATE` or `can.rc`).
+else python-can opens. `default` (or `None`) means python-can's own configuration
+(environment variables `CAN_INTERFACE`, `CAN_CHANNEL`, `CAN_BITRATE` or `can.rc`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ class BusSpec:
 
 def parse_bus_spec(text: str | None, default_channel: str | None = None) -> BusSpec:
     """Parse a bus name; a bare `virtual` gets `default_channel` (one per bus role)."""
-    if text is None or text == "":
+    if text is None or text in ("", "default"):
         return BusSpec(None, None)
     interface, _, channel = text.partition(":")
     interface = interface.strip().lower()

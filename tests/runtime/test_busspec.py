@@ -14,6 +14,7 @@ def test_parse_forms():
     spec = parse_bus_spec("slcan:/dev/ttyACM0@250000")
     assert (spec.interface, spec.channel, spec.bitrate) == ("slcan", "/dev/ttyACM0", 250000)
     assert parse_bus_spec(None).interface is None
+    assert parse_bus_spec("default").interface is None
 
 
 @pytest.mark.parametrize(("text", "message"), [
