@@ -138,6 +138,11 @@ class ValveNode(Node):
         self.program = int(v["ActiveProgram"])
         self.watchdog.timeout_s = v["CommandTimeout"]
         self.monitor.tolerance, self.monitor.time_s = v["SpoolMonitorTolerance"], v["SpoolMonitorTime"]
+        self._apply_damping()
+
+    def _apply_damping(self) -> None:
+        """Run-time (scheduled) damping gains win over the parameter set's."""
+        v = self.params.values
         self.damping.extend = self.scheduled_damping.get(0) or DampingGains(v["DampGainExtend"], v["DampTauExtend"])
         self.damping.retract = self.scheduled_damping.get(1) or DampingGains(v["DampGainRetract"], v["DampTauRetract"])
 
@@ -208,7 +213,7 @@ class ValveNode(Node):
     def _on_damping(self, decoded: Decoded, now: float) -> None:
         v = decoded.values
         self.scheduled_damping[int(v["Direction"])] = DampingGains(v["DampGain"], v["DampTau"])
-        self._apply_parameters()
+        self._apply_damping()  # the programs keep their state: scheduling must not disturb the motion
 
     # -- address claim ----------------------------------------------------------------
 

@@ -12,6 +12,7 @@ import can
 import pytest
 
 from cranehil.dbc.checksum import message_checksum
+from cranehil.dbc.codec import Decoded
 from cranehil.firmware_sim.param_store import ParamStore, ParamStoreError
 from cranehil.firmware_sim.valve_node import MODE_INIT
 from cranehil.runtime.node import Node
@@ -195,3 +196,12 @@ def test_gain_scheduled_damping_is_taken_at_run_time_without_unlock_or_commit():
     assert valve.damping.retract.gain == pytest.approx(4e-8) and valve.damping.retract.tau_s == pytest.approx(0.3)
     assert valve.damping.extend.gain == pytest.approx(2e-8) and valve.damping.extend.tau_s == pytest.approx(0.2)
     assert valve.params.values["DampGainExtend"] == 0.0 and valve.params.version == 0
+
+
+def test_a_damping_update_keeps_the_joint_program_running():
+    valve = make_valve()
+    program = valve.joint_program
+    program.position_ref = 0.4
+    valve._on_damping(Decoded("ValveDamping_1", {"Direction": 0, "DampGain": 1e-8, "DampTau": 0.1}, 0x20, None), 0.0)
+    assert valve.joint_program is program and program.position_ref == 0.4
+    assert valve.damping.extend.gain == pytest.approx(1e-8)
