@@ -15,9 +15,11 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
+from cranehil.model.structure import load_structure
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
+from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
 from .joint_loop import STATE_BLOCKED, JointLoop
 from .resolved_motion import elbow_extension_rates
@@ -46,7 +48,12 @@ class ControllerNode(Node):
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
         self.faults = {"stale": False, "operator": False}
+        structure = load_structure(crane)
+        self.deflection = DeflectionEstimator(structure.strain_per_torque_um_m_per_n_m, structure.extension_ei_n_m2)
+        self.theta_d = 0.0
         self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
+        self._settings = self.subscribe("machine", "OperatorSettings", check_sequence=True)
+        self._strain = self.subscribe("machine", "BeamStrain")
         self._sensors = {j: self.subscribe("machine", msg) for j, (msg, _) in SENSORS.items()}
         for j in JOINTS:
             n = crane.joint(j).valve_number
@@ -97,6 +104,11 @@ class ControllerNode(Node):
             self._block_all()
             return
         q = self._measured()
+        settings = self._settings.values
+        if settings is not None and settings["DeflectionCompensation"] == 1 and not self._strain.is_stale(now):
+            # control the virtual elbow angle: where the bent beam really points
+            self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
+            q["elbow"] += self.theta_d
         vx, vy = self.ramp.update(*target, self.period_s)
         try:
             rates = dict(zip(("shoulder", "elbow", "extension"),
@@ -118,10 +130,10 @@ class ControllerNode(Node):
         self.commands = {j: self.loops[j].update(rates[j], q[j], self.period_s) for j in JOINTS}
 
     def _status(self, now: float) -> dict[str, float]:
-        return {"Mode": self.mode, "ActiveStrategy": 0, "FlowSharingFactor": self.sharing, "DeflectionEstimate": 0.0,
-                "NaturalFrequency": 0.0, "FaultSensorStale": int(self.faults["stale"]), "FaultSensorImplausible": 0,
-                "FaultValve": 0, "FaultOperatorLost": int(self.faults["operator"]),
-                "FlowLimited": int(self.sharing < 1.0)}
+        return {"Mode": self.mode, "ActiveStrategy": 0, "FlowSharingFactor": self.sharing,
+                "DeflectionEstimate": max(-1.0, min(1.0, self.theta_d)), "NaturalFrequency": 0.0,
+                "FaultSensorStale": int(self.faults["stale"]), "FaultSensorImplausible": 0, "FaultValve": 0,
+                "FaultOperatorLost": int(self.faults["operator"]), "FlowLimited": int(self.sharing < 1.0)}
 
     def _reference(self, now: float) -> dict[str, float]:
         x, y = self.tool_ref or (0.0, 0.0)

@@ -63,7 +63,8 @@ class OperatorNode(Node):
                 "Mode": MODE_COORDINATED, "DeadMan": DEADMAN_PRESSED}
 
     def _settings(self, now: float) -> dict[str, float]:
-        return {"LoadMass": self.scenario.load_kg, "Strategy": 0, "DeflectionCompensation": 0,
+        return {"LoadMass": self.scenario.load_kg, "Strategy": 0,
+                "DeflectionCompensation": int(self.scenario.deflection_compensation),
                 "GainScheduling": 0, "ValveProgram": 0}
 
     def metrics(self) -> dict[str, float]:

@@ -37,6 +37,7 @@ class Scenario:
     shoulder_rad: float
     start_xy: tuple[float, float]
     load_kg: float
+    deflection_compensation: bool
     lead_in_s: float
     settle_s: float
     segments: list[Segment]
@@ -108,7 +109,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         _apply_override(data, assignment)
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
-                     "start", "path", "bounds"})
+                     "deflection_compensation", "start", "path", "bounds"})
     start = cfg.section("start")
     segments, rel = _segments(cfg.section("path"))
     x0, y0 = start.number("x_m"), start.number("y_m")
@@ -121,6 +122,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         shoulder_rad=math.radians(cfg.number("shoulder_deg")),
         start_xy=(x0, y0),
         load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
+        deflection_compensation=cfg.get("deflection_compensation", bool, False),
         lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
         segments=segments,

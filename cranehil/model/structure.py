@@ -26,6 +26,7 @@ class StructureSpec:
     shoulder_stiffness_n_m_per_rad: float   # beam from its tube section, in series with the base if given
     bulk_modulus_pa: float
     dead_volume_m3: float
+    strain_per_torque_um_m_per_n_m: float   # strain gauge on the fixed extension segment
 
     def extension_stiffness(self, l2_m: float) -> float:
         """K(l) = 3EI/l (Münzer eq. 2.11), N m/rad."""
@@ -52,6 +53,7 @@ def load_structure(crane: CraneSpec) -> StructureSpec:
         shoulder_stiffness_n_m_per_rad=k_beam if k_base == 0 else series(k_beam, k_base),
         bulk_modulus_pa=hyd.number("bulk_modulus_bar", minimum=100.0) * BAR,
         dead_volume_m3=hyd.number("dead_volume_l", minimum=0.01) * 1e-3,
+        strain_per_torque_um_m_per_n_m=mech.number("strain_per_torque_um_m_per_kn_m", minimum=1e-6) * 1e-3,
     )
 
 

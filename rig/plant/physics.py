@@ -123,7 +123,7 @@ def load_physics(crane: CraneSpec, load_kg: float = 0.0) -> PlantPhysics:
         wire_base_m=sens.number("wire_base_m", minimum=1.0),
     )
     return PlantPhysics(sc, geo, hyd, flow, lim, valve.number("delay_ms", minimum=0.0) * 1e-3,
-                        mech.number("strain_per_torque_um_m_per_kn_m", minimum=0.0) * 1e-3,
+                        structure.strain_per_torque_um_m_per_n_m,
                         hyd_cfg.number("hose_resistance_bar_per_lpm", minimum=0.0) * BAR / (1e-3 / 60.0),
                         sensors)
 

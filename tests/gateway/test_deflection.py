@@ -1,0 +1,41 @@
+"""Deflection compensation: the strain-gauge estimate against the plant's bend, and the 400 kg line."""
+
+import pytest
+
+from cranehil.gateway.deflection import DeflectionEstimator
+from cranehil.model.crane import load_crane
+from cranehil.model.structure import load_structure
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.plant.crane_plant import CranePlant
+from cranehil.rig.scenario import CRANE_DIR, load_scenario
+
+CRANE = load_crane(CRANE_DIR / "hmf680.toml")
+STRUCTURE = load_structure(CRANE)
+
+
+@pytest.mark.parametrize("load_kg", [100.0, 200.0, 400.0])
+@pytest.mark.parametrize("extension_m", [3.0, 5.0, 7.0])
+def test_estimate_from_strain_matches_the_plants_deflection_within_5_cm_at_the_tip(load_kg, extension_m):
+    plant = CranePlant(CRANE, load_kg=load_kg)
+    plant.reset({"slew": 0.0, "shoulder": 0.3, "elbow": -0.5, "extension": extension_m})
+    estimator = DeflectionEstimator(STRUCTURE.strain_per_torque_um_m_per_n_m, STRUCTURE.extension_ei_n_m2)
+    estimate = estimator.raw(plant.strain(), extension_m)
+    assert plant.deflection() < 0  # the beam sags
+    assert abs(estimate - plant.deflection()) * extension_m < 0.05
+
+
+def test_the_filter_is_slow_against_the_structure():
+    estimator = DeflectionEstimator(STRUCTURE.strain_per_torque_um_m_per_n_m, STRUCTURE.extension_ei_n_m2, 1.0)
+    estimator.update(0.0, 5.0, 0.02)
+    after_half_a_period = [estimator.update(500.0, 5.0, 0.02) for _ in range(10)][-1]  # 0.2 s at ~2.5 Hz
+    assert abs(after_half_a_period) < 0.2 * abs(estimator.raw(500.0, 5.0))
+
+
+@pytest.mark.slow
+def test_400_kg_line_stays_on_the_line_only_with_compensation(tmp_path):
+    on = run_scenario(load_scenario("deflection-line"), RunOptions(out=tmp_path / "on.mcap"))
+    off = run_scenario(load_scenario("deflection-line", ["deflection_compensation=false"]),
+                       RunOptions(out=tmp_path / "off.mcap"))
+    assert all(on["passed"].values())
+    assert on["path_error_max_m"] < 0.4 * off["path_error_max_m"]
+    assert on["path_error_rms_m"] < 0.3 * off["path_error_rms_m"]
