@@ -15,12 +15,13 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
-from cranehil.model.structure import load_structure
+from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
+from .gain_schedule import DampingSchedule, FrequencyFilter
 from .joint_loop import STATE_BLOCKED, JointLoop
 from .resolved_motion import elbow_extension_rates
 from .setpoint import VelocityRamp
@@ -49,6 +50,11 @@ class ControllerNode(Node):
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
         self.faults = {"stale": False, "operator": False}
         structure = load_structure(crane)
+        self.structure = structure
+        self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
+        self.frequency = FrequencyFilter()
+        self.natural_frequency_hz = 0.0
+        self._damping_turn = {"shoulder": 0, "elbow": 0}
         self.deflection = DeflectionEstimator(structure.strain_per_torque_um_m_per_n_m, structure.extension_ei_n_m2)
         self.theta_d = 0.0
         self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
@@ -58,6 +64,8 @@ class ControllerNode(Node):
         for j in JOINTS:
             n = crane.joint(j).valve_number
             self.every("machine", f"AuxValveCommand_{n}", self._command_producer(j))
+        for joint in ("shoulder", "elbow"):
+            self.every("machine", f"ValveDamping_{crane.joint(joint).valve_number}", self._damping_producer(joint))
         self.every("machine", "ControllerStatus", self._status)
         self.every("machine", "ControllerReference", self._reference)
         self.diagnostics = Dm1Reporter(self, self.dtcs)
@@ -105,6 +113,9 @@ class ControllerNode(Node):
             return
         q = self._measured()
         settings = self._settings.values
+        load = settings["LoadMass"] if settings is not None else 0.0
+        f1 = estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"], q["extension"], load)[0]
+        self.natural_frequency_hz = self.frequency.update(f1, self.period_s)
         if settings is not None and settings["DeflectionCompensation"] == 1 and not self._strain.is_stale(now):
             # control the virtual elbow angle: where the bent beam really points
             self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
@@ -131,9 +142,25 @@ class ControllerNode(Node):
 
     def _status(self, now: float) -> dict[str, float]:
         return {"Mode": self.mode, "ActiveStrategy": 0, "FlowSharingFactor": self.sharing,
-                "DeflectionEstimate": max(-1.0, min(1.0, self.theta_d)), "NaturalFrequency": 0.0,
+                "DeflectionEstimate": max(-1.0, min(1.0, self.theta_d)),
+                "NaturalFrequency": min(self.natural_frequency_hz, 5.0),
                 "FaultSensorStale": int(self.faults["stale"]), "FaultSensorImplausible": 0, "FaultValve": 0,
                 "FaultOperatorLost": int(self.faults["operator"]), "FlowLimited": int(self.sharing < 1.0)}
+
+    def _damping_producer(self, joint: str):
+        """Scheduled damping for one valve, the two directions in turn; nothing unless scheduling is on."""
+        def produce(now: float) -> dict[str, float] | None:
+            settings = self._settings.values
+            if settings is None or settings["GainScheduling"] != 1 or not self.natural_frequency_hz:
+                return None
+            direction = self._damping_turn[joint] = 1 - self._damping_turn[joint]
+            f = self.natural_frequency_hz
+            if joint == "shoulder":  # extending the shoulder cylinder raises, retracting lowers
+                gain, tau = self.schedule.shoulder(f, raising=direction == 0)
+            else:
+                gain, tau = self.schedule.elbow_gains(f)
+            return {"Direction": direction, "DampGain": gain, "DampTau": tau}
+        return produce
 
     def _reference(self, now: float) -> dict[str, float]:
         x, y = self.tool_ref or (0.0, 0.0)

@@ -1,0 +1,81 @@
+"""Gain scheduling of the valves' damping units (Münzer §3.4.3, tables 3.2-3.4).
+
+The gains were tuned at four configurations and fitted with a 2nd-order curve
+against the estimated lowest natural frequency; `DampingSchedule` holds those
+fits (least squares through the thesis's table points) and evaluates them
+inside the tabulated frequency range (clamped outside it). The shoulder's K is
+read as flow per pressure, m³/(s·Pa), so dividing by the section's rated flow
+gives the valve's gain in spool fraction per Pa; the elbow's K (valve volts per
+strain-bridge volts) becomes spool fraction per µm/m through the valve's ±2.5 V
+command span and the strain channel's 4 V per 6000 µm/m. The natural
+frequency that drives the schedule is low-pass filtered with a time constant
+of at least five periods of the slowest mode, so the scheduler stays well
+below the structure's dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# (f Hz, tau s, K) from Münzer tables 3.2-3.4 (domain §6)
+SHOULDER_RAISING = ((3.790, 0.05, 0.0833e-10), (2.501, 0.20, 0.2083e-10), (1.672, 0.30, 0.2917e-10),
+                    (1.163, 0.40, 0.3333e-10))
+SHOULDER_LOWERING = ((3.59, 0.05, 0.0417e-10), (2.40, 0.08, 0.1042e-10), (1.60, 0.10, 0.1250e-10),
+                     (1.09, 0.12, 0.1458e-10))
+ELBOW = ((2.73, 0.1, 0.05), (2.00, 0.2, 0.1), (1.27, 0.3, 0.3), (0.95, 0.5, 0.5))
+VALVE_COMMAND_SPAN_V = 2.5
+STRAIN_V_PER_UM_M = 4.0 / 6000.0
+
+
+@dataclass(frozen=True)
+class Fit:
+    f_lo: float
+    f_hi: float
+    tau: np.ndarray
+    gain: np.ndarray
+
+    @classmethod
+    def of(cls, table) -> Fit:
+        f, tau, k = (np.array(col) for col in zip(*table, strict=True))
+        return cls(float(f.min()), float(f.max()), np.polyfit(f, tau, 2), np.polyfit(f, k, 2))
+
+    def __call__(self, f_hz: float) -> tuple[float, float]:
+        f = min(max(f_hz, self.f_lo), self.f_hi)
+        return max(float(np.polyval(self.tau, f)), 0.005), max(float(np.polyval(self.gain, f)), 0.0)
+
+
+class DampingSchedule:
+    def __init__(self, shoulder_rated_flow_m3s: float):
+        self.shoulder_raising = Fit.of(SHOULDER_RAISING)
+        self.shoulder_lowering = Fit.of(SHOULDER_LOWERING)
+        self.elbow = Fit.of(ELBOW)
+        self.shoulder_rated_flow_m3s = shoulder_rated_flow_m3s
+
+    def shoulder(self, f_hz: float, raising: bool) -> tuple[float, float]:
+        """(gain in spool fraction per Pa, tau s) for the shoulder valve."""
+        tau, k = (self.shoulder_raising if raising else self.shoulder_lowering)(f_hz)
+        return k / self.shoulder_rated_flow_m3s, tau
+
+    def elbow_gains(self, f_hz: float) -> tuple[float, float]:
+        """(gain in spool fraction per µm/m, tau s) for the elbow valve, both directions."""
+        tau, k = self.elbow(f_hz)
+        return k * STRAIN_V_PER_UM_M / VALVE_COMMAND_SPAN_V, tau
+
+
+class FrequencyFilter:
+    """First-order filter for the natural-frequency estimate, at least five slowest periods slow."""
+
+    def __init__(self, periods: float = 5.0):
+        self.periods = periods
+        self.value: float | None = None
+
+    def update(self, f_hz: float, dt_s: float) -> float:
+        if self.value is None:
+            self.value = f_hz
+        else:
+            tau = self.periods / max(min(self.value, f_hz), 0.1)
+            self.value += (1.0 - math.exp(-dt_s / tau)) * (f_hz - self.value)
+        return self.value

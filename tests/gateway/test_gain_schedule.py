@@ -1,0 +1,73 @@
+"""Gain scheduling: the fits reproduce the thesis's tables, and the controller sends the scheduled gains."""
+
+import math
+
+import pytest
+
+from cranehil.gateway.gain_schedule import (
+    ELBOW,
+    SHOULDER_LOWERING,
+    SHOULDER_RAISING,
+    DampingSchedule,
+    Fit,
+    FrequencyFilter,
+)
+from cranehil.model.structure import estimate_hz, load_structure
+
+from .test_controller_node import CODECS, CRANE, POSE, LocalRunner, Node, Operator, Sensors, private_ports
+
+
+@pytest.mark.parametrize(("table", "rel"), [(SHOULDER_RAISING, 0.05), (SHOULDER_LOWERING, 0.05), (ELBOW, 0.2)])
+def test_second_order_fits_reproduce_the_table_points(table, rel):
+    fit = Fit.of(table)
+    for f, tau, k in table:
+        got_tau, got_k = fit(f)
+        assert got_tau == pytest.approx(tau, rel=rel)
+        assert got_k == pytest.approx(k, rel=rel)
+
+
+def test_outside_the_table_the_schedule_holds_its_end_values():
+    fit = Fit.of(SHOULDER_RAISING)
+    assert fit(10.0) == fit(3.79) and fit(0.2) == fit(1.163)
+
+
+def test_more_flexible_means_more_damping_gain_and_a_longer_filter():
+    s = DampingSchedule(4.17e-4)
+    stiff, soft = s.shoulder(3.5, raising=True), s.shoulder(1.2, raising=True)
+    assert soft[0] > stiff[0] and soft[1] > stiff[1]
+    assert s.elbow_gains(1.0)[0] > s.elbow_gains(2.7)[0]
+
+
+def test_the_frequency_filter_is_at_least_five_periods_slow():
+    flt = FrequencyFilter()
+    flt.update(2.0, 0.02)
+    for _ in range(50):  # one second; the slower mode (1 Hz) sets the time constant: five periods, 5 s
+        value = flt.update(1.0, 0.02)
+    assert value == pytest.approx(1.0 + math.exp(-1.0 / 5.0), abs=0.01)
+
+
+class Settings(Node):
+    def __init__(self):
+        super().__init__("ServiceTool", CODECS, 0xF9)
+        self.every("machine", "OperatorSettings", lambda now: {
+            "LoadMass": 200.0, "Strategy": 0, "DeflectionCompensation": 0, "GainScheduling": 1, "ValveProgram": 0})
+        shoulder = CRANE.joint("shoulder").valve_number
+        self.damping = []
+        self.subscribe("machine", f"ValveDamping_{shoulder}", handler=lambda d, now: self.damping.append(d.values))
+
+
+def test_controller_sends_the_scheduled_shoulder_damping_for_the_estimated_frequency():
+    from cranehil.gateway.controller_node import ControllerNode
+
+    ctrl = ControllerNode(CRANE, CODECS)
+    settings = Settings()
+    LocalRunner([Sensors(10.0), Operator(10.0), settings, ctrl], private_ports(), 0.01,
+                clock_node=Node("RigClock", CODECS)).run_lockstep(3.0)
+    f = estimate_hz(CRANE, load_structure(CRANE), POSE["ShoulderAngle"], POSE["ElbowAngle"],
+                    POSE["ExtensionLength"], 200.0)[0]
+    assert ctrl.natural_frequency_hz == pytest.approx(f, rel=0.01)
+    schedule = DampingSchedule(CRANE.joint("shoulder").rated_flow_m3s)
+    raising = [d for d in settings.damping if d["Direction"] == 0][-1]
+    lowering = [d for d in settings.damping if d["Direction"] == 1][-1]
+    assert raising["DampGain"] == pytest.approx(schedule.shoulder(f, True)[0], rel=1e-3)
+    assert lowering["DampTau"] == pytest.approx(schedule.shoulder(f, False)[1], abs=1e-3)
