@@ -1,5 +1,5 @@
 """The central controller (Münzer ch. 1, 5, 6; Bak & Hansen): operator input → joint references.
 
-Plain control laws (`setpoint`, `resolved_motion`, `joint_loop`) and the thin
+Plain control laws (`setpoint`, `redundancy`, `flow_sharing`, `deflection`, `gain_schedule`, `joint_loop`) and the thin
 adapter `controller_node` that reads the machine bus and writes valve commands.
 """

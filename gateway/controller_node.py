@@ -11,25 +11,33 @@ still starting up.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
+from cranehil.model.natural_frequency import gravity_torques
 from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
+from . import redundancy
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
 from .gain_schedule import DampingSchedule, FrequencyFilter
 from .joint_loop import STATE_BLOCKED, JointLoop
-from .resolved_motion import elbow_extension_rates
 from .setpoint import VelocityRamp
 
 MODE_OFF, MODE_MANUAL, MODE_COORDINATED, MODE_CALIBRATION, MODE_STOPPING, MODE_FAULT = range(6)
 OP_COORDINATED = 2
 DEADMAN_PRESSED = 1
 STARTUP_GRACE_S = 1.0  # sensors not yet heard from are not a fault during start-up
+MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
+FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
+LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
 SENSORS = {"slew": ("SlewAngle", "SlewAngle"), "shoulder": ("ShoulderAngle", "ShoulderAngle"),
            "elbow": ("ElbowAngle", "ElbowAngle"), "extension": ("ExtensionLength", "ExtensionLength")}
 
@@ -46,6 +54,11 @@ class ControllerNode(Node):
         self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
         self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
         self.tool_ref: tuple[float, float] | None = None
+        self.strategy = redundancy.ELBOW_EXTENSION
+        inplane = ("shoulder", "elbow", "extension")
+        self.limits = redundancy.Limits(np.array([crane.joint(j).minimum for j in inplane]),
+                                        np.array([crane.joint(j).maximum for j in inplane]),
+                                        np.array([LIMIT_MARGINS[j] for j in inplane]))
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
         self.faults = {"stale": False, "operator": False}
@@ -121,15 +134,15 @@ class ControllerNode(Node):
             self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
             q["elbow"] += self.theta_d
         vx, vy = self.ramp.update(*target, self.period_s)
-        try:
-            rates = dict(zip(("shoulder", "elbow", "extension"),
-                             elbow_extension_rates(self.crane.l1_m, q["shoulder"], q["elbow"], q["extension"], vx, vy),
-                             strict=True))
-        except ValueError:
-            self.mode = MODE_FAULT
-            self._block_all()
-            return
-        rates["slew"] = 0.0
+        strategy = int(settings["Strategy"]) if settings is not None else redundancy.ELBOW_EXTENSION
+        self.strategy = strategy if strategy <= redundancy.MIN_FORCE else redundancy.ELBOW_EXTENSION
+        qv = np.array([q["shoulder"], q["elbow"], q["extension"]])
+        thumb = op["ShoulderThumbwheel"] / 100.0 * MAX_SHOULDER_RATE if engaged else 0.0
+        solved = redundancy.resolve(self.strategy, self.crane.l1_m, qv, np.array([vx, vy]), self.limits,
+                                    shoulder_rate=thumb, gains=self._gains(qv),
+                                    forces=lambda x: self._static_forces(x, load), force_max=FORCE_SCALE_N)
+        rates = {"shoulder": float(solved[0]), "elbow": float(solved[1]), "extension": float(solved[2]),
+                 "slew": 0.0}
         demands = {j: self.loops[j].flow_demand(rates[j], q[j]) for j in JOINTS}
         self.sharing = sharing_factor(demands, self._rated, self.crane.pump_flow_m3s)
         if self.sharing < 1.0:
@@ -141,11 +154,23 @@ class ControllerNode(Node):
         self.commands = {j: self.loops[j].update(rates[j], q[j], self.period_s) for j in JOINTS}
 
     def _status(self, now: float) -> dict[str, float]:
-        return {"Mode": self.mode, "ActiveStrategy": 0, "FlowSharingFactor": self.sharing,
+        return {"Mode": self.mode, "ActiveStrategy": self.strategy, "FlowSharingFactor": self.sharing,
                 "DeflectionEstimate": max(-1.0, min(1.0, self.theta_d)),
                 "NaturalFrequency": min(self.natural_frequency_hz, 5.0),
                 "FaultSensorStale": int(self.faults["stale"]), "FaultSensorImplausible": 0, "FaultValve": 0,
                 "FaultOperatorLost": int(self.faults["operator"]), "FlowLimited": int(self.sharing < 1.0)}
+
+    def _gains(self, q: np.ndarray) -> np.ndarray:
+        return np.array([self.crane.joint(j).geometry.gain(x) for j, x in zip(("shoulder", "elbow", "extension"), q,
+                                                                              strict=True)])
+
+    def _static_forces(self, q: np.ndarray, load_kg: float) -> np.ndarray:
+        """Cylinder forces (N) that hold the crane at q: the minimum-force strategy's model."""
+        s = self.structure
+        t_a, t_b = gravity_torques(self.crane.l1_m, q[2], q[0], q[1], s.shoulder_mass_kg, s.extension_mass_kg, load_kg)
+        k = self._gains(q)
+        axial = (s.extension_moving_mass_kg + load_kg) * 9.81 * math.sin(q[0] + q[1])
+        return np.array([t_a / k[0], t_b / k[1], axial])
 
     def _damping_producer(self, joint: str):
         """Scheduled damping for one valve, the two directions in turn; nothing unless scheduling is on."""

@@ -59,11 +59,13 @@ class OperatorNode(Node):
 
     def _command(self, now: float) -> dict[str, float]:
         vx, vy = self.velocity(now)
-        return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": 0,
+        running = self.scenario.lead_in_s <= now < self.script_end_s
+        thumb = round(self.scenario.thumbwheel_pct) if running else 0
+        return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": thumb,
                 "Mode": MODE_COORDINATED, "DeadMan": DEADMAN_PRESSED}
 
     def _settings(self, now: float) -> dict[str, float]:
-        return {"LoadMass": self.scenario.load_kg, "Strategy": 0,
+        return {"LoadMass": self.scenario.load_kg, "Strategy": self.scenario.strategy,
                 "DeflectionCompensation": int(self.scenario.deflection_compensation),
                 "GainScheduling": 0, "ValveProgram": 0}
 

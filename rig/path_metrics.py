@@ -8,7 +8,9 @@ from dataclasses import dataclass, field
 
 
 def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) -> float:
-    """Shortest distance (m) from (x, y) to the polyline through `points`."""
+    """Shortest distance (m) from (x, y) to the polyline through `points` (a single point: to it)."""
+    if len(points) == 1:
+        return math.hypot(x - points[0][0], y - points[0][1])
     best = math.inf
     for (ax, ay), (bx, by) in itertools.pairwise(points):
         dx, dy = bx - ax, by - ay

@@ -38,6 +38,8 @@ class Scenario:
     start_xy: tuple[float, float]
     load_kg: float
     deflection_compensation: bool
+    strategy: int
+    thumbwheel_pct: float
     lead_in_s: float
     settle_s: float
     segments: list[Segment]
@@ -86,6 +88,9 @@ def _segments(path: Config) -> tuple[list[Segment], list[tuple[float, float]]]:
     speed = path.number("speed_m_s", minimum=1e-4, maximum=1.0)
     pause = path.number("pause_s", minimum=0.0)
     legs = path.get("legs_m", list)
+    hold = path.number("hold_s", 0.0, minimum=0.0)
+    if hold:  # no tool-centre motion, only time (the manual-shoulder test)
+        return [Segment(0.0, 0.0, hold)], [(0.0, 0.0)]
     segments, points = [], [(0.0, 0.0)]
     for leg in legs:
         if not (isinstance(leg, list) and len(leg) == 2 and all(isinstance(v, int | float) for v in leg)):
@@ -101,6 +106,16 @@ def _segments(path: Config) -> tuple[list[Segment], list[tuple[float, float]]]:
     return segments, points
 
 
+STRATEGIES = ("ElbowExtension", "ManualShoulder", "MinNormJoint", "MinNormActuator", "MinForce")
+
+
+def _strategy(cfg: Config) -> int:
+    name = cfg.get("strategy", str, "ElbowExtension")
+    if name not in STRATEGIES:
+        raise ConfigError(f"{cfg.source}: key 'strategy' must be one of {', '.join(STRATEGIES)}, got {name!r}")
+    return STRATEGIES.index(name)
+
+
 def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
     path = resolve(name_or_path, SCENARIO_DIR, "scenario")
     base = Config.load(path)
@@ -109,7 +124,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         _apply_override(data, assignment)
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
-                     "deflection_compensation", "start", "path", "bounds"})
+                     "deflection_compensation", "strategy", "thumbwheel_pct", "start", "path", "bounds"})
     start = cfg.section("start")
     segments, rel = _segments(cfg.section("path"))
     x0, y0 = start.number("x_m"), start.number("y_m")
@@ -123,6 +138,8 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         start_xy=(x0, y0),
         load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
         deflection_compensation=cfg.get("deflection_compensation", bool, False),
+        strategy=_strategy(cfg),
+        thumbwheel_pct=cfg.number("thumbwheel_pct", 0.0, minimum=-100.0, maximum=100.0),
         lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
         segments=segments,

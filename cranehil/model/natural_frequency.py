@@ -42,3 +42,12 @@ def natural_frequencies_hz(mass: np.ndarray, k_shoulder: float, k_elbow: float) 
     eig = np.linalg.eigvals(np.linalg.solve(mass, np.diag([k_shoulder, k_elbow])))
     w = np.sqrt(np.sort(np.real(eig)))
     return float(w[0] / (2 * math.pi)), float(w[1] / (2 * math.pi))
+
+
+def gravity_torques(l1_m: float, l2_m: float, alpha: float, beta: float, m1_kg: float, m2_kg: float,
+                    load_kg: float, g: float = 9.81) -> tuple[float, float]:
+    """Static torques (N m) the shoulder and elbow cylinders hold: ∂PE/∂α, ∂PE/∂β of the rods and the load."""
+    ca, cab = math.cos(alpha), math.cos(alpha + beta)
+    g_a = g * (m1_kg * l1_m / 2 * ca + m2_kg * (l1_m * ca + l2_m / 2 * cab) + load_kg * (l1_m * ca + l2_m * cab))
+    g_b = g * (m2_kg * l2_m / 2 + load_kg * l2_m) * cab
+    return g_a, g_b

@@ -17,6 +17,7 @@ from collections import deque
 import numpy as np
 
 from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.model.natural_frequency import gravity_torques
 
 from . import dynamics as D
 from .physics import G, PlantPhysics, load_physics
@@ -59,10 +60,7 @@ class CranePlant:
         sc, l1, l2 = p.scalars, self.crane.l1_m, joints["extension"]
         m1, m2, ml = sc[D.M1], sc[D.M2], sc[D.LOAD]
         for _ in range(20):  # the deflection changes the gravity torques a little: iterate to the fixed point
-            a, b = x[D.ALPHA], x[D.BETA]
-            g_b = G * (m2 * l2 / 2 + ml * l2) * math.cos(a + b)
-            g_a = G * (m1 * l1 / 2 * math.cos(a) + m2 * (l1 * math.cos(a) + l2 / 2 * math.cos(a + b))
-                       + ml * (l1 * math.cos(a) + l2 * math.cos(a + b)))
+            g_a, g_b = gravity_torques(l1, l2, x[D.ALPHA], x[D.BETA], m1, m2, ml, G)
             # link angle = sensor angle − F·K_g/K_s, with F·K_g = the gravity torque
             x[D.ALPHA] = theta_c["shoulder"] - g_a / p.shoulder_stiffness
             x[D.BETA] = theta_c["elbow"] - g_b / p.extension_stiffness(l2)

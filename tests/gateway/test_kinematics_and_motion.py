@@ -9,7 +9,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cranehil.gateway.flow_sharing import sharing_factor
-from cranehil.gateway.resolved_motion import elbow_extension_rates
 from cranehil.gateway.setpoint import VelocityRamp, ramp_accel_limit
 from cranehil.model.kinematics import forward, inverse_fixed_shoulder, jacobian
 
@@ -29,19 +28,6 @@ def test_jacobian_matches_finite_differences(a, b, l2):
         dq[i] = h
         fd = (np.array(forward(L1, *(q + dq))) - np.array(forward(L1, *(q - dq)))) / (2 * h)
         assert np.allclose(j[:, i], fd, atol=1e-6)
-
-
-@given(angles, elbows, lengths, st.floats(-0.5, 0.5), st.floats(-0.5, 0.5))
-def test_elbow_extension_rates_give_the_commanded_velocity_with_the_shoulder_locked(a, b, l2, vx, vy):
-    rates = elbow_extension_rates(L1, a, b, l2, vx, vy)
-    assert rates[0] == 0.0
-    v = jacobian(L1, a, b, l2) @ np.array(rates)
-    assert v == pytest.approx([vx, vy], abs=1e-9)
-
-
-def test_near_zero_extension_is_refused_not_blown_up():
-    with pytest.raises(ValueError, match="near singular"):
-        elbow_extension_rates(L1, 0.3, -0.5, 0.1, 0.1, 0.0)
 
 
 def test_inverse_kinematics_round_trip():
