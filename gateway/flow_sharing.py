@@ -5,17 +5,22 @@ pump's oil in that direction (piston side extending, rod side retracting; the
 rod side only for a regenerative extend). When the sum exceeds the pump, or one
 demand exceeds its valve section, all demands are scaled by the same
 K = min(1, q_pump / Σ|q_i|, min_i q_rated,i / |q_i|). Scaling every joint rate
-by one factor scales the tool-centre velocity and keeps its direction.
+by one factor scales the tool-centre velocity and keeps its direction. The
+limits are applied with a headroom (90 %) that leaves the joint loops'
+feedback some flow, so the pump's own saturation never decides who slows.
 """
 
 from __future__ import annotations
 
+HEADROOM = 0.9
 
-def sharing_factor(demands_m3s: dict[str, float], rated_m3s: dict[str, float], pump_m3s: float) -> float:
-    """The common scale factor K in (0, 1] for the given signed flow demands."""
-    total = sum(abs(q) for q in demands_m3s.values())
-    k = 1.0 if total <= pump_m3s else pump_m3s / total
+
+def sharing_factor(demands_m3s: dict[str, float], rated_m3s: dict[str, float], pump_m3s: float,
+                   headroom: float = HEADROOM) -> float:
+    """The common scale factor K in (0, 1] for the given signed flow demands (feed-forward flows)."""
+    pump, total = headroom * pump_m3s, sum(abs(q) for q in demands_m3s.values())
+    k = 1.0 if total <= pump else pump / total
     for joint, q in demands_m3s.items():
-        if abs(q) > rated_m3s[joint]:
-            k = min(k, rated_m3s[joint] / abs(q))
+        if abs(q) > headroom * rated_m3s[joint]:
+            k = min(k, headroom * rated_m3s[joint] / abs(q))
     return k

@@ -40,7 +40,7 @@ def test_inverse_kinematics_round_trip():
 def test_flow_sharing_keeps_direction_and_respects_pump_and_sections(demands):
     rated = dict.fromkeys(demands, 4.17e-4)
     pump = 5e-4
-    k = sharing_factor(demands, rated, pump)
+    k = sharing_factor(demands, rated, pump, headroom=1.0)
     assert 0 < k <= 1
     scaled = {j: q * k for j, q in demands.items()}
     assert sum(abs(q) for q in scaled.values()) <= pump * (1 + 1e-9)
@@ -49,6 +49,7 @@ def test_flow_sharing_keeps_direction_and_respects_pump_and_sections(demands):
         full = [abs(sum(abs(q) for q in scaled.values()) - pump) < 1e-12] + [
             abs(abs(q) - rated[j]) < 1e-12 for j, q in scaled.items()]
         assert any(full)
+    assert sharing_factor(demands, rated, pump) <= k  # the default keeps headroom for the feedback
 
 
 def test_ramp_keeps_direction_and_bounds_acceleration():

@@ -26,3 +26,14 @@ def test_manual_shoulder_keeps_the_tool_centre_in_a_10_cm_square_while_the_shoul
     with open(result["mcap"], "rb") as f:
         joints = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantJoints"])]
     assert joints[-1]["ShoulderAngle"] - joints[0]["ShoulderAngle"] > 0.15  # the shoulder really moved
+
+
+@pytest.mark.slow
+def test_twice_the_pump_flow_is_shared_and_the_direction_kept(tmp_path):
+    result = run_scenario(load_scenario("flow-limit"), RunOptions(out=tmp_path / "f.mcap"))
+    assert all(result["passed"].values()), result
+    with open(result["mcap"], "rb") as f:
+        reader = make_reader(f)
+        factors = [json.loads(m.data)["FlowSharingFactor"]
+                   for _, _, m in reader.iter_messages(topics=["/machine/ControllerStatus"])]
+    assert 0.4 < min(factors) < 0.7  # about half of what was asked could be given
