@@ -5,9 +5,10 @@ turned into a joint stiffness by the geometry term (K_h·K_g²) and put in
 series with the structural spring of its beam (shoulder: 3EI/L1 from the tube
 section; extension: 3EI/L2). With the 2×2 mass matrix of the shoulder and
 elbow coordinates (rods L1, L2 and the point load at the tip) the frequencies
-are the square roots of the eigenvalues of M⁻¹K. A plain function of numbers,
-so that the plant's tests, the controller's gain scheduler and the tools use
-the same estimate.
+are the square roots of the eigenvalues of M⁻¹K. `gravity_torques` gives the
+static torques of the same rods and load. Plain functions of numbers, so that
+the plant, the controller's gain scheduler and minimum-force strategy, and the
+tools use the same model.
 """
 
 from __future__ import annotations
