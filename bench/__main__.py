@@ -1,11 +1,11 @@
-"""Run every benchmark, or those named on the command line: `python -m bench [codec] [valve] [plant] [rig]`."""
+"""Run every benchmark, or those named on the command line: `python -m bench [codec] [valve] [controller] ...`."""
 
 import sys
 
-from . import bench_codec, bench_plant, bench_rig, bench_valve
+from . import bench_codec, bench_controller, bench_plant, bench_rig, bench_valve
 
-BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "plant": bench_plant.main,
-           "rig": bench_rig.main}
+BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "controller": bench_controller.main,
+           "plant": bench_plant.main, "rig": bench_rig.main}
 
 
 def main(argv: list[str]) -> int:
