@@ -57,6 +57,7 @@ class ValveSettings:
     store_path: Path | None = None  # where committed parameters persist; None keeps them in RAM only
     seed: int = 0
     identity: int = 0
+    program: int | None = None  # as commissioned, when no parameter file says otherwise
 
 
 class ValveNode(Node):
@@ -70,6 +71,8 @@ class ValveNode(Node):
         self.rng = np.random.default_rng([settings.seed, n])
         self.params = P.ValveParameters(P.parameter_defs(codecs["machine"], n), P.factory_defaults(joint))
         self.store = ParamStore(settings.store_path) if settings.store_path else None
+        if settings.program is not None:
+            self.params.defaults["ActiveProgram"] = self.params.values["ActiveProgram"] = settings.program
         self.param_fault = self._load_parameters()
         self.access = ServiceAccess(self.rng)
         self.claim = AddressClaim(settings.source_address, {

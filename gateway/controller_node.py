@@ -2,8 +2,10 @@
 
 Every 20 ms: supervise (operator input fresh and valid, dead-man pressed,
 sensors fresh), ramp the tool-centre velocity, resolve it into joint rates
-(elbow-and-extension strategy), close the joint loops and send one Auxiliary
-Valve Command per valve. Losing the operator or releasing the dead-man ramps
+(the operator's redundancy strategy), share the flow and either close the
+joint loops here and send one Auxiliary Valve Command per valve (valves in the
+factory program) or send the joint rates as joint velocity references (valves
+running the joint velocity program, which close their own loops). Losing the operator or releasing the dead-man ramps
 to a stop; stale sensors stop at once (all valves blocked) and raise DM1,
 except during the first second when sensors that were never heard from are
 still starting up.
@@ -36,6 +38,8 @@ OP_COORDINATED = 2
 DEADMAN_PRESSED = 1
 STARTUP_GRACE_S = 1.0  # sensors not yet heard from are not a fault during start-up
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
+PROGRAM_JOINT_VELOCITY = 1
+REF_HOLD, REF_VELOCITY = 0, 1
 FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
 LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
 SENSORS = {"slew": ("SlewAngle", "SlewAngle"), "shoulder": ("ShoulderAngle", "ShoulderAngle"),
@@ -74,20 +78,39 @@ class ControllerNode(Node):
         self._settings = self.subscribe("machine", "OperatorSettings", check_sequence=True)
         self._strain = self.subscribe("machine", "BeamStrain")
         self._sensors = {j: self.subscribe("machine", msg) for j, (msg, _) in SENSORS.items()}
+        self.rates: dict[str, float] = {}
         for j in JOINTS:
             n = crane.joint(j).valve_number
             self.every("machine", f"AuxValveCommand_{n}", self._command_producer(j))
+            self.every("machine", f"JointVelocityReference_{n}", self._rate_producer(j))
         for joint in ("shoulder", "elbow"):
             self.every("machine", f"ValveDamping_{crane.joint(joint).valve_number}", self._damping_producer(joint))
         self.every("machine", "ControllerStatus", self._status)
         self.every("machine", "ControllerReference", self._reference)
         self.diagnostics = Dm1Reporter(self, self.dtcs)
 
+    @property
+    def joint_velocity_outputs(self) -> bool:
+        """True when the valves run the joint velocity program: send them rates, not flows."""
+        settings = self._settings.values
+        return settings is not None and settings["ValveProgram"] == PROGRAM_JOINT_VELOCITY
+
     def _command_producer(self, joint: str):
-        def produce(now: float) -> dict[str, float]:
+        def produce(now: float) -> dict[str, float] | None:
+            if self.joint_velocity_outputs:
+                return None
             pct, state = self.commands[joint]
             return {"PortFlowCommand": round(pct / 0.4) * 0.4, "ValveState": state, "FailSafeMode": 0,
                     "PortFlowCommandExt": pct}
+        return produce
+
+    def _rate_producer(self, joint: str):
+        def produce(now: float) -> dict[str, float] | None:
+            if not self.joint_velocity_outputs:
+                return None
+            rate = self.rates.get(joint, 0.0)
+            moving = self.mode in (MODE_COORDINATED, MODE_STOPPING)
+            return {"JointVelocityRef": max(-2.0, min(2.0, rate)), "RefMode": REF_VELOCITY if moving else REF_HOLD}
         return produce
 
     def _measured(self) -> dict[str, float]:
@@ -95,6 +118,7 @@ class ControllerNode(Node):
 
     def _block_all(self) -> None:
         self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
+        self.rates = {}
         for loop in self.loops.values():
             loop.reference = None
         self.ramp.reset()
@@ -151,6 +175,7 @@ class ControllerNode(Node):
         if self.tool_ref is None:
             self.tool_ref = forward(self.crane.l1_m, q["shoulder"], q["elbow"], q["extension"])
         self.tool_ref = (self.tool_ref[0] + vx * self.period_s, self.tool_ref[1] + vy * self.period_s)
+        self.rates = rates
         self.commands = {j: self.loops[j].update(rates[j], q[j], self.period_s) for j in JOINTS}
 
     def _status(self, now: float) -> dict[str, float]:

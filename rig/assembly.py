@@ -83,7 +83,8 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path,
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
     plant = PlantNode(crane, codecs, initial, scenario.seed, scenario.load_kg)
     valves = [ValveNode(crane.joint(j), ValveSettings(crane.joint(j).valve_number,
-                                                      VALVE_BASE_ADDRESS + crane.joint(j).valve_number), codecs)
+                                                      VALVE_BASE_ADDRESS + crane.joint(j).valve_number,
+                                                      program=scenario.valve_program), codecs)
               for j in JOINTS]
     controller = ControllerNode(crane, codecs)
     operator = OperatorNode(scenario, codecs)

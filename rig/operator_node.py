@@ -67,7 +67,7 @@ class OperatorNode(Node):
     def _settings(self, now: float) -> dict[str, float]:
         return {"LoadMass": self.scenario.load_kg, "Strategy": self.scenario.strategy,
                 "DeflectionCompensation": int(self.scenario.deflection_compensation),
-                "GainScheduling": 0, "ValveProgram": 0}
+                "GainScheduling": 0, "ValveProgram": self.scenario.valve_program}
 
     def metrics(self) -> dict[str, float]:
         if self.path_error is None:

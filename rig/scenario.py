@@ -40,6 +40,7 @@ class Scenario:
     deflection_compensation: bool
     strategy: int
     thumbwheel_pct: float
+    valve_program: int
     lead_in_s: float
     settle_s: float
     segments: list[Segment]
@@ -109,11 +110,14 @@ def _segments(path: Config) -> tuple[list[Segment], list[tuple[float, float]]]:
 STRATEGIES = ("ElbowExtension", "ManualShoulder", "MinNormJoint", "MinNormActuator", "MinForce")
 
 
-def _strategy(cfg: Config) -> int:
-    name = cfg.get("strategy", str, "ElbowExtension")
-    if name not in STRATEGIES:
-        raise ConfigError(f"{cfg.source}: key 'strategy' must be one of {', '.join(STRATEGIES)}, got {name!r}")
-    return STRATEGIES.index(name)
+VALVE_PROGRAMS = ("Factory", "JointVelocity")
+
+
+def _choice(cfg: Config, key: str, names: tuple[str, ...], default: str) -> int:
+    name = cfg.get(key, str, default)
+    if name not in names:
+        raise ConfigError(f"{cfg.source}: key '{key}' must be one of {', '.join(names)}, got {name!r}")
+    return names.index(name)
 
 
 def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
@@ -124,7 +128,8 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         _apply_override(data, assignment)
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
-                     "deflection_compensation", "strategy", "thumbwheel_pct", "start", "path", "bounds"})
+                     "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "start", "path",
+                     "bounds"})
     start = cfg.section("start")
     segments, rel = _segments(cfg.section("path"))
     x0, y0 = start.number("x_m"), start.number("y_m")
@@ -138,8 +143,9 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         start_xy=(x0, y0),
         load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
         deflection_compensation=cfg.get("deflection_compensation", bool, False),
-        strategy=_strategy(cfg),
+        strategy=_choice(cfg, "strategy", STRATEGIES, "ElbowExtension"),
         thumbwheel_pct=cfg.number("thumbwheel_pct", 0.0, minimum=-100.0, maximum=100.0),
+        valve_program=_choice(cfg, "valve_program", VALVE_PROGRAMS, "Factory"),
         lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
         segments=segments,

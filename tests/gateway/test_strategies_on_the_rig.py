@@ -37,3 +37,15 @@ def test_twice_the_pump_flow_is_shared_and_the_direction_kept(tmp_path):
         factors = [json.loads(m.data)["FlowSharingFactor"]
                    for _, _, m in reader.iter_messages(topics=["/machine/ControllerStatus"])]
     assert 0.4 < min(factors) < 0.7  # about half of what was asked could be given
+
+
+@pytest.mark.slow
+def test_valves_in_the_joint_velocity_program_get_rates_and_close_their_own_loops(tmp_path):
+    result = run_scenario(load_scenario("rectangle", [*SHORT, "valve_program='JointVelocity'"]),
+                          RunOptions(out=tmp_path / "jv.mcap"))
+    assert result["path_error_max_m"] < 0.05 and result["path_error_rms_m"] < 0.02, result
+    with open(result["mcap"], "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts.get("/machine/AuxValveCommand_2", 0) <= 1  # a block command before the settings arrive
+    assert counts["/machine/JointVelocityReference_2"] > 40 * result["sim_time_s"]
