@@ -42,8 +42,7 @@ PROGRAM_JOINT_VELOCITY = 1
 REF_HOLD, REF_VELOCITY = 0, 1
 FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
 LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
-SENSORS = {"slew": ("SlewAngle", "SlewAngle"), "shoulder": ("ShoulderAngle", "ShoulderAngle"),
-           "elbow": ("ElbowAngle", "ElbowAngle"), "extension": ("ExtensionLength", "ExtensionLength")}
+SENSORS = {"slew": "SlewAngle", "shoulder": "ShoulderAngle", "elbow": "ElbowAngle", "extension": "ExtensionLength"}
 
 
 class ControllerNode(Node):
@@ -77,7 +76,7 @@ class ControllerNode(Node):
         self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
         self._settings = self.subscribe("machine", "OperatorSettings", check_sequence=True)
         self._strain = self.subscribe("machine", "BeamStrain")
-        self._sensors = {j: self.subscribe("machine", msg) for j, (msg, _) in SENSORS.items()}
+        self._sensors = {j: self.subscribe("machine", msg) for j, msg in SENSORS.items()}
         self.rates: dict[str, float] = {}
         for j in JOINTS:
             n = crane.joint(j).valve_number
@@ -114,7 +113,7 @@ class ControllerNode(Node):
         return produce
 
     def _measured(self) -> dict[str, float]:
-        return {j: sub.values[SENSORS[j][1]] for j, sub in self._sensors.items()}
+        return {j: sub.values[SENSORS[j]] for j, sub in self._sensors.items()}  # signal named as its message
 
     def _block_all(self) -> None:
         self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}

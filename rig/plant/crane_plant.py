@@ -62,8 +62,8 @@ class CranePlant:
         for _ in range(20):  # the deflection changes the gravity torques a little: iterate to the fixed point
             g_a, g_b = gravity_torques(l1, l2, x[D.ALPHA], x[D.BETA], m1, m2, ml, G)
             # link angle = sensor angle − F·K_g/K_s, with F·K_g = the gravity torque
-            x[D.ALPHA] = theta_c["shoulder"] - g_a / p.shoulder_stiffness
-            x[D.BETA] = theta_c["elbow"] - g_b / p.extension_stiffness(l2)
+            x[D.ALPHA] = theta_c["shoulder"] - g_a / p.structure.shoulder_stiffness_n_m_per_rad
+            x[D.BETA] = theta_c["elbow"] - g_b / p.structure.extension_stiffness(l2)
         for j, torque in ((1, g_a), (2, g_b)):
             _, kg = D.cylinder_length_gain(p.geo, j, theta_c[JOINTS[j]])
             self._hold(x, j, torque / kg)
@@ -116,7 +116,7 @@ class CranePlant:
 
     def strain(self) -> float:
         """Strain on the fixed extension segment (µm/m), proportional to the beam torque."""
-        return self.physics.strain_per_torque * self.elbow_torque()
+        return self.physics.structure.strain_per_torque_um_m_per_n_m * self.elbow_torque()
 
     def deflection(self) -> float:
         """Elbow deflection angle θ_d = link angle − joint angle (rad)."""

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cranehil.model.crane import BAR, JOINTS, CraneSpec
-from cranehil.model.structure import load_structure
+from cranehil.model.structure import StructureSpec, load_structure
 from cranehil.runtime.config import Config, ConfigError
 
 from . import dynamics as D
@@ -39,16 +39,9 @@ class PlantPhysics:
     flow: np.ndarray
     lim: np.ndarray
     delay_s: float
-    strain_per_torque: float   # µm/m per N m
     hose_pa_per_m3s: float
     sensors: SensorSpec
-
-    @property
-    def shoulder_stiffness(self) -> float:
-        return float(self.scalars[D.K_SHOULDER])
-
-    def extension_stiffness(self, l2_m: float) -> float:
-        return 3.0 * float(self.scalars[D.EI_EXT]) / l2_m
+    structure: StructureSpec   # masses, stiffnesses and the strain gauge, as the estimate also uses them
 
 
 def _list(c: Config, key: str, n: int) -> list[float]:
@@ -123,9 +116,8 @@ def load_physics(crane: CraneSpec, load_kg: float = 0.0) -> PlantPhysics:
         wire_base_m=sens.number("wire_base_m", minimum=1.0),
     )
     return PlantPhysics(sc, geo, hyd, flow, lim, valve.number("delay_ms", minimum=0.0) * 1e-3,
-                        structure.strain_per_torque_um_m_per_n_m,
                         hyd_cfg.number("hose_resistance_bar_per_lpm", minimum=0.0) * BAR / (1e-3 / 60.0),
-                        sensors)
+                        sensors, structure)
 
 
 def wire_lengths(x: float, y: float, base_m: float) -> tuple[float, float]:
