@@ -21,7 +21,6 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
-from cranehil.model.natural_frequency import gravity_torques
 from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
@@ -191,9 +190,9 @@ class ControllerNode(Node):
     def _static_forces(self, q: np.ndarray, load_kg: float) -> np.ndarray:
         """Cylinder forces (N) that hold the crane at q: the minimum-force strategy's model."""
         s = self.structure
-        t_a, t_b = gravity_torques(self.crane.l1_m, q[2], q[0], q[1], s.shoulder_mass_kg, s.extension_mass_kg, load_kg)
+        t_a, t_b = s.gravity_torques(self.crane.l1_m, q[2], q[0], q[1], load_kg)
         k = self._gains(q)
-        axial = (s.extension_moving_mass_kg + load_kg) * 9.81 * math.sin(q[0] + q[1])
+        axial = (s.extension_moving_mass_kg + s.tool_mass_kg + load_kg) * 9.81 * math.sin(q[0] + q[1])
         return np.array([t_a / k[0], t_b / k[1], axial])
 
     def _damping_producer(self, joint: str):

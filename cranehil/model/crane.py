@@ -2,7 +2,13 @@
 
 Angles are given in degrees and flows in L/min in the file (the edge) and held
 in radians and m³/s here. A missing or malformed key fails with the file and the
-key named.
+key named. Two valve kinds: `pvg` (pressure-compensated flow control through the
+ten-constant characteristic, the default) and `orifice` (an uncompensated
+4/3 spool valve, Q = C_d·w·x_v·√(2Δp/ρ), Villa Escusol eq. 3.51-3.56, whose
+rated flow is taken at full stroke with half the supply pressure across each
+land). Two supplies: a fixed `pump` with load sensing (the default) and a
+`constant_pressure` source. A joint marked `locked` is held by the plant where
+it starts (the Usewood set has no slew and no telescope).
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ class JointSpec:
     valve_number: int
     rated_flow_m3s: float
     flow: FlowCharacteristic
+    orifice_gain: float = 0.0  # orifice valves: m³/s per √Pa at full stroke; 0 for PVG sections
+    locked: bool = False
 
 
 @dataclass(frozen=True)
@@ -39,8 +47,9 @@ class CraneSpec:
     source: str
     l1_m: float
     joints: dict[str, JointSpec]
-    pump_flow_m3s: float
+    pump_flow_m3s: float          # inf for a constant-pressure source
     relief_pa: float
+    supply_pressure_pa: float = 0.0   # constant-pressure source; 0 for the load-sensing pump
 
     def joint(self, name: str) -> JointSpec:
         return self.joints[name]
@@ -57,7 +66,14 @@ def _curve(c: Config, direction: str, rated: float) -> DirectionCurve:
         raise ConfigError(f"{c.source}: [{c.path}] {exc}") from None
 
 
-def _joint(name: str, c: Config) -> JointSpec:
+def _orifice_gain(valve: Config, fluid_density_kg_m3: float) -> float:
+    """C_d·w·x_v,max·√(2/ρ) with the area gradient w = π·d_spool (Villa Escusol eq. 3.49-3.51)."""
+    w = math.pi * valve.number("spool_diameter_m", minimum=1e-4)
+    return (valve.number("discharge_coefficient", minimum=0.01, maximum=1.0) * w
+            * valve.number("stroke_m", minimum=1e-6) * math.sqrt(2.0 / fluid_density_kg_m3))
+
+
+def _joint(name: str, c: Config, supply_pa: float, fluid_density_kg_m3: float) -> JointSpec:
     unit = c.get("unit", str, "deg")
     scale = math.radians(1.0) if unit == "deg" else 1.0
     cyl = c.section("cylinder")
@@ -66,37 +82,65 @@ def _joint(name: str, c: Config) -> JointSpec:
         geometry = CylinderGeometry("pivot", cyl.number("pivot_a_m", minimum=0.01),
                                     cyl.number("pivot_b_m", minimum=0.01),
                                     math.radians(cyl.number("offset_deg")), cyl.number("sign", 1.0))
+    elif kind == "quadrangle":
+        angles = [math.radians(cyl.number(f"beta{i}_deg")) for i in range(3, 8)]
+        links = [cyl.number(f"l{i}_m", minimum=0.01) for i in range(3, 8)]
+        geometry = CylinderGeometry("quadrangle", quadrangle=(*angles, *links))
     elif kind == "rotary":
         geometry = CylinderGeometry("rotary", gear_m_per_rad=cyl.number("gear_m_per_rad", minimum=1e-6))
     elif kind == "linear":
         geometry = CylinderGeometry("linear")
     else:
-        raise ConfigError(f"{c.source}: [{cyl.path}] key 'kind' must be pivot, rotary or linear, got {kind!r}")
+        raise ConfigError(f"{c.source}: [{cyl.path}] key 'kind' must be pivot, quadrangle, rotary or linear, "
+                          f"got {kind!r}")
     areas = CylinderAreas.from_bore(cyl.number("bore_m", minimum=0.001), cyl.number("rod_m", minimum=0.0),
                                     cyl.get("regenerative", bool, False))
     valve = c.section("valve")
-    rated = valve.number("rated_flow_lpm", minimum=0.1) * LPM
-    flow = FlowCharacteristic(_curve(valve, "extend", rated), _curve(valve, "retract", rated))
+    valve_kind = valve.get("kind", str, "pvg")
+    gain = 0.0
+    if valve_kind == "pvg":
+        rated = valve.number("rated_flow_lpm", minimum=0.1) * LPM
+        flow = FlowCharacteristic(_curve(valve, "extend", rated), _curve(valve, "retract", rated))
+    elif valve_kind == "orifice":
+        if supply_pa <= 0.0:
+            raise ConfigError(f"{c.source}: [{valve.path}] orifice valves need a constant-pressure [pump]")
+        gain = _orifice_gain(valve, fluid_density_kg_m3)
+        rated = gain * math.sqrt(supply_pa / 2.0)
+        linear = DirectionCurve(valve.number("deadband", 0.0, minimum=0.0, maximum=0.9), (0.0, rated, 0.0, 0.0))
+        flow = FlowCharacteristic(linear, linear)
+    else:
+        raise ConfigError(f"{c.source}: [{valve.path}] key 'kind' must be pvg or orifice, got {valve_kind!r}")
+    locked = c.get("locked", bool, False)
     lo, hi = c.number("min") * scale, c.number("max") * scale
-    if lo >= hi:
+    if lo > hi or (lo == hi and not locked):
         raise ConfigError(f"{c.source}: [{c.path}] min must be below max")
-    return JointSpec(name, lo, hi, geometry, areas, int(valve.number("number", minimum=0, maximum=15)), rated, flow)
+    return JointSpec(name, lo, hi, geometry, areas, int(valve.number("number", minimum=0, maximum=15)), rated, flow,
+                     gain, locked)
 
 
 def load_crane(path: str | Path) -> CraneSpec:
     cfg = Config.load(path)
+    pump = cfg.section("pump")
+    pump_kind = pump.get("kind", str, "pump")
+    if pump_kind == "pump":
+        flow_m3s, supply_pa = pump.number("flow_lpm", minimum=0.1) * LPM, 0.0
+    elif pump_kind == "constant_pressure":
+        flow_m3s, supply_pa = math.inf, pump.number("pressure_bar", minimum=1.0) * BAR
+    else:
+        raise ConfigError(f"{cfg.source}: [pump] key 'kind' must be pump or constant_pressure, got {pump_kind!r}")
+    density = cfg.section("hydraulics").number("density_kg_m3", 850.0, minimum=100.0)
     joints_cfg = cfg.section("joints")
-    joints = {name: _joint(name, joints_cfg.section(name)) for name in JOINTS}
+    joints = {name: _joint(name, joints_cfg.section(name), supply_pa, density) for name in JOINTS}
     numbers = [j.valve_number for j in joints.values()]
     if len(set(numbers)) != len(numbers):
         raise ConfigError(f"{cfg.source}: [joints] valve numbers must be unique, got {numbers}")
     geometry = cfg.section("geometry")
-    pump = cfg.section("pump")
     return CraneSpec(
         name=cfg.get("name", str),
         source=str(path),
         l1_m=geometry.number("l1_m", minimum=0.1),
         joints=joints,
-        pump_flow_m3s=pump.number("flow_lpm", minimum=0.1) * LPM,
+        pump_flow_m3s=flow_m3s,
         relief_pa=pump.number("relief_bar", minimum=1.0) * BAR,
+        supply_pressure_pa=supply_pa,
     )

@@ -11,10 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from cranehil.runtime.config import Config, ConfigError
 
 from .crane import BAR, CraneSpec
-from .natural_frequency import hydraulic_stiffness, mass_matrix, natural_frequencies_hz, series
+from .natural_frequency import gravity_torques, hydraulic_stiffness, mass_matrix, natural_frequencies_hz, series
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,21 @@ class StructureSpec:
     bulk_modulus_pa: float
     dead_volume_m3: float
     strain_per_torque_um_m_per_n_m: float   # strain gauge on the fixed extension segment
+    shoulder_com_fraction: float = 0.5      # centre of mass along the beam, as a fraction of its length
+    extension_com_fraction: float = 0.5
+    tool_mass_kg: float = 0.0               # grapple, hook or harvester head at the tool centre, before any load
+
+    def mass_matrix(self, l1_m: float, l2_m: float, beta: float, load_kg: float) -> np.ndarray:
+        """Mass matrix of (α, β) with the tool and `load_kg` at the tip (kg m²)."""
+        return mass_matrix(l1_m, l2_m, beta, self.shoulder_mass_kg, self.extension_mass_kg,
+                           self.tool_mass_kg + load_kg, self.shoulder_com_fraction, self.extension_com_fraction)
+
+    def gravity_torques(self, l1_m: float, l2_m: float, alpha: float, beta: float, load_kg: float,
+                        g: float = 9.81) -> tuple[float, float]:
+        """Static shoulder and elbow torques (N m) with the tool and `load_kg` at the tip."""
+        return gravity_torques(l1_m, l2_m, alpha, beta, self.shoulder_mass_kg, self.extension_mass_kg,
+                               self.tool_mass_kg + load_kg, g, self.shoulder_com_fraction,
+                               self.extension_com_fraction)
 
     def extension_stiffness(self, l2_m: float) -> float:
         """K(l) = 3EI/l (Münzer eq. 2.11), N m/rad."""
@@ -54,6 +71,9 @@ def load_structure(crane: CraneSpec) -> StructureSpec:
         bulk_modulus_pa=hyd.number("bulk_modulus_bar", minimum=100.0) * BAR,
         dead_volume_m3=hyd.number("dead_volume_l", minimum=0.01) * 1e-3,
         strain_per_torque_um_m_per_n_m=mech.number("strain_per_torque_um_m_per_kn_m", minimum=1e-6) * 1e-3,
+        shoulder_com_fraction=mech.number("shoulder_com_fraction", 0.5, minimum=0.05, maximum=1.0),
+        extension_com_fraction=mech.number("extension_com_fraction", 0.5, minimum=0.05, maximum=1.0),
+        tool_mass_kg=mech.number("tool_mass_kg", 0.0, minimum=0.0),
     )
 
 
@@ -73,7 +93,7 @@ def estimate_hz(crane: CraneSpec, s: StructureSpec, shoulder: float, elbow: floa
     """(lowest, second) natural frequency (Hz) at joint angles `shoulder`, `elbow` (rad) and `extension_m`."""
     k_m = series(_joint_stiffness(crane, s, "shoulder", shoulder), s.shoulder_stiffness_n_m_per_rad)
     k_e = series(_joint_stiffness(crane, s, "elbow", elbow), s.extension_stiffness(extension_m))
-    mass = mass_matrix(crane.l1_m, extension_m, elbow, s.shoulder_mass_kg, s.extension_mass_kg, load_kg)
+    mass = s.mass_matrix(crane.l1_m, extension_m, elbow, load_kg)
     f1, f2 = natural_frequencies_hz(mass, k_m, k_e)
     if not math.isfinite(f1):
         raise ValueError("natural frequency estimate is not finite at this configuration")

@@ -6,7 +6,7 @@ readings (the cylinders' pressures hold the load, the beams hang deflected),
 and reports what sensors and the lab's instruments would see: the joint
 angles at the joints (without the beams' deflection), the extension, the
 strain on the fixed extension segment (∝ beam torque), the cylinder
-pressures, the true tool centre and the pump's energy.
+pressures, the true tool centre (and a hanging payload) and the pump's energy.
 """
 
 from __future__ import annotations
@@ -17,20 +17,21 @@ from collections import deque
 import numpy as np
 
 from cranehil.model.crane import JOINTS, CraneSpec
-from cranehil.model.natural_frequency import gravity_torques
 
 from . import dynamics as D
-from .physics import G, PlantPhysics, load_physics
+from .physics import G, PlantPhysics, load_physics, set_payload
 
 STANDBY_PRESSURE_PA = 15e5  # the unloaded chamber starts with a little pressure, as a closed-centre valve leaves it
 
 
 class CranePlant:
     def __init__(self, crane: CraneSpec, load_kg: float = 0.0, *, physics: PlantPhysics | None = None,
-                 dt_s: float = 2e-4, tick_s: float = 0.01):
+                 dt_s: float = 2e-4, tick_s: float = 0.01, rope_m: float = 0.0):
+        """`load_kg` rigid at the tool centre, or hanging on a rope `rope_m` (m) long when that is above 0."""
         self.crane = crane
-        self.physics = physics or load_physics(crane, load_kg)
-        self.physics.scalars[D.LOAD] = load_kg
+        self.physics = physics or load_physics(crane, load_kg, rope_m)
+        set_payload(self.physics.scalars, self.physics.structure.tool_mass_kg, load_kg, rope_m,
+                    self.physics.rope_ea_n)
         self.dt_s = dt_s
         self.tick_s = tick_s
         self.x = np.zeros(D.N_STATE)
@@ -41,7 +42,9 @@ class CranePlant:
 
     @property
     def load_kg(self) -> float:
-        return float(self.physics.scalars[D.LOAD])
+        """The payload, rigid or hanging, without the tool."""
+        sc = self.physics.scalars
+        return float(sc[D.LOAD] + sc[D.M_PAYLOAD] - self.physics.structure.tool_mass_kg)
 
     # -- start -------------------------------------------------------------------
 
@@ -58,16 +61,19 @@ class CranePlant:
         theta_c = {"shoulder": joints["shoulder"], "elbow": joints["elbow"]}
         x[D.ALPHA], x[D.BETA] = theta_c["shoulder"], theta_c["elbow"]
         sc, l1, l2 = p.scalars, self.crane.l1_m, joints["extension"]
-        m1, m2, ml = sc[D.M1], sc[D.M2], sc[D.LOAD]
         for _ in range(20):  # the deflection changes the gravity torques a little: iterate to the fixed point
-            g_a, g_b = gravity_torques(l1, l2, x[D.ALPHA], x[D.BETA], m1, m2, ml, G)
+            g_a, g_b = p.structure.gravity_torques(l1, l2, x[D.ALPHA], x[D.BETA], self.load_kg, G)
             # link angle = sensor angle − F·K_g/K_s, with F·K_g = the gravity torque
             x[D.ALPHA] = theta_c["shoulder"] - g_a / p.structure.shoulder_stiffness_n_m_per_rad
             x[D.BETA] = theta_c["elbow"] - g_b / p.structure.extension_stiffness(l2)
         for j, torque in ((1, g_a), (2, g_b)):
             _, kg = D.cylinder_length_gain(p.geo, j, theta_c[JOINTS[j]])
             self._hold(x, j, torque / kg)
-        self._hold(x, 3, (sc[D.M_EXT] + ml) * G * math.sin(x[D.ALPHA] + x[D.BETA]))
+        tip_kg = sc[D.LOAD] + sc[D.M_PAYLOAD]
+        self._hold(x, 3, (sc[D.M_EXT] + tip_kg) * G * math.sin(x[D.ALPHA] + x[D.BETA]))
+        if sc[D.M_PAYLOAD] > 0:  # hanging still, the rope stretched by the payload's weight
+            tip_x, tip_y = self._tip(x)
+            x[D.PAY_X], x[D.PAY_Y] = tip_x, tip_y - sc[D.ROPE_L] - sc[D.M_PAYLOAD] * G / sc[D.ROPE_K]
         x[D.PRESSURE], x[D.PRESSURE + 1] = STANDBY_PRESSURE_PA, STANDBY_PRESSURE_PA
         self.x = x
         self._delay = deque([np.zeros(4)] * (self._delay.maxlen - 1), maxlen=self._delay.maxlen)
@@ -105,10 +111,20 @@ class CranePlant:
         return {"slew": float(self.x[D.SLEW]), "shoulder": float(self.x[D.ALPHA]), "elbow": float(self.x[D.BETA]),
                 "extension": float(self.x[D.EXT])}
 
-    def tool_centre(self) -> tuple[float, float]:
-        a, b, l2 = self.x[D.ALPHA], self.x[D.BETA], self.x[D.EXT]
+    def _tip(self, x: np.ndarray) -> tuple[float, float]:
+        a, b, l2 = x[D.ALPHA], x[D.BETA], x[D.EXT]
         l1 = self.crane.l1_m
         return float(l1 * math.cos(a) + l2 * math.cos(a + b)), float(l1 * math.sin(a) + l2 * math.sin(a + b))
+
+    def tool_centre(self) -> tuple[float, float]:
+        """The beam tip (m, radius and height from the shoulder pivot), deflection included."""
+        return self._tip(self.x)
+
+    def payload(self) -> tuple[float, float]:
+        """Where the load is (m): on a rope, the hanging payload; otherwise the tool centre."""
+        if self.physics.scalars[D.M_PAYLOAD] > 0:
+            return float(self.x[D.PAY_X]), float(self.x[D.PAY_Y])
+        return self.tool_centre()
 
     def elbow_torque(self) -> float:
         """Torque carried by the extension beam at the elbow (N m), what the strain gauge measures."""

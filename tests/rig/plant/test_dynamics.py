@@ -127,3 +127,52 @@ def test_same_seed_same_sensors_and_offsets_applied():
     true = a.plant.joint_sensors()
     for i, joint in enumerate(("slew", "shoulder", "elbow")):
         assert a._measured[joint] == pytest.approx(true[joint] + offsets[i], abs=1e-3)
+
+
+def test_a_payload_on_a_rope_hangs_like_the_rigid_one_and_swings_at_the_pendulum_frequency():
+    pose = {"slew": 0.0, "shoulder": 0.4, "elbow": -0.9, "extension": 5.0}
+    rigid, hanging = CranePlant(CRANE, load_kg=300), CranePlant(CRANE, load_kg=300, rope_m=3.0)
+    rigid.reset(pose)
+    hanging.reset(pose)
+    for plant in (rigid, hanging):
+        for _ in range(50):
+            plant.advance({})
+    assert hanging.pressures("elbow")[0] == pytest.approx(rigid.pressures("elbow")[0], rel=0.01)
+    tip, load = hanging.tool_centre(), hanging.payload()
+    assert load[0] == pytest.approx(tip[0], abs=1e-3) and tip[1] - load[1] == pytest.approx(3.0, abs=0.01)
+    hanging.x[D.PAY_VX] = 0.3  # a push
+    n = 3000
+    swing = np.empty(n)
+    strain = np.empty(n)
+    for k in range(n):
+        hanging.advance({})
+        swing[k] = hanging.payload()[0] - hanging.tool_centre()[0]
+        strain[k] = hanging.strain()
+    spectrum = np.abs(np.fft.rfft((swing - swing.mean()) * np.hanning(n), 8 * n))
+    freqs = np.fft.rfftfreq(8 * n, 0.01)
+    assert freqs[np.argmax(spectrum)] == pytest.approx(math.sqrt(9.81 / 3.0) / (2 * math.pi), rel=0.03)
+    assert 0.15 < np.max(np.abs(swing)) < 0.3          # ≈ v/ω = 0.3 / 1.81 m
+    assert np.ptp(strain[500:]) > 0.02 * abs(strain.mean())  # the swing shows in the beam torque
+
+
+def test_the_two_direction_holding_valve_keeps_an_overrunning_telescope_under_control():
+    """Boom pointing down: the load pulls the telescope out. Extending through the regenerative circuit, the
+    rod-side holding valve (piloted from the piston side) keeps the circuit pressurised; without it the load
+    lurches out when the spool opens and the piston side falls towards cavitation."""
+    def extend(with_valve):
+        plant = CranePlant(CRANE, load_kg=400)
+        plant.physics.hyd[3, 8] = float(with_valve)
+        plant.reset({"slew": 0.0, "shoulder": 0.3, "elbow": -1.6, "extension": 3.0})
+        plant.advance({"extension": 0.0}, duration_s=0.5)
+        speeds, pa = [], []
+        for _ in range(200):
+            x0 = plant.x[D.EXT]
+            plant.advance({"extension": 0.5})
+            speeds.append((plant.x[D.EXT] - x0) / 0.01)
+            pa.append(plant.pressures("extension")[0])
+        return max(speeds), min(pa[100:])
+    metered = CRANE.joint("extension").flow.flow(0.5) / CRANE.joint("extension").areas.extend_m2
+    held_speed, held_pa = extend(True)
+    free_speed, free_pa = extend(False)
+    assert free_speed > 2.0 * metered and free_pa < 3e5
+    assert held_speed < 0.75 * free_speed and held_pa > 15e5
