@@ -78,7 +78,7 @@ class CranePlant:
         self.x = x
         self._delay = deque([np.zeros(4)] * (self._delay.maxlen - 1), maxlen=self._delay.maxlen)
         D.derivatives(self.x, p.scalars, p.geo, p.hyd, p.flow, p.lim, np.zeros(4), np.zeros(D.N_STATE), self.aux,
-                      np.zeros((6, 4)))
+                      np.zeros((7, 4)))
 
     def _hold(self, x: np.ndarray, j: int, force_n: float) -> None:
         """Chamber pressures that give `force_n` (+ pushing), the unloaded side at the standby pressure."""

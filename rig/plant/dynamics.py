@@ -22,6 +22,7 @@ locked joint (slew or extension) keeps its start position.
 Valves: spool as a critically damped 2nd-order element with a rate limit and
 an overlap (dead-band); pressure-compensated meter-in through the flow
 characteristic, meter-out through an orifice sized for the rated flow, the
+end cushions throttling the outlet over the last few centimetres of stroke, the
 over-centre valve in series on the load side when lowering (opened by its own
 pressure plus the pilot ratio times the rod-side pressure), regeneration when
 extending the telescope, through a second holding valve on the rod side (the
@@ -60,8 +61,8 @@ N_STATE = 30
 # scalar parameters
 (L1, M1, M2, M_EXT, LOAD, J_SLEW, K_SHOULDER, EI_EXT, ZETA_S, K_STOP, BULK, VISC, Q_PUMP, RELIEF, MARGIN,
  P_TANK, DP_COMP, DP_MO, WN, ZETA_V, RATE, OC_PILOT, OC_CRACK, OC_SPAN, OC_DP, GRAV, C1, C2, SUPPLY_P, ROPE_L,
- ROPE_K, ROPE_C, M_PAYLOAD) = range(33)
-N_SCALARS = 33
+ ROPE_K, ROPE_C, M_PAYLOAD, CUSHION_L, CUSHION_MIN) = range(35)
+N_SCALARS = 35
 
 # auxiliary outputs
 (AUX_THETA_C_SHOULDER, AUX_THETA_C_ELBOW, AUX_TORQUE_SHOULDER, AUX_TORQUE_ELBOW, AUX_PUMP_PRESSURE,
@@ -125,6 +126,16 @@ def orifice(k, dp):
 
 
 @njit(cache=True)
+def cushion(sc, hyd, j, s, length):
+    """End cushion: the outlet's opening shrinks to CUSHION_MIN over the last CUSHION_L of the stroke the
+    piston moves towards (1 elsewhere, for the slew motor, and before the first step has set `length`)."""
+    if j == 0 or sc[CUSHION_L] <= 0.0 or length <= 0.0:
+        return 1.0
+    left = hyd[j, 6] - length if s > 0.0 else length - hyd[j, 5]
+    return sc[CUSHION_MIN] + (1.0 - sc[CUSHION_MIN]) * min(max(left / sc[CUSHION_L], 0.0), 1.0)
+
+
+@njit(cache=True)
 def compensated(q_nom, p_supply, p_port, dp_comp):
     if p_supply <= p_port:
         return 0.0
@@ -139,14 +150,14 @@ def supply_pressure(sc, q_noms, p_ins, active):
         return sc[SUPPLY_P]
     p_max = -1.0
     for j in range(4):
-        if active[j] and p_ins[j] > p_max:
+        if active[j] > 0.5 and p_ins[j] > p_max:
             p_max = p_ins[j]
     if p_max < 0.0:
         return sc[P_TANK] + sc[MARGIN]
     target = min(p_max + sc[MARGIN], sc[RELIEF])
     total = 0.0
     for j in range(4):
-        if active[j]:
+        if active[j] > 0.5:
             total += compensated(q_noms[j], target, p_ins[j], sc[DP_COMP])
     if total <= sc[Q_PUMP]:
         return target
@@ -155,7 +166,7 @@ def supply_pressure(sc, q_noms, p_ins, active):
         mid = 0.5 * (lo + hi)
         total = 0.0
         for j in range(4):
-            if active[j]:
+            if active[j] > 0.5:
                 total += compensated(q_noms[j], mid, p_ins[j], sc[DP_COMP])
         if total > sc[Q_PUMP]:
             hi = mid
@@ -172,19 +183,19 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
     bulk = sc[BULK]
     # valve flows, supply first
     q_noms, p_ins, qa, qb = work[0], work[1], work[2], work[3]   # qa: into chamber A, qb: out of chamber B
-    active = work[4] > 0.0
+    active, lengths = work[4], work[6]   # active: 1.0 where a section draws flow; lengths: the last step's (m)
     for j in range(4):
         q_noms[j] = p_ins[j] = qa[j] = qb[j] = 0.0
-        active[j] = False
+        active[j] = 0.0
     for j in range(4):
         if flow[j, 11] > 0.5:
             continue  # orifice valves are not load-sensed
         q = nominal_flow(flow, j, x[SPOOL + j])
         pa, pb = x[PRESSURE + 2 * j], x[PRESSURE + 2 * j + 1]
         if q > 0.0:
-            q_noms[j], p_ins[j], active[j] = q, pa, True
+            q_noms[j], p_ins[j], active[j] = q, pa, 1.0
         elif q < 0.0:
-            q_noms[j], p_ins[j], active[j] = -q, pb, True
+            q_noms[j], p_ins[j], active[j] = -q, pb, 1.0
     p_pump = supply_pressure(sc, q_noms, p_ins, active)
     aux[AUX_PUMP_PRESSURE] = p_pump
     q_in_total = 0.0
@@ -193,22 +204,23 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
         pa, pb = x[PRESSURE + 2 * j], x[PRESSURE + 2 * j + 1]
         if flow[j, 11] > 0.5:  # uncompensated 4/3 spool valve (Villa Escusol eq. 3.51-3.56)
             k_v = flow[j, 12] * abs(s)
+            k_out = k_v * cushion(sc, hyd, j, s, lengths[j])
             if s > 0.0:
                 qa[j] = orifice(k_v, p_pump - pa)
-                qb[j] = orifice(k_v, pb - sc[P_TANK])
+                qb[j] = orifice(k_out, pb - sc[P_TANK])
                 q_in_total += qa[j]
             elif s < 0.0:
                 qb[j] = -orifice(k_v, p_pump - pb)
-                qa[j] = -orifice(k_v, pa - sc[P_TANK])
+                qa[j] = -orifice(k_out, pa - sc[P_TANK])
                 q_in_total -= qb[j]
-            active[j] = s != 0.0
+            active[j] = 1.0 if s != 0.0 else 0.0
             aux[AUX_FLOW0 + j] = qa[j] if s >= 0.0 else qb[j]
             continue
-        if not active[j]:
+        if active[j] < 0.5:
             continue
         q_in = compensated(q_noms[j], p_pump, p_ins[j], sc[DP_COMP])
         q_in_total += q_in
-        k_mo = q_noms[j] / math.sqrt(sc[DP_MO])
+        k_mo = q_noms[j] / math.sqrt(sc[DP_MO]) * cushion(sc, hyd, j, s, lengths[j])
         if s > 0.0:
             qa[j] = q_in
             if hyd[j, 2] > 0.5:  # regeneration: the rod side returns to A, through the rod-side holding valve
@@ -217,6 +229,7 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
                     k_regen = opening * flow[j, 10] / math.sqrt(sc[OC_DP])
                 else:
                     k_regen = flow[j, 10] / math.sqrt(sc[DP_MO])
+                k_regen *= cushion(sc, hyd, j, s, lengths[j])
                 qb[j] = orifice(k_regen, pb - pa)
                 qa[j] += qb[j]
             else:
@@ -234,7 +247,7 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
             qa[j] = -orifice(k, pa - sc[P_TANK])
         aux[AUX_FLOW0 + j] = q_in if s > 0.0 else -q_in
     for j in range(4):
-        if not active[j] and flow[j, 11] < 0.5:
+        if active[j] < 0.5 and flow[j, 11] < 0.5:
             aux[AUX_FLOW0 + j] = 0.0
     aux[AUX_PUMP_DELIVERED] = q_in_total
     # mass matrix and gravity (eq. 2.13-2.15; centres of mass at c1, c2 of the beams as natural_frequency has it)
@@ -277,6 +290,7 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
         for _ in range(3):
             theta_c = theta + f_h * kg / k_s
             length, kg = cylinder_length_gain(geo, j, theta_c)
+        lengths[j] = length
         va = hyd[j, 3] + a_a * max(length - hyd[j, 5], 0.0)
         vb = hyd[j, 4] + a_b * max(hyd[j, 6] - length, 0.0)
         k_h = bulk * (a_a * a_a / va + a_b * a_b / vb)
@@ -313,12 +327,15 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
     v = x[EXT_D]
     m3 = sc[M_EXT] + ml
     f = a_a * pa - a_b * pb - sc[VISC] * v - hyd[j, 7] * math.tanh(v / 0.005) - m3 * g * sab + f_x * cab + f_y * sab
+    k_end = 50.0 * sc[K_STOP]   # N/m; damped at half critical, which keeps the explicit step stable
+    c_end = math.sqrt(k_end * m3)
     if l2 < lim[j, 0]:
-        f += 50.0 * sc[K_STOP] * (lim[j, 0] - l2) - 5.0 * sc[K_STOP] * min(v, 0.0)
+        f += k_end * (lim[j, 0] - l2) - c_end * min(v, 0.0)
     elif l2 > lim[j, 1]:
-        f -= 50.0 * sc[K_STOP] * (l2 - lim[j, 1]) + 5.0 * sc[K_STOP] * max(v, 0.0)
+        f -= k_end * (l2 - lim[j, 1]) + c_end * max(v, 0.0)
     dx[EXT] = v
     dx[EXT_D] = f / m3
+    lengths[j] = l2
     va = hyd[j, 3] + a_a * max(l2 - lim[j, 0], 0.0)
     vb = hyd[j, 4] + a_b * max(lim[j, 1] - l2, 0.0)
     dx[PRESSURE + 2 * j] = bulk / va * (qa[j] - a_a * v)
@@ -358,7 +375,7 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
 def advance(x, sc, geo, hyd, flow, lim, u, dt, steps, aux):
     """Integrate `steps` fixed steps of `dt` in place (semi-implicit Euler: rates first, then positions)."""
     dx = np.zeros(N_STATE)
-    work = np.zeros((6, 4))
+    work = np.zeros((7, 4))
     for _ in range(steps):
         dx[:] = 0.0
         derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work)

@@ -75,6 +75,8 @@ def load_physics(crane: CraneSpec, load_kg: float = 0.0, rope_m: float = 0.0) ->
     sc[D.K_STOP] = mech.number("endstop_stiffness_n_m_per_rad", minimum=1.0)
     sc[D.BULK] = structure.bulk_modulus_pa
     sc[D.VISC] = hyd_cfg.number("viscous_n_per_m_s", minimum=0.0)
+    sc[D.CUSHION_L] = hyd_cfg.number("cushion_length_m", 0.0, minimum=0.0)
+    sc[D.CUSHION_MIN] = hyd_cfg.number("cushion_residual_opening", 0.1, minimum=0.01, maximum=1.0)
     sc[D.Q_PUMP] = 0.0 if crane.supply_pressure_pa > 0 else crane.pump_flow_m3s
     sc[D.RELIEF] = crane.relief_pa
     sc[D.MARGIN] = supply.number("ls_margin_bar", minimum=0.0) * BAR

@@ -176,3 +176,28 @@ def test_the_two_direction_holding_valve_keeps_an_overrunning_telescope_under_co
     free_speed, free_pa = extend(False)
     assert free_speed > 2.0 * metered and free_pa < 3e5
     assert held_speed < 0.75 * free_speed and held_pa > 15e5
+
+
+def test_end_cushions_slow_the_cylinder_before_its_end_stop():
+    def run_to_the_end(cushions):
+        """(free speed, speed on reaching the end stop) of the telescope extending at full spool (m/s)."""
+        plant = CranePlant(CRANE, load_kg=0)
+        if not cushions:
+            plant.physics.scalars[D.CUSHION_L] = 0.0
+        plant.reset({"slew": 0.0, "shoulder": 0.6, "elbow": -0.6, "extension": 6.7})
+        end = CRANE.joint("extension").maximum
+        free = speed = 0.0
+        for _ in range(400):
+            before = plant.x[D.EXT]
+            plant.advance({"extension": 1.0})
+            if plant.x[D.EXT] >= end:
+                return free, speed
+            speed = (plant.x[D.EXT] - before) / 0.01
+            if end - plant.x[D.EXT] > 0.05:
+                free = max(free, speed)
+        raise AssertionError("the telescope never reached its end stop")
+    free, impact = run_to_the_end(True)
+    free_off, impact_off = run_to_the_end(False)
+    assert free == pytest.approx(free_off, rel=0.02)
+    assert impact < 0.4 * free
+    assert impact_off > 0.8 * free_off
