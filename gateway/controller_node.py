@@ -1,14 +1,21 @@
 """The central controller on the machine bus: decode operator and sensors, run the laws, command valves.
 
-Every 20 ms: supervise (operator input fresh and valid, dead-man pressed,
-sensors fresh), ramp the tool-centre velocity, resolve it into joint rates
-(the operator's redundancy strategy), share the flow and either close the
-joint loops here and send one Auxiliary Valve Command per valve (valves in the
-factory program) or send the joint rates as joint velocity references (valves
-running the joint velocity program, which close their own loops). Losing the operator or releasing the dead-man ramps
-to a stop; stale sensors stop at once (all valves blocked) and raise DM1,
-except during the first second when sensors that were never heard from are
-still starting up.
+Every 20 ms: supervise (operator input fresh and valid, sensors fresh and
+plausible, valves healthy), step the mode machine (off, manual, coordinated,
+calibration, stopping, fault; see `modes`), then run the active law. Coordinated:
+ramp the tool-centre velocity (the ramp time follows t_r ≥ 6/ω_n with the live
+natural-frequency estimate), resolve it into joint rates (the operator's
+redundancy strategy), share the flow. Manual: the levers, ramped the same way,
+drive one valve each. Either close the joint loops here and send one
+Auxiliary Valve Command per valve (valves in the factory program) or send the
+joint rates as joint velocity references (valves running the joint velocity
+program, which close their own loops). Losing the operator or releasing the
+dead-man ramps to a stop; a fault (stale or implausible sensors, a faulted or
+lost valve) blocks every valve at once and raises DM1, except that during the
+first second sensors and valves never heard from, and valves that report
+faults (their inputs not yet seen), are still starting up: blocked, no fault. In
+calibration mode the controller sends the valves nothing and leaves them to
+the calibration tool.
 """
 
 from __future__ import annotations
@@ -25,34 +32,45 @@ from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
-from . import redundancy
+from . import modes, redundancy
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
 from .gain_schedule import DampingSchedule, FrequencyFilter
-from .joint_loop import STATE_BLOCKED, JointLoop
-from .setpoint import VelocityRamp
+from .joint_loop import STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, JointLoop
+from .manual import LeverRamp, lever_rate
+from .setpoint import VelocityRamp, ramp_time_s
+from .supervision import SensorPlausibility, valve_faulted
 
-MODE_OFF, MODE_MANUAL, MODE_COORDINATED, MODE_CALIBRATION, MODE_STOPPING, MODE_FAULT = range(6)
-OP_COORDINATED = 2
+MODE_OFF, MODE_MANUAL, MODE_COORDINATED = modes.OFF, modes.MANUAL, modes.COORDINATED
+MODE_CALIBRATION, MODE_STOPPING, MODE_FAULT = modes.CALIBRATION, modes.STOPPING, modes.FAULT
 DEADMAN_PRESSED = 1
-STARTUP_GRACE_S = 1.0  # sensors not yet heard from are not a fault during start-up
+STARTUP_GRACE_S = 1.0  # sensors and valves not yet heard from are not a fault during start-up
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
+MAX_SLEW_ACCEL = 0.2  # rad/s², the slew rate's ramp in coordinated mode
 PROGRAM_JOINT_VELOCITY = 1
 REF_HOLD, REF_VELOCITY = 0, 1
 FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
 LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
 SENSORS = {"slew": "SlewAngle", "shoulder": "ShoulderAngle", "elbow": "ElbowAngle", "extension": "ExtensionLength"}
+LEVERS = {"slew": "SlewLever", "shoulder": "ShoulderLever", "elbow": "ElbowLever", "extension": "ExtensionLever"}
+PLAUSIBLE_MARGIN = {"slew": 0.2, "shoulder": 0.15, "elbow": 0.15, "extension": 0.3}  # rad or m beyond the stops
+PLAUSIBLE_RATE = {"slew": 1.0, "shoulder": 1.0, "elbow": 1.5, "extension": 1.5}     # rad/s or m/s
 
 
 class ControllerNode(Node):
     period_s = 0.02
 
-    def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 0.25,
+    def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 1.0,
                  kp_per_s: float = 1.5, ki_per_s2: float = 0.3):
         super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
         self.crane = crane
-        self.mode = MODE_OFF
+        self.modes = modes.ModeMachine()
+        self.max_accel_m_s2 = max_accel_m_s2  # the cap; the ramp rule usually asks for less
         self.ramp = VelocityRamp(max_accel_m_s2)
+        self.levers = LeverRamp(JOINTS)
+        self.slew_rate = 0.0
+        self.motion_speed = 0.0  # m/s
+        self.ramp_time_s = 0.0
         self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
         self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
         self.tool_ref: tuple[float, float] | None = None
@@ -63,7 +81,7 @@ class ControllerNode(Node):
                                         np.array([LIMIT_MARGINS[j] for j in inplane]))
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
-        self.faults = {"stale": False, "operator": False}
+        self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False}
         structure = load_structure(crane)
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
@@ -73,9 +91,13 @@ class ControllerNode(Node):
         self.deflection = DeflectionEstimator(structure.strain_per_torque_um_m_per_n_m, structure.extension_ei_n_m2)
         self.theta_d = 0.0
         self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
+        self._levers = self.subscribe("machine", "OperatorLevers", check_sequence=True)
         self._settings = self.subscribe("machine", "OperatorSettings", check_sequence=True)
         self._strain = self.subscribe("machine", "BeamStrain")
         self._sensors = {j: self.subscribe("machine", msg) for j, msg in SENSORS.items()}
+        self._plausible = {j: SensorPlausibility(crane.joint(j).minimum, crane.joint(j).maximum,
+                                                 PLAUSIBLE_MARGIN[j], PLAUSIBLE_RATE[j]) for j in JOINTS}
+        self._valves = {j: self.subscribe("machine", f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
         self.rates: dict[str, float] = {}
         for j in JOINTS:
             n = crane.joint(j).valve_number
@@ -88,6 +110,10 @@ class ControllerNode(Node):
         self.diagnostics = Dm1Reporter(self, self.dtcs)
 
     @property
+    def mode(self) -> int:
+        return self.modes.mode
+
+    @property
     def joint_velocity_outputs(self) -> bool:
         """True when the valves run the joint velocity program: send them rates, not flows."""
         settings = self._settings.values
@@ -95,7 +121,7 @@ class ControllerNode(Node):
 
     def _command_producer(self, joint: str):
         def produce(now: float) -> dict[str, float] | None:
-            if self.joint_velocity_outputs:
+            if self.joint_velocity_outputs or self.mode == MODE_CALIBRATION:
                 return None
             pct, state = self.commands[joint]
             return {"PortFlowCommand": round(pct / 0.4) * 0.4, "ValveState": state, "FailSafeMode": 0,
@@ -104,11 +130,11 @@ class ControllerNode(Node):
 
     def _rate_producer(self, joint: str):
         def produce(now: float) -> dict[str, float] | None:
-            if not self.joint_velocity_outputs:
+            if not self.joint_velocity_outputs or self.mode == MODE_CALIBRATION:
                 return None
             rate = self.rates.get(joint, 0.0)
-            moving = self.mode in (MODE_COORDINATED, MODE_STOPPING)
-            return {"JointVelocityRef": max(-2.0, min(2.0, rate)), "RefMode": REF_VELOCITY if moving else REF_HOLD}
+            return {"JointVelocityRef": max(-2.0, min(2.0, rate)),
+                    "RefMode": REF_VELOCITY if self.modes.moving else REF_HOLD}
         return produce
 
     def _measured(self) -> dict[str, float]:
@@ -120,30 +146,40 @@ class ControllerNode(Node):
         for loop in self.loops.values():
             loop.reference = None
         self.ramp.reset()
+        self.levers.reset()
+        self.slew_rate = 0.0
+        self.motion_speed = 0.0
         self.tool_ref = None
 
     def step(self, now: float) -> None:
         self._control(now)
         self.diagnostics.update()
 
-    def _control(self, now: float) -> None:
+    def _supervise(self, now: float) -> bool:
+        """Update the fault flags; True while still starting up (silent sensors and valves are not faults)."""
         stale = [sub for sub in self._sensors.values() if sub.is_stale(now)]
         starting = now < STARTUP_GRACE_S and all(sub.rx_time is None for sub in stale)
         self.faults["stale"] = bool(stale) and not starting
-        if stale:
-            self.mode = MODE_OFF if starting else MODE_FAULT
-            self._block_all()
-            return
+        self.faults["implausible"] = any(
+            not self._plausible[j].check(sub.values[SENSORS[j]], sub.rx_time)
+            for j, sub in self._sensors.items() if sub.values is not None)
+        lost = [sub for sub in self._valves.values() if sub.is_stale(now)]
+        reported = any(valve_faulted(sub.values) for sub in self._valves.values() if sub.values is not None)
+        booting = now < STARTUP_GRACE_S and (reported or all(sub.rx_time is None for sub in lost))
+        self.faults["valve"] = self.mode != MODE_CALIBRATION and not booting and (bool(lost) or reported)
+        return (starting and bool(stale)) or (booting and (bool(lost) or reported))
+
+    def _control(self, now: float) -> None:
+        starting = self._supervise(now)
         op = self._op.values
         operator_ok = op is not None and not self._op.is_stale(now)
-        self.faults["operator"] = not operator_ok and self.mode in (MODE_COORDINATED, MODE_STOPPING)
-        engaged = operator_ok and op["Mode"] == OP_COORDINATED and op["DeadMan"] == DEADMAN_PRESSED
-        target = (op["ToolVelocityX"], op["ToolVelocityY"]) if engaged else (0.0, 0.0)
-        if engaged:
-            self.mode = MODE_COORDINATED
-        elif self.mode in (MODE_COORDINATED, MODE_STOPPING, MODE_FAULT):
-            self.mode = MODE_STOPPING if not self.ramp.stopped else MODE_OFF
-        if self.mode == MODE_OFF:
+        self.faults["operator"] = not operator_ok and self.modes.moving
+        fault = self.faults["stale"] or self.faults["implausible"] or self.faults["valve"]
+        at_rest = self.ramp.stopped and self.levers.at_rest and self.slew_rate == 0.0
+        mode = self.modes.update(modes.ModeInputs(
+            requested=int(op["Mode"]) if operator_ok else None,
+            deadman=operator_ok and op["DeadMan"] == DEADMAN_PRESSED, fault=fault, at_rest=at_rest))
+        if starting or mode in (MODE_OFF, MODE_FAULT, MODE_CALIBRATION):
             self._block_all()
             return
         q = self._measured()
@@ -151,20 +187,52 @@ class ControllerNode(Node):
         load = settings["LoadMass"] if settings is not None else 0.0
         f1 = estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"], q["extension"], load)[0]
         self.natural_frequency_hz = self.frequency.update(f1, self.period_s)
+        self.ramp_time_s = ramp_time_s(self.natural_frequency_hz)
+        if self.modes.motion == MODE_MANUAL:
+            self._manual(q, mode == MODE_MANUAL)
+        else:
+            self._coordinated(q, op if mode == MODE_COORDINATED else None, settings, load, now)
+
+    def _manual(self, q: dict[str, float], engaged: bool) -> None:
+        levers = self._levers.values if engaged and self._levers.values is not None else {}
+        targets = {j: levers[LEVERS[j]] / 100.0 for j in JOINTS} if levers else {}
+        fractions = self.levers.update(targets, self.period_s, self.ramp_time_s)
+        self.sharing = 1.0
+        self.rates = {j: lever_rate(self.crane.joint(j), f, q[j]) for j, f in fractions.items()}
+        self.commands = {j: (abs(f) * 100.0, STATE_EXTEND if f > 0 else STATE_RETRACT) if f else (0.0, STATE_BLOCKED)
+                         for j, f in fractions.items()}
+        for loop in self.loops.values():  # coordinated motion starts from where the levers left the joints
+            loop.reference = None
+
+    def _coordinated(self, q: dict[str, float], op: dict[str, float] | None, settings: dict[str, float] | None,
+                     load: float, now: float) -> None:
+        """`op` is the operator's command while coordinated motion is engaged, None while ramping it down."""
+        target = (op["ToolVelocityX"], op["ToolVelocityY"]) if op is not None else (0.0, 0.0)
         if settings is not None and settings["DeflectionCompensation"] == 1 and not self._strain.is_stale(now):
             # control the virtual elbow angle: where the bent beam really points
             self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
             q["elbow"] += self.theta_d
+        # the motion's speed: the fastest asked for since the crane was last at rest, so starting and stopping
+        # each take one ramp time
+        self.motion_speed = max(self.motion_speed, math.hypot(*target)) if not self.ramp.stopped or any(target) \
+            else math.hypot(*target)
+        self.ramp.max_accel_m_s2 = min(self.max_accel_m_s2, max(self.motion_speed, 1e-3) / self.ramp_time_s)
         vx, vy = self.ramp.update(*target, self.period_s)
+        slew_target = op["SlewRate"] if op is not None else 0.0
+        step = MAX_SLEW_ACCEL * self.period_s
+        self.slew_rate += min(max(slew_target - self.slew_rate, -step), step)
         strategy = int(settings["Strategy"]) if settings is not None else redundancy.ELBOW_EXTENSION
         self.strategy = strategy if strategy <= redundancy.MIN_FORCE else redundancy.ELBOW_EXTENSION
         qv = np.array([q["shoulder"], q["elbow"], q["extension"]])
-        thumb = op["ShoulderThumbwheel"] / 100.0 * MAX_SHOULDER_RATE if engaged else 0.0
-        solved = redundancy.resolve(self.strategy, self.crane.l1_m, qv, np.array([vx, vy]), self.limits,
-                                    shoulder_rate=thumb, gains=self._gains(qv),
-                                    forces=lambda x: self._static_forces(x, load), force_max=FORCE_SCALE_N)
+        if self.crane.joint("extension").locked:
+            solved = redundancy.two_link(self.crane.l1_m, qv, np.array([vx, vy]))
+        else:
+            thumb = op["ShoulderThumbwheel"] / 100.0 * MAX_SHOULDER_RATE if op is not None else 0.0
+            solved = redundancy.resolve(self.strategy, self.crane.l1_m, qv, np.array([vx, vy]), self.limits,
+                                        shoulder_rate=thumb, gains=self._gains(qv),
+                                        forces=lambda x: self._static_forces(x, load), force_max=FORCE_SCALE_N)
         rates = {"shoulder": float(solved[0]), "elbow": float(solved[1]), "extension": float(solved[2]),
-                 "slew": 0.0}
+                 "slew": self.slew_rate}
         demands = {j: self.loops[j].flow_demand(rates[j], q[j]) for j in JOINTS}
         self.sharing = sharing_factor(demands, self._rated, self.crane.pump_flow_m3s)
         if self.sharing < 1.0:
@@ -180,7 +248,8 @@ class ControllerNode(Node):
         return {"Mode": self.mode, "ActiveStrategy": self.strategy, "FlowSharingFactor": self.sharing,
                 "DeflectionEstimate": max(-1.0, min(1.0, self.theta_d)),
                 "NaturalFrequency": min(self.natural_frequency_hz, 5.0),
-                "FaultSensorStale": int(self.faults["stale"]), "FaultSensorImplausible": 0, "FaultValve": 0,
+                "FaultSensorStale": int(self.faults["stale"]),
+                "FaultSensorImplausible": int(self.faults["implausible"]), "FaultValve": int(self.faults["valve"]),
                 "FaultOperatorLost": int(self.faults["operator"]), "FlowLimited": int(self.sharing < 1.0)}
 
     def _gains(self, q: np.ndarray) -> np.ndarray:
@@ -218,6 +287,10 @@ class ControllerNode(Node):
         dtcs = []
         if self.faults["stale"]:
             dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE))
+        if self.faults["implausible"]:
+            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_ERRATIC))
+        if self.faults["valve"]:
+            dtcs.append(dm1.Dtc(dm1.SPN_VALVE, dm1.FMI_CONDITION))
         if self.faults["operator"]:
             dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, dm1.FMI_UPDATE_RATE))
         return dtcs

@@ -5,7 +5,8 @@ differ in what they do with the one spare degree of freedom:
 
 - elbow + extension (the thesis's default): the shoulder stays locked, and
   moves only when the elbow or the extension would run into a limit; then the
-  minimum-norm solution with joint-limit avoidance takes over;
+  minimum-norm solution with joint-limit avoidance is blended in over the
+  limit margin;
 - manual shoulder: the operator's thumbwheel drives the shoulder, elbow and
   extension cancel its tool-centre motion (eq. 6.14-6.15);
 - minimum norm in joint space or in actuator (cylinder) space, with gradient
@@ -16,6 +17,9 @@ differ in what they do with the one spare degree of freedom:
 - minimum force: the projection of a joint-limit term plus a cylinder-force
   term Σ cosh(γ_F F/F_max), the static cylinder forces F(q) coming from the
   controller's model of the crane (γ_L = 10, γ_F = 50).
+
+A crane without a telescope (extension locked) has no spare degree of
+freedom: `two_link` solves the shoulder and elbow rates directly.
 
 Near a singular configuration the pseudo-inverse is damped (least squares with
 a damping that grows as the smallest singular value falls), so rates stay bounded.
@@ -71,15 +75,21 @@ def projected(j: np.ndarray, v: np.ndarray, gradient: np.ndarray, k: float) -> n
 
 
 def elbow_extension(j: np.ndarray, q: np.ndarray, v: np.ndarray, limits: Limits) -> np.ndarray:
-    sub = j[:, 1:]
-    rates = np.concatenate([[0.0], np.linalg.solve(sub, v)]) if q[2] >= MIN_EXTENSION_M else None
-    if rates is not None:
-        near = [(q[i] < limits.lo[i] + limits.margin[i] and rates[i] < 0)
-                or (q[i] > limits.hi[i] - limits.margin[i] and rates[i] > 0) for i in (1, 2)]
-        if not any(near):
-            return rates
-    # a joint would run into its limit: let the shoulder help, pushing the joints back from their limits
-    return projected(j, v, limit_gradient(q, limits, 15.0), -0.05)
+    """Shoulder locked; inside a joint's limit margin, moving towards the limit, the minimum-norm solution with
+    limit avoidance (the shoulder helps) is blended in, fully at the limit. Both solve J·q̇ = v, so the blend does
+    too, and the hand-over is smooth instead of switching back and forth at the margin's edge."""
+    helped = projected(j, v, limit_gradient(q, limits, 15.0), -0.05)
+    if q[2] < MIN_EXTENSION_M:
+        return helped
+    rates = np.concatenate([[0.0], np.linalg.solve(j[:, 1:], v)])
+    depth = 0.0
+    for i in (1, 2):
+        if rates[i] < 0:
+            depth = max(depth, (limits.lo[i] + limits.margin[i] - q[i]) / limits.margin[i])
+        elif rates[i] > 0:
+            depth = max(depth, (q[i] - limits.hi[i] + limits.margin[i]) / limits.margin[i])
+    w = min(max(depth, 0.0), 1.0)
+    return rates if w == 0.0 else (1.0 - w) * rates + w * helped
 
 
 def manual_shoulder(j: np.ndarray, v: np.ndarray, shoulder_rate: float) -> np.ndarray:
@@ -107,6 +117,12 @@ def force_gradient(q: np.ndarray, forces, force_max: float, gamma: float = 50.0,
         dq[i] = h
         grad[i] = (objective(q + dq) - objective(q - dq)) / (2 * h)
     return grad
+
+
+def two_link(l1_m: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Shoulder and elbow rates for v with the extension locked (rate 0); damped near the stretched-out arm."""
+    j = jacobian(l1_m, q[0], q[1], q[2])[:, :2]
+    return np.concatenate([damped_pinv(j) @ v, [0.0]])
 
 
 def resolve(strategy: int, l1_m: float, q: np.ndarray, v: np.ndarray, limits: Limits, *,

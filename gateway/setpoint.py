@@ -1,7 +1,10 @@
 """Set-point generation: the operator's tool-centre velocity, rate-limited to an acceleration bound.
 
 Bak & Hansen's rule for the ramp time, t_r ≥ 6/ω_n, sets the bound: reaching
-the nominal speed v_nom takes t_r, so |a| ≤ v_nom / t_r. The limiter acts on the
+the nominal speed v_nom takes t_r, so |a| ≤ v_nom / t_r (the controller takes
+v_nom as the fastest speed asked for since the crane was last at rest, so
+starting and stopping each take t_r, and caps |a| at 1 m/s² as the thesis's
+tests). The limiter acts on the
 velocity vector as a whole, so the direction of travel is kept while ramping.
 """
 
@@ -34,7 +37,11 @@ class VelocityRamp:
         return self.vx == 0.0 and self.vy == 0.0
 
 
-def ramp_accel_limit(nominal_speed_m_s: float, natural_frequency_hz: float) -> float:
-    """Acceleration bound from t_r ≥ 6/ω_n for reaching `nominal_speed_m_s`."""
-    ramp_time_s = 6.0 / (2.0 * math.pi * natural_frequency_hz)
-    return nominal_speed_m_s / ramp_time_s
+MIN_RAMP_TIME_S = 0.1  # before the first frequency estimate, and for very stiff cranes
+
+
+def ramp_time_s(natural_frequency_hz: float) -> float:
+    """The shortest ramp from rest to speed, t_r = 6/ω_n (s); MIN_RAMP_TIME_S without an estimate."""
+    if natural_frequency_hz <= 0.0:
+        return MIN_RAMP_TIME_S
+    return max(6.0 / (2.0 * math.pi * natural_frequency_hz), MIN_RAMP_TIME_S)

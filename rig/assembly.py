@@ -24,7 +24,7 @@ from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import JOINTS, load_crane
-from cranehil.model.kinematics import inverse_fixed_shoulder
+from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort
@@ -75,8 +75,13 @@ def default_out(scenario: Scenario) -> Path:
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path,
                 realtime: bool = False) -> tuple[list[Node], OperatorNode, RecorderNode]:
     crane = load_crane(scenario.crane_path)
-    beta, l2 = inverse_fixed_shoulder(crane.l1_m, scenario.shoulder_rad, *scenario.start_xy)
-    initial = {"slew": 0.0, "shoulder": scenario.shoulder_rad, "elbow": beta, "extension": l2}
+    if crane.joint("extension").locked:  # no telescope: both angles from the start point
+        l2 = crane.joint("extension").minimum
+        alpha, beta = inverse_two_link(crane.l1_m, l2, *scenario.start_xy)
+    else:
+        alpha = scenario.shoulder_rad
+        beta, l2 = inverse_fixed_shoulder(crane.l1_m, alpha, *scenario.start_xy)
+    initial = {"slew": 0.0, "shoulder": alpha, "elbow": beta, "extension": l2}
     for j in JOINTS:
         spec = crane.joint(j)
         if not spec.minimum <= initial[j] <= spec.maximum:

@@ -1,22 +1,32 @@
-"""The scenario's operator: plays the scenario's velocity script on the machine bus and judges the result.
+"""The scenario's operator: plays the scenario's script on the machine bus and judges the result.
 
-Sends the operator command (tool-centre velocity, coordinated mode, dead-man
-pressed) and the settings (load mass, strategy), and reads the plant truth from
-the rig bus to measure the path error while the script runs. The reference
-path is anchored at the true tool centre when the run starts: with a load the
-crane sags below the nominal start point, and the path is about shape.
+Sends the operator command (tool-centre velocity in coordinated mode, or the
+levers in manual mode, dead-man pressed) and the settings (load mass,
+strategy, deflection compensation, gain scheduling, valve program), and reads
+the plant truth from the rig bus to measure while the script runs: the path
+error during coordinated motion and, at the end, how far the tool centre is
+from the path's last point; and after every lever step of a step scenario the
+residual oscillation of the tool centre's height. The reference path is
+anchored at the true tool centre when the run starts: with a load the crane
+sags below the nominal start point, and the path is about shape.
 """
 
 from __future__ import annotations
+
+import math
+
+import numpy as np
 
 from cranehil.dbc.codec import Codec
 from cranehil.runtime.node import Node
 
 from .path_metrics import PathError
-from .scenario import Scenario
+from .scenario import Scenario, Segment
 
-MODE_COORDINATED = 2
+MODE_MANUAL, MODE_COORDINATED = 1, 2
 DEADMAN_RELEASED, DEADMAN_PRESSED = 0, 1
+LEVERS = {"slew": "SlewLever", "shoulder": "ShoulderLever", "elbow": "ElbowLever", "extension": "ExtensionLever"}
+RELEASE_S = 1.0  # the lever's ramp-down after a step; the residual oscillation is measured after it
 
 
 class OperatorNode(Node):
@@ -32,15 +42,23 @@ class OperatorNode(Node):
             self._schedule.append((t, t + seg.duration_s, seg))
             t += seg.duration_s
         self.script_end_s = t
+        self._last_tool: tuple[float, float] | None = None
+        self._settling: dict[float, list[float]] = {}   # rest start → tool-centre heights
         self._truth = self.subscribe("rig", "PlantTool")
         self.every("machine", "OperatorCommand", self._command)
         self.every("machine", "OperatorSettings", self._settings)
+        if scenario.steps is not None:
+            self.every("machine", "OperatorLevers", self._levers)
 
-    def velocity(self, now: float) -> tuple[float, float]:
+    def segment(self, now: float) -> tuple[float, Segment] | None:
         for start, end, seg in self._schedule:
             if start <= now + 1e-9 < end:
-                return seg.vx_m_s, seg.vy_m_s
-        return 0.0, 0.0
+                return start, seg
+        return None
+
+    def velocity(self, now: float) -> tuple[float, float]:
+        current = self.segment(now)
+        return (current[1].vx_m_s, current[1].vy_m_s) if current else (0.0, 0.0)
 
     @property
     def done(self) -> bool:
@@ -54,22 +72,58 @@ class OperatorNode(Node):
             x0, y0 = truth["ToolX"], truth["ToolY"]
             sx, sy = self.scenario.start_xy
             self.path_error = PathError([(x - sx + x0, y - sy + y0) for x, y in self.scenario.waypoints])
-        if now >= self.scenario.lead_in_s:
+        current = self.segment(now)
+        if now < self.scenario.lead_in_s:
+            return
+        self._last_tool = (truth["ToolX"], truth["ToolY"])
+        if current is None or current[1].lever is None:
             self.path_error.add(truth["ToolX"], truth["ToolY"])
+        elif current[1].settling and now >= current[0] + RELEASE_S:
+            self._settling.setdefault(current[0], []).append(truth["ToolY"])
 
     def _command(self, now: float) -> dict[str, float]:
         vx, vy = self.velocity(now)
-        running = self.scenario.lead_in_s <= now < self.script_end_s
+        current = self.segment(now)
+        running = current is not None
         thumb = round(self.scenario.thumbwheel_pct) if running else 0
+        manual = running and current[1].lever is not None
         return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": thumb,
-                "Mode": MODE_COORDINATED, "DeadMan": DEADMAN_PRESSED}
+                "Mode": MODE_MANUAL if manual else MODE_COORDINATED, "DeadMan": DEADMAN_PRESSED}
+
+    def _levers(self, now: float) -> dict[str, float]:
+        current = self.segment(now)
+        levers = dict.fromkeys(LEVERS.values(), 0)
+        if current is not None and current[1].lever is not None:
+            joint, pct = current[1].lever
+            levers[LEVERS[joint]] = round(pct)
+        return levers
 
     def _settings(self, now: float) -> dict[str, float]:
         return {"LoadMass": self.scenario.load_kg, "Strategy": self.scenario.strategy,
                 "DeflectionCompensation": int(self.scenario.deflection_compensation),
-                "GainScheduling": 0, "ValveProgram": self.scenario.valve_program}
+                "GainScheduling": int(self.scenario.gain_scheduling), "ValveProgram": self.scenario.valve_program}
+
+    def residual_oscillations_m(self) -> list[float]:
+        """Per lever step: the RMS of the tool centre's height about its linear trend (the slow creep of the
+        holding valves is not oscillation) over the rest after the release."""
+        out = []
+        for _, heights in sorted(self._settling.items()):
+            if len(heights) > 2:
+                y = np.asarray(heights)
+                t = np.arange(len(y))
+                out.append(float(np.std(y - np.polyval(np.polyfit(t, y, 1), t))))
+        return out
 
     def metrics(self) -> dict[str, float]:
-        if self.path_error is None:
-            return {"path_error_rms_m": float("nan"), "path_error_max_m": float("nan")}
-        return {"path_error_rms_m": self.path_error.rms_m, "path_error_max_m": self.path_error.max_m}
+        nan = float("nan")
+        if self.path_error is None or self._last_tool is None:
+            return {"path_error_rms_m": nan, "path_error_max_m": nan, "end_error_m": nan}
+        end_x, end_y = self.path_error.points[-1]
+        out = {"path_error_rms_m": self.path_error.rms_m, "path_error_max_m": self.path_error.max_m,
+               "end_error_m": math.hypot(self._last_tool[0] - end_x, self._last_tool[1] - end_y)}
+        if self.scenario.steps is not None:
+            residual = self.residual_oscillations_m()
+            out["residual_oscillations_m"] = residual
+            out["residual_oscillation_max_m"] = max(residual) if residual else nan
+            out["residual_oscillation_mean_m"] = float(np.mean(residual)) if residual else nan
+        return out

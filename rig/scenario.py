@@ -1,11 +1,15 @@
 """Scenarios: a TOML file that says which crane, where the tool centre starts, and what the operator does.
 
-A path scenario gives `[path]` legs relative to the start, a speed and a pause
-at each corner; the operator commands each leg as a velocity step (as in the
-thesis's tests) and stops between legs. `[bounds]` gives the pass limits of the
-metrics. Any key may be overridden with `key=value` (dotted for tables), e.g.
-`load_kg=200` or `path.speed_m_s=0.2`. A bundled scenario is named without
-`.toml`; anything else is read as a path.
+A path scenario gives `[path]` legs relative to the start (`[dx, dy]`, or
+`[dx, dy, speed]` for a leg at its own speed), a speed and a pause at each
+corner; the operator commands each leg as a velocity step (as in the thesis's
+tests) and stops between legs. A step scenario adds `[steps]`: at the start
+and after every leg the operator switches to manual mode and steps one joint's
+lever (up, rest, down, rest), for the residual oscillation after each release.
+`[bounds]` gives the pass limits of the metrics. Any key may be overridden
+with `key=value` (dotted for tables), e.g. `load_kg=200` or
+`path.speed_m_s=0.2`. A bundled scenario is named without `.toml`; anything
+else is read as a path.
 """
 
 from __future__ import annotations
@@ -26,6 +30,16 @@ class Segment:
     vx_m_s: float
     vy_m_s: float
     duration_s: float
+    lever: tuple[str, float] | None = None   # manual mode: (joint, lever %); None: coordinated
+    settling: bool = False                   # a rest after a lever step: the residual oscillation is measured
+
+
+@dataclass(frozen=True)
+class Steps:
+    joint: str
+    lever_pct: float
+    move_s: float
+    rest_s: float
 
 
 @dataclass(frozen=True)
@@ -41,10 +55,12 @@ class Scenario:
     strategy: int
     thumbwheel_pct: float
     valve_program: int
+    gain_scheduling: bool
     lead_in_s: float
     settle_s: float
     segments: list[Segment]
     waypoints: list[tuple[float, float]]
+    steps: Steps | None
     bounds: dict[str, float]
     text: str
 
@@ -85,24 +101,47 @@ def _apply_override(data: dict, assignment: str) -> None:
     node[leaf] = value
 
 
-def _segments(path: Config) -> tuple[list[Segment], list[tuple[float, float]]]:
+def _step_group(steps: Steps) -> list[Segment]:
+    joint, pct = steps.joint, steps.lever_pct
+    return [Segment(0.0, 0.0, steps.move_s, (joint, pct)), Segment(0.0, 0.0, steps.rest_s, (joint, 0.0), True),
+            Segment(0.0, 0.0, steps.move_s, (joint, -pct)), Segment(0.0, 0.0, steps.rest_s, (joint, 0.0), True)]
+
+
+def _steps(cfg: Config) -> Steps | None:
+    if "steps" not in cfg.keys():  # noqa: SIM118 - Config is not a dict
+        return None
+    st = cfg.section("steps")
+    st.check_known({"joint", "lever_pct", "move_s", "rest_s"})
+    joint = st.get("joint", str)
+    if joint not in ("slew", "shoulder", "elbow", "extension"):
+        raise ConfigError(f"{st.source}: [steps] key 'joint' must be slew, shoulder, elbow or extension, got {joint!r}")
+    return Steps(joint, st.number("lever_pct", minimum=1.0, maximum=100.0), st.number("move_s", minimum=0.1),
+                 st.number("rest_s", minimum=0.5))
+
+
+def _segments(path: Config, steps: Steps | None) -> tuple[list[Segment], list[tuple[float, float]]]:
     speed = path.number("speed_m_s", minimum=1e-4, maximum=1.0)
     pause = path.number("pause_s", minimum=0.0)
     legs = path.get("legs_m", list)
     hold = path.number("hold_s", 0.0, minimum=0.0)
     if hold:  # no tool-centre motion, only time (the manual-shoulder test)
         return [Segment(0.0, 0.0, hold)], [(0.0, 0.0)]
-    segments, points = [], [(0.0, 0.0)]
+    segments, points = (_step_group(steps) if steps else []), [(0.0, 0.0)]
     for leg in legs:
-        if not (isinstance(leg, list) and len(leg) == 2 and all(isinstance(v, int | float) for v in leg)):
-            raise ConfigError(f"{path.source}: [{path.path}] legs_m entries must be [dx, dy] pairs, got {leg!r}")
+        if not (isinstance(leg, list) and len(leg) in (2, 3) and all(isinstance(v, int | float) for v in leg)
+                and (len(leg) == 2 or 0 < leg[2] <= 1.0)):
+            raise ConfigError(f"{path.source}: [{path.path}] legs_m entries must be [dx, dy] or [dx, dy, speed_m_s] "
+                              f"(speed in (0, 1]), got {leg!r}")
         dx, dy = float(leg[0]), float(leg[1])
+        v = float(leg[2]) if len(leg) == 3 else speed
         length = math.hypot(dx, dy)
         if length == 0:
             raise ConfigError(f"{path.source}: [{path.path}] a leg of zero length")
-        segments.append(Segment(speed * dx / length, speed * dy / length, length / speed))
+        segments.append(Segment(v * dx / length, v * dy / length, length / v))
         if pause:
             segments.append(Segment(0.0, 0.0, pause))
+        if steps:
+            segments.extend(_step_group(steps))
         points.append((points[-1][0] + dx, points[-1][1] + dy))
     return segments, points
 
@@ -128,10 +167,11 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         _apply_override(data, assignment)
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
-                     "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "start", "path",
-                     "bounds"})
+                     "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
+                     "start", "path", "steps", "bounds"})
     start = cfg.section("start")
-    segments, rel = _segments(cfg.section("path"))
+    steps = _steps(cfg)
+    segments, rel = _segments(cfg.section("path"), steps)
     x0, y0 = start.number("x_m"), start.number("y_m")
     bounds_cfg = cfg.section("bounds")
     return Scenario(
@@ -146,10 +186,12 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         strategy=_choice(cfg, "strategy", STRATEGIES, "ElbowExtension"),
         thumbwheel_pct=cfg.number("thumbwheel_pct", 0.0, minimum=-100.0, maximum=100.0),
         valve_program=_choice(cfg, "valve_program", VALVE_PROGRAMS, "Factory"),
+        gain_scheduling=cfg.get("gain_scheduling", bool, False),
         lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
         segments=segments,
         waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
+        steps=steps,
         bounds={k: bounds_cfg.number(k) for k in bounds_cfg.keys()},  # noqa: SIM118 - Config is not a dict
         text=Path(path).read_text(),
     )

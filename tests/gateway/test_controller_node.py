@@ -1,12 +1,25 @@
-"""Controller supervision on the bus: stale sensors stop every valve at once; releasing the dead-man ramps to a stop."""
+"""Controller supervision and modes on the bus: stale or implausible sensors and faulted or lost valves stop every
+valve at once and raise DM1; releasing the dead-man ramps to a stop in the ramp time; the levers drive the valves
+in manual mode; switching modes passes through a stop; calibration leaves the valves alone."""
 
 import itertools
+import math
 
 import pytest
 
 from cranehil.dbc import dm1
-from cranehil.gateway.controller_node import MODE_COORDINATED, MODE_FAULT, ControllerNode
+from cranehil.gateway.controller_node import (
+    MODE_CALIBRATION,
+    MODE_COORDINATED,
+    MODE_FAULT,
+    MODE_MANUAL,
+    MODE_OFF,
+    MODE_STOPPING,
+    ControllerNode,
+)
+from cranehil.gateway.setpoint import ramp_time_s
 from cranehil.model.crane import load_crane
+from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.rig.scenario import CRANE_DIR
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
@@ -14,67 +27,159 @@ from tests.runtime.helpers import CODECS, private_ports
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 POSE = {"SlewAngle": 0.0, "ShoulderAngle": 0.5, "ElbowAngle": -0.6, "ExtensionLength": 3.0}
+NEVER = 1e9
 
 
 class Sensors(Node):
-    """Publishes a fixed pose from the sensor addresses until `stop_s`."""
+    """Publishes a fixed pose from the sensor addresses until `stop_s`; the elbow reads `jump` from `jump_s`."""
 
-    def __init__(self, stop_s: float):
+    def __init__(self, stop_s: float = NEVER, jump_s: float = NEVER, jump: float = 0.0):
         super().__init__("Plant", CODECS)
         addr = CODECS["machine"].node_addresses
         for msg, src in (("SlewAngle", "SlewSensor"), ("ShoulderAngle", "ShoulderSensor"),
                          ("ElbowAngle", "ElbowSensor"), ("ExtensionLength", "LengthSensor")):
-            self.every("machine", msg, lambda now, m=msg: {m: POSE[m], "SensorStatus": 0} if now < stop_s else None,
-                       source=addr[src])
+            def produce(now, m=msg):
+                if now >= stop_s:
+                    return None
+                value = POSE[m] + (jump if m == "ElbowAngle" and now >= jump_s else 0.0)
+                return {m: value, "SensorStatus": 0}
+            self.every("machine", msg, produce, source=addr[src])
+
+
+class Valves(Node):
+    """The four valves' status: operational; valve 2 reports a spool-monitor fault in [fault_s, clear_s) and
+    valve 3 falls silent at `lost_s`."""
+
+    def __init__(self, fault_s: float = NEVER, clear_s: float = NEVER, lost_s: float = NEVER):
+        super().__init__("Valve0", CODECS)
+        for n in range(4):
+            def produce(now, n=n):
+                if n == 3 and now >= lost_s:
+                    return None
+                return {"SpoolReference": 0.0, "SpoolPosition": 0.0, "Program": 0, "Mode": 1,
+                        "FaultCommandTimeout": 0, "FaultSpoolMonitor": int(n == 2 and fault_s <= now < clear_s),
+                        "FaultSequence": 0, "FaultSensor": 0, "FaultParameters": 0, "ServiceUnlocked": 0,
+                        "ParamSetVersion": 1}
+            self.every("machine", f"ValveStatus_{n}", produce, source=0x80 + n)
 
 
 class Operator(Node):
-    def __init__(self, release_s: float):
+    """`script(now)` gives (mode, dead-man, levers %) ; the tool-centre velocity is 0.1 m/s radially."""
+
+    def __init__(self, script):
         super().__init__("Operator", CODECS, 0x28)
-        self.release_s = release_s
         self.every("machine", "OperatorCommand", lambda now: {
-            "ToolVelocityX": 0.1, "ToolVelocityY": 0.0, "SlewRate": 0.0, "ShoulderThumbwheel": 0, "Mode": 2,
-            "DeadMan": 1 if now < self.release_s else 0})
+            "ToolVelocityX": 0.1, "ToolVelocityY": 0.0, "SlewRate": 0.0, "ShoulderThumbwheel": 0,
+            "Mode": script(now)[0], "DeadMan": script(now)[1]})
+        self.every("machine", "OperatorLevers", lambda now: {
+            "SlewLever": 0, "ShoulderLever": 0, "ElbowLever": script(now)[2], "ExtensionLever": 0})
         self.avc = {n: self.subscribe("machine", f"AuxValveCommand_{n}") for n in range(4)}
         self.dm1 = self.subscribe("machine", "DM1")
 
 
-def run(sensor_stop_s, release_s, duration_s):
+def coordinated_until(release_s):
+    return lambda now: (MODE_COORDINATED, 1 if now < release_s else 0, 0)
+
+
+def run(script, duration_s, sensors=None, valves=None):
     ctrl = ControllerNode(CRANE, CODECS)
-    op = Operator(release_s)
+    op = Operator(script)
     trace = []
 
     def sample():
         trace.append((ctrl.now, ctrl.mode, ctrl.ramp.vx, {n: s.values and s.values["ValveState"]
-                                                          for n, s in op.avc.items()}))
+                                                          for n, s in op.avc.items()},
+                      {n: s.values and s.values["PortFlowCommandExt"] for n, s in op.avc.items()},
+                      {n: s.rx_time for n, s in op.avc.items()}))
         return False
 
-    runner = LocalRunner([Sensors(sensor_stop_s), op, ctrl], private_ports(), 0.01,
+    runner = LocalRunner([sensors or Sensors(), valves or Valves(), op, ctrl], private_ports(), 0.01,
                          clock_node=Node("RigClock", CODECS))
     runner.run_lockstep(duration_s, sample)
     return ctrl, op, trace
 
 
+def first(trace, mode, after=0.0):
+    return min(t for t, m, *_ in trace if m == mode and t >= after)
+
+
+def blocked_after(trace, t0, until=NEVER):
+    return all(set(states.values()) == {0} for t, _, _, states, *_ in trace if t0 + 0.03 < t < until)
+
+
 def test_stale_sensors_block_all_valves_within_the_staleness_time_and_raise_dm1():
-    ctrl, op, trace = run(sensor_stop_s=1.0, release_s=10.0, duration_s=1.4)
-    moving = [t for t, mode, vx, _ in trace if mode == MODE_COORDINATED and vx > 0]
+    ctrl, op, trace = run(coordinated_until(NEVER), 1.4, sensors=Sensors(stop_s=1.0))
+    moving = [t for t, mode, vx, *_ in trace if mode == MODE_COORDINATED and vx > 0]
     assert moving and min(moving) < 0.2
-    fault = min(t for t, mode, _, _ in trace if mode == MODE_FAULT)
+    fault = first(trace, MODE_FAULT)
     # last sensor frame sent at 0.98 s, seen a tick later; stale after 3 x 20 ms, checked every 20 ms
     last_rx = 0.99
     assert last_rx + 0.06 < fault <= last_rx + 0.06 + ctrl.period_s + 1e-9
-    for t, _, _, states in trace:
-        if t > fault + 0.03:
-            assert set(states.values()) == {0}, t
+    assert blocked_after(trace, fault)
     assert dm1.dtc_of(op.dm1.values) == dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE, 1)
 
 
-def test_dead_man_release_ramps_to_a_stop():
-    _ctrl, _op, trace = run(sensor_stop_s=10.0, release_s=1.0, duration_s=2.0)
-    speeds = [(t, vx) for t, _, vx, _ in trace]
+def test_dead_man_release_ramps_to_a_stop_in_the_ramp_time():
+    _ctrl, _op, trace = run(coordinated_until(1.0), 2.5)
+    speeds = [(t, vx) for t, _, vx, *_ in trace]
     at_release = max(vx for t, vx in speeds if t <= 1.02)
     assert at_release == pytest.approx(0.1)
     after = [vx for t, vx in speeds if t > 1.02]
     assert all(b <= a for a, b in itertools.pairwise(after)) and after[-1] == 0.0
     decel_time = min(t for t, vx in speeds if t > 1.0 and vx == 0.0) - 1.0
-    assert decel_time == pytest.approx(0.1 / 0.25, abs=0.05)
+    f = estimate_hz(CRANE, load_structure(CRANE), POSE["ShoulderAngle"], POSE["ElbowAngle"],
+                    POSE["ExtensionLength"], 0.0)[0]
+    assert decel_time == pytest.approx(ramp_time_s(f), abs=0.05)   # t_r = 6/ω_n at this pose
+    assert decel_time > 0.3
+    assert first(trace, MODE_OFF, after=1.0) - 1.0 == pytest.approx(decel_time, abs=0.05)
+
+
+def test_a_valve_fault_blocks_everything_at_once_and_latches_until_the_operator_selects_off():
+    def script(now):
+        return (MODE_OFF, 0, 0) if 2.0 <= now < 2.3 else (MODE_COORDINATED, 1, 0)
+    ctrl, _op, trace = run(script, 3.0, valves=Valves(fault_s=1.0, clear_s=1.5))
+    fault = first(trace, MODE_FAULT)
+    assert 1.0 < fault <= 1.0 + 0.01 + ctrl.period_s + 1e-9
+    assert blocked_after(trace, fault, until=2.3)
+    seen = {m for t, m, *_ in trace if 1.6 < t < 2.0}
+    assert seen == {MODE_FAULT}                      # cleared, but latched while coordinated is still requested
+    assert {m for t, m, *_ in trace if 2.05 < t < 2.3} == {MODE_OFF}
+    assert first(trace, MODE_COORDINATED, after=2.3) < 2.4  # re-engaged
+    assert ctrl.diagnostics is not None and not ctrl.faults["valve"]
+
+
+def test_a_lost_valve_and_an_implausible_sensor_are_faults():
+    ctrl, _, trace = run(coordinated_until(NEVER), 1.8, valves=Valves(lost_s=1.2))
+    assert 1.1 + 0.3 < first(trace, MODE_FAULT) <= 1.1 + 0.3 + 0.05  # last status at 1.1 s; stale after 3 x 100 ms
+    assert ctrl.faults["valve"]
+    ctrl, _, trace = run(coordinated_until(NEVER), 1.5, sensors=Sensors(jump_s=1.0, jump=0.05))
+    assert 1.0 < first(trace, MODE_FAULT) < 1.1 and ctrl.mode == MODE_FAULT  # latched after the jump
+    assert blocked_after(trace, first(trace, MODE_FAULT))
+
+
+def test_manual_levers_drive_their_valve_and_switching_to_coordinated_passes_through_a_stop():
+    def script(now):
+        if now < 2.0:
+            return MODE_MANUAL, 1, -60
+        return MODE_COORDINATED, 1, -60
+    ctrl, _, trace = run(script, 3.5)
+    manual = [(t, flows[2], states[2]) for t, m, _, states, flows, _ in trace if m == MODE_MANUAL and flows[2]]
+    assert manual[-1][1] == pytest.approx(60.0) and manual[-1][2] == 2   # retract at 60 % of rated flow
+    ramp = ctrl.ramp_time_s
+    reached = min(t for t, f, _ in manual if f >= 59.9)
+    assert reached == pytest.approx(0.6 * ramp + manual[0][0], abs=0.1)    # a full stroke per ramp time
+    stopping = first(trace, MODE_STOPPING, after=2.0)
+    off = first(trace, MODE_OFF, after=stopping)
+    assert off - stopping == pytest.approx(0.6 * ramp, abs=0.06)
+    assert stopping < off < first(trace, MODE_COORDINATED, after=2.0)
+
+
+def test_calibration_mode_sends_the_valves_nothing():
+    def script(now):
+        return (MODE_COORDINATED, 1, 0) if now < 1.0 else (MODE_CALIBRATION, 0, 0)
+    _ctrl, _op, trace = run(script, 3.0)
+    assert first(trace, MODE_STOPPING, after=1.0) < 1.05
+    calibrating = first(trace, MODE_CALIBRATION)
+    last_avc = max(max(v for v in rx.values() if v is not None) for t, *_, rx in trace if any(rx.values()))
+    assert last_avc < calibrating + 0.03
+    assert math.isfinite(calibrating)

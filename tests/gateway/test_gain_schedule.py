@@ -14,7 +14,19 @@ from cranehil.gateway.gain_schedule import (
 )
 from cranehil.model.structure import estimate_hz, load_structure
 
-from .test_controller_node import CODECS, CRANE, POSE, LocalRunner, Node, Operator, Sensors, private_ports
+from .test_controller_node import (
+    CODECS,
+    CRANE,
+    NEVER,
+    POSE,
+    LocalRunner,
+    Node,
+    Operator,
+    Sensors,
+    Valves,
+    coordinated_until,
+    private_ports,
+)
 
 
 @pytest.mark.parametrize(("table", "rel"), [(SHOULDER_RAISING, 0.05), (SHOULDER_LOWERING, 0.05), (ELBOW, 0.2)])
@@ -61,7 +73,7 @@ def test_controller_sends_the_scheduled_shoulder_damping_for_the_estimated_frequ
 
     ctrl = ControllerNode(CRANE, CODECS)
     settings = Settings()
-    LocalRunner([Sensors(10.0), Operator(10.0), settings, ctrl], private_ports(), 0.01,
+    LocalRunner([Sensors(), Valves(), Operator(coordinated_until(NEVER)), settings, ctrl], private_ports(), 0.01,
                 clock_node=Node("RigClock", CODECS)).run_lockstep(3.0)
     f = estimate_hz(CRANE, load_structure(CRANE), POSE["ShoulderAngle"], POSE["ElbowAngle"],
                     POSE["ExtensionLength"], 200.0)[0]

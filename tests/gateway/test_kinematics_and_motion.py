@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cranehil.gateway.flow_sharing import sharing_factor
-from cranehil.gateway.setpoint import VelocityRamp, ramp_accel_limit
+from cranehil.gateway.setpoint import MIN_RAMP_TIME_S, VelocityRamp, ramp_time_s
 from cranehil.model.kinematics import forward, inverse_fixed_shoulder, jacobian
 
 L1 = 3.2
@@ -59,4 +59,6 @@ def test_ramp_keeps_direction_and_bounds_acceleration():
     assert max(acc) <= 0.2 + 1e-9
     assert all(abs(vx * 0.4 - vy * 0.3) < 1e-12 for vx, vy in out)
     assert out[-1] == pytest.approx((0.3, 0.4))
-    assert ramp_accel_limit(0.1, 1.0) == pytest.approx(0.1 / (6 / (2 * math.pi)))
+    assert ramp_time_s(1.0) == pytest.approx(6 / (2 * math.pi))  # t_r = 6/ω_n
+    assert ramp_time_s(0.5) == pytest.approx(2 * ramp_time_s(1.0))
+    assert ramp_time_s(0.0) == ramp_time_s(100.0) == MIN_RAMP_TIME_S

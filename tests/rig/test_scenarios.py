@@ -1,4 +1,8 @@
-"""Bundled scenarios load, overrides apply, bad files fail naming the key; the triangle meets its bounds."""
+"""Bundled scenarios load, overrides apply, bad files fail naming the key; on the rig the thesis's paths with 0, 200
+and 400 kg, the operator's task, the shoulder steps with and without gain scheduling and Villa Escusol's Usewood
+test meet their bounds."""
+
+import itertools
 
 import pytest
 
@@ -11,7 +15,10 @@ from cranehil.runtime.config import ConfigError
 def test_every_bundled_scenario_loads_with_bounds_and_a_path(name):
     s = load_scenario(name)
     assert s.segments and s.bounds
-    assert {"path_error_rms_m", "path_error_max_m"} <= set(s.bounds)
+    if s.steps is None:
+        assert {"path_error_rms_m", "path_error_max_m"} <= set(s.bounds)
+    else:
+        assert "residual_oscillation_max_m" in s.bounds
     assert s.duration_s > s.lead_in_s
 
 
@@ -29,9 +36,58 @@ def test_overrides_and_their_errors(tmp_path):
     bad.write_text((load_scenario("line").text).replace("speed_m_s = 0.1", "speed_m_s = 'fast'"))
     with pytest.raises(ConfigError, match=r"\[path\] key 'speed_m_s' must be float"):
         load_scenario(str(bad))
+    with pytest.raises(ConfigError, match=r"legs_m entries must be \[dx, dy\] or \[dx, dy, speed_m_s\]"):
+        load_scenario("line", ["path.legs_m=[[1.0, 0.0, 5.0]]"])
+    with pytest.raises(ConfigError, match=r"\[steps\] key 'joint' must be"):
+        load_scenario("shoulder-steps", ["steps.joint='wrist'"])
+
+
+def test_a_step_scenario_alternates_lever_steps_and_rests_around_its_legs():
+    s = load_scenario("shoulder-steps")
+    levers = [seg.lever for seg in s.segments if seg.lever is not None]
+    assert levers[:4] == [("shoulder", 40.0), ("shoulder", 0.0), ("shoulder", -40.0), ("shoulder", 0.0)]
+    assert len(levers) == 12 and sum(seg.settling for seg in s.segments) == 6
+    assert sum(1 for seg in s.segments if seg.lever is None and seg.vx_m_s > 0) == 2
 
 
 @pytest.mark.slow
 def test_triangle_meets_its_bounds(tmp_path):
     result = run_scenario(load_scenario("triangle"), RunOptions(out=tmp_path / "t.mcap"))
     assert all(result["passed"].values()), result
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "load"), list(itertools.product(("rectangle", "triangle"), (0, 200, 400))))
+def test_the_thesis_paths_with_their_loads(tmp_path, name, load):
+    """Münzer §7.2 ran both paths with 0, 200 and 400 kg. Empty, the scenario's own bounds (2 cm RMS, 5 cm worst);
+    loaded, with gain scheduling on, no worse than the thesis's skilled operator, who held 10 cm along a line."""
+    result = run_scenario(load_scenario(name, [f"load_kg={load}", "gain_scheduling=true"]),
+                          RunOptions(out=tmp_path / "p.mcap"))
+    rms, worst = (0.02, 0.05) if load == 0 else (0.03, 0.10)
+    assert result["path_error_rms_m"] < rms and result["path_error_max_m"] < worst, result
+    assert result["end_error_m"] < 0.03, result
+
+
+@pytest.mark.slow
+def test_the_operator_task_meets_its_bounds(tmp_path):
+    result = run_scenario(load_scenario("operator-task"), RunOptions(out=tmp_path / "o.mcap"))
+    assert all(result["passed"].values()), result
+
+
+@pytest.mark.slow
+def test_usewood_step_reproduces_villa_escusols_steady_error(tmp_path):
+    result = run_scenario(load_scenario("usewood-step"), RunOptions(out=tmp_path / "u.mcap"))
+    assert all(result["passed"].values()), result
+    assert result["end_error_m"] < 0.02
+
+
+@pytest.mark.slow
+def test_shoulder_steps_scheduled_damping_leaves_less_ringing_fully_extended(tmp_path):
+    results = {scheduling: run_scenario(load_scenario("shoulder-steps", [f"gain_scheduling={scheduling}"]),
+                                        RunOptions(out=tmp_path / f"s-{scheduling}.mcap"))
+               for scheduling in ("true", "false")}
+    assert all(results["true"]["passed"].values()), results["true"]
+    on, off = results["true"]["residual_oscillations_m"], results["false"]["residual_oscillations_m"]
+    assert len(on) == len(off) == 6   # up and down at three extensions
+    assert max(on[4:]) < 0.8 * max(off[4:])   # fully extended: the schedule's gains damp it
+    assert all(a < 1.1 * b for a, b in zip(on, off, strict=True))   # and never make it worse
