@@ -5,8 +5,9 @@ levers in manual mode, dead-man pressed) and the settings (load mass,
 strategy, deflection compensation, gain scheduling, valve program), and reads
 the plant truth from the rig bus to measure while the script runs: the path
 error during coordinated motion and, at the end, how far the tool centre is
-from the path's last point; and after every lever step of a step scenario the
-residual oscillation of the tool centre's height. The reference path is
+from the path's last point, and the energy a load-sensing pump would have
+delivered; and after every lever step of a step scenario the residual
+oscillation of the tool centre's height. The reference path is
 anchored at the true tool centre when the run starts: with a load the crane
 sags below the nominal start point, and the path is about shape.
 """
@@ -45,6 +46,8 @@ class OperatorNode(Node):
         self._last_tool: tuple[float, float] | None = None
         self._settling: dict[float, list[float]] = {}   # rest start → tool-centre heights
         self._truth = self.subscribe("rig", "PlantTool")
+        self._energy = self.subscribe("rig", "PlantEnergy")
+        self._energy_at_start: float | None = None
         self.every("machine", "OperatorCommand", self._command)
         self.every("machine", "OperatorSettings", self._settings)
         if scenario.steps is not None:
@@ -75,6 +78,8 @@ class OperatorNode(Node):
         current = self.segment(now)
         if now < self.scenario.lead_in_s:
             return
+        if self._energy_at_start is None and self._energy.values is not None:
+            self._energy_at_start = self._energy.values["LoadSensingEnergy"]
         self._last_tool = (truth["ToolX"], truth["ToolY"])
         if current is None or current[1].lever is None:
             self.path_error.add(truth["ToolX"], truth["ToolY"])
@@ -121,6 +126,8 @@ class OperatorNode(Node):
         end_x, end_y = self.path_error.points[-1]
         out = {"path_error_rms_m": self.path_error.rms_m, "path_error_max_m": self.path_error.max_m,
                "end_error_m": math.hypot(self._last_tool[0] - end_x, self._last_tool[1] - end_y)}
+        if self._energy_at_start is not None:  # what the task cost a load-sensing pump (Münzer §6.4.1)
+            out["pump_energy_j"] = self._energy.values["LoadSensingEnergy"] - self._energy_at_start
         if self.scenario.steps is not None:
             residual = self.residual_oscillations_m()
             out["residual_oscillations_m"] = residual

@@ -67,6 +67,7 @@ class PlantNode(Node):
         self.every("rig", "WireTransducers", self._wires)
         self.every("rig", "PlantHydraulics", self._hydraulics)
         self.every("rig", "PlantDeflection", self._deflection)
+        self.every("rig", "PlantEnergy", self._energy)
 
     # -- physics ----------------------------------------------------------------
 
@@ -140,6 +141,10 @@ class PlantNode(Node):
         return {"PumpPressure": min(self.plant.pump_pressure, 50e6),
                 "PumpFlowDelivered": min(max(self.plant.pump_flow_delivered, 0.0), 6.5e-4),
                 "PumpEnergy": min(self.plant.pump_energy_j, 4294967295.0)}
+
+    def _energy(self, now: float) -> dict[str, float]:
+        return {"LoadSensingEnergy": min(self.plant.load_sensing_energy_j, 4294967295.0),
+                "ActuatorWork": min(max(self.plant.actuator_energy_j, -2147483648.0), 2147483647.0)}
 
     def _deflection(self, now: float) -> dict[str, float]:
         links, joints = self.plant.links(), self.plant.joint_sensors()

@@ -1,5 +1,5 @@
 """The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
 
-from . import protocol, recover, run, valve
+from . import energy, protocol, recover, run, valve
 
-COMMANDS = (run, valve, recover, protocol)
+COMMANDS = (run, valve, recover, protocol, energy)

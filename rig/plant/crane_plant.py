@@ -164,5 +164,10 @@ class CranePlant:
         return float(self.x[D.E_PUMP])
 
     @property
+    def load_sensing_energy_j(self) -> float:
+        """What a load-sensing variable pump would have delivered: ∫ p_pump·(flow drawn) dt (Münzer §6.4.1)."""
+        return float(self.x[D.E_LOAD_SENSING])
+
+    @property
     def actuator_energy_j(self) -> float:
         return float(self.x[D.E_ACTUATORS])

@@ -56,7 +56,8 @@ SPOOL = 16            # 16 + j
 SPOOL_D = 20          # 20 + j
 E_PUMP, E_ACTUATORS = 24, 25
 PAY_X, PAY_Y, PAY_VX, PAY_VY = 26, 27, 28, 29   # payload on a rope (in the crane's plane, m and m/s)
-N_STATE = 30
+E_LOAD_SENSING = 30   # ∫ p_pump · (flow drawn) dt: what a load-sensing variable pump would deliver (J)
+N_STATE = 31
 
 # scalar parameters
 (L1, M1, M2, M_EXT, LOAD, J_SLEW, K_SHOULDER, EI_EXT, ZETA_S, K_STOP, BULK, VISC, Q_PUMP, RELIEF, MARGIN,
@@ -369,6 +370,7 @@ def derivatives(x, sc, geo, hyd, flow, lim, u, dx, aux, work):
         dx[SPOOL + j] = x[SPOOL_D + j]
         dx[SPOOL_D + j] = sc[WN] * sc[WN] * (u[j] - x[SPOOL + j]) - 2.0 * sc[ZETA_V] * sc[WN] * x[SPOOL_D + j]
     dx[E_PUMP] = p_pump * (q_in_total if sc[SUPPLY_P] > 0.0 else sc[Q_PUMP])
+    dx[E_LOAD_SENSING] = p_pump * q_in_total
 
 
 @njit(cache=True)
@@ -396,3 +398,4 @@ def advance(x, sc, geo, hyd, flow, lim, u, dt, steps, aux):
             x[SPOOL + j] = min(max(x[SPOOL + j] + v * dt, -1.0), 1.0)
         x[E_PUMP] += dx[E_PUMP] * dt
         x[E_ACTUATORS] += dx[E_ACTUATORS] * dt
+        x[E_LOAD_SENSING] += dx[E_LOAD_SENSING] * dt
