@@ -1,11 +1,11 @@
-"""Run every benchmark, or those named on the command line: `python -m bench [codec] [valve] [controller] ...`."""
+"""Run every benchmark, or those named: `python -m bench [codec] [valve] [controller] [plant] [rig] [recorder]`."""
 
 import sys
 
-from . import bench_codec, bench_controller, bench_plant, bench_rig, bench_valve
+from . import bench_codec, bench_controller, bench_plant, bench_recorder, bench_rig, bench_valve
 
 BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "controller": bench_controller.main,
-           "plant": bench_plant.main, "rig": bench_rig.main}
+           "plant": bench_plant.main, "rig": bench_rig.main, "recorder": bench_recorder.main}
 
 
 def main(argv: list[str]) -> int:

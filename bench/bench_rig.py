@@ -1,9 +1,11 @@
 """Simulated seconds per wall second of the in-process rectangle run (lockstep, recording to MCAP).
 
 The baseline in the same run is the same scenario with the recorder left out,
-so the ratio shows what recording costs.
+so the ratio shows what recording costs. Then the memory of a 10-minute
+simulated run as it goes, and the real-time mode's cycle lateness.
 """
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -41,3 +43,46 @@ def main() -> None:
           f"({frames} frames, {frames / wall:,.0f} frames/s, MCAP {size / 1e6:.1f} MB)")
     print(f"baseline without the recorder:    {sim0:.1f} s simulated in {wall0:.2f} s = {sim0 / wall0:5.1f}x real time")
     print(f"ratio recording / baseline speed: {(sim / wall) / (sim0 / wall0):.2f}")
+    long_run_memory()
+    realtime_jitter()
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def long_run_memory() -> None:
+    """A 10-minute simulated run (a line back and forth, recorded): resident memory sampled as it goes."""
+    legs = "[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]"
+    scenario = load_scenario("line", [f"path.legs_m={legs}", "path.pause_s=1.0", "path.speed_m_s=0.1"])
+    samples = []
+    real_run = assembly.LocalRunner.run_lockstep
+
+    def sampled(self, duration_s, until=None):
+        t0 = time.perf_counter()
+
+        def check():
+            if time.perf_counter() - t0 > len(samples):   # once a wall second
+                samples.append(_rss_mb())
+            return until() if until else False
+        return real_run(self, duration_s, check)
+
+    assembly.LocalRunner.run_lockstep = sampled
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            result = assembly.run_scenario(scenario, assembly.RunOptions(out=Path(tmp) / "long.mcap"))
+    finally:
+        assembly.LocalRunner.run_lockstep = real_run
+    early = samples[min(3, len(samples) - 1)]
+    print(f"long run, {result['sim_time_s']:.0f} s simulated: resident memory {early:.0f} MB after 3 s wall, "
+          f"{samples[-1]:.0f} MB at the end, peak {max(samples):.0f} MB (growth {samples[-1] - early:+.0f} MB)")
+
+
+def realtime_jitter() -> None:
+    """Real-time mode on the wall clock: missed cycles and cycle lateness over a rectangle (~40 s)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result = assembly.run_scenario(load_scenario("rectangle"),
+                                       assembly.RunOptions(out=Path(tmp) / "rt.mcap", realtime=True))
+    print(f"real time, rectangle, {result['ticks']} cycles of 10 ms: {result['missed_cycles']} missed, "
+          f"lateness p99 {result['p99_lateness_s'] * 1e3:.2f} ms, max {result['max_lateness_s'] * 1e3:.2f} ms")

@@ -72,8 +72,9 @@ def default_out(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}-seed{scenario.seed}.mcap"
 
 
-def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path,
-                realtime: bool = False) -> tuple[list[Node], OperatorNode, RecorderNode]:
+def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
+                record: bool = True) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+    """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node."""
     crane = load_crane(scenario.crane_path)
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -93,6 +94,8 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path,
               for j in JOINTS]
     controller = ControllerNode(crane, codecs)
     operator = OperatorNode(scenario, codecs)
+    if not record:
+        return [plant, *valves, controller, operator], operator, None
     out.parent.mkdir(parents=True, exist_ok=True)
     recorder = RecorderNode(codecs, out, attachments=attachments(scenario),
                             metadata=run_metadata(scenario), sim_time=not realtime)
@@ -106,6 +109,7 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
              "rig": BusPort("rig", open_bus(parse_bus_spec(options.rig_bus, "cranehil-rig")))}
     try:
         nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
+        assert recorder is not None
         clock = Node("RigClock", codecs)
         runner = LocalRunner(nodes, ports, TICK_S, clock_node=clock)
         try:
@@ -130,5 +134,6 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
         "scenario": scenario.name, "seed": scenario.seed, "sim_time_s": stats.sim_time_s,
         "wall_time_s": stats.wall_time_s, **metrics, "passed": passed, "ticks": stats.ticks,
         "frames": dict(recorder.frames), "mcap": str(out),
-        **({"missed_cycles": stats.missed_cycles, "max_lateness_s": stats.max_lateness_s} if options.realtime else {}),
+        **({"missed_cycles": stats.missed_cycles, "max_lateness_s": stats.max_lateness_s,
+            "p99_lateness_s": stats.p99_lateness_s} if options.realtime else {}),
     }

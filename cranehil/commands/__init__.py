@@ -1,5 +1,5 @@
 """The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
 
-from . import energy, protocol, recover, run, valve
+from . import energy, monitor, node, protocol, recover, run, up, valve
 
-COMMANDS = (run, valve, recover, protocol, energy)
+COMMANDS = (run, up, node, monitor, valve, recover, protocol, energy)

@@ -25,6 +25,7 @@ class RunStats:
     wall_time_s: float
     missed_cycles: int = 0
     max_lateness_s: float = 0.0
+    p99_lateness_s: float = 0.0
 
 
 def pump_ports(ports: dict[str, BusPort], bus: str, timeout: float) -> None:
@@ -52,17 +53,24 @@ def serve_lockstep(node: Node, ports: dict[str, BusPort], period_s: float, tick_
 class LocalRunner:
     def __init__(self, nodes: list[Node], ports: dict[str, BusPort], period_s: float, *,
                  clock_node: Node | None = None, remote_participants: tuple[str, ...] = (),
-                 ack_timeout_s: float = 5.0):
+                 ack_timeout_s: float = 5.0, watch: Callable[[], None] | None = None):
+        """`watch` is called whenever the runner waits for frames: a supervisor raises from it when a remote
+        participant's process has died, instead of waiting out the acknowledgement time-out."""
         self.nodes = nodes
+        self.watch = watch
         self.ports = ports
         self.period_s = period_s
         self.clock_node = clock_node
         self.remote_participants = remote_participants
         self.ack_timeout_s = ack_timeout_s
-        for node in nodes + ([clock_node] if clock_node else []):
+        for node in nodes:
             node.attach(ports)
+        if clock_node is not None:  # the clock only talks on the rig bus: no machine inbox that nobody drains
+            clock_node.attach({"rig": ports["rig"]})
 
     def pump(self, bus: str, timeout: float) -> None:
+        if self.watch is not None:
+            self.watch()
         pump_ports(self.ports, bus, timeout)
 
     def _pump_any(self, timeout: float) -> None:
@@ -105,5 +113,6 @@ class LocalRunner:
             if until is not None and until():
                 break
             now = clock.wait_next(self._pump_any)
-        late = max(clock.lateness, default=0.0)
-        return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late)
+        late = sorted(clock.lateness)
+        p99 = late[min(len(late) - 1, int(0.99 * len(late)))] if late else 0.0
+        return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late[-1] if late else 0.0, p99)

@@ -5,8 +5,10 @@ guest that `python -m tests.vcan.vm` boots); elsewhere they are skipped, and
 `make test` runs them in the guest.
 """
 
-import multiprocessing as mp
+import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -14,9 +16,10 @@ from pathlib import Path
 
 import can
 import pytest
+from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC
-from cranehil.rig.assembly import TICK_S, RunOptions, build_nodes, run_scenario
+from cranehil.rig.assembly import RunOptions, run_scenario
 from cranehil.rig.scenario import load_scenario
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
@@ -40,67 +43,52 @@ def test_python_can_socketcan_round_trip():
         b.shutdown()
 
 
-def _serve(index: int, out: str, ready, go) -> None:
-    from cranehil.dbc.codec import machine_codec, rig_codec
-    from cranehil.runtime.busspec import open_bus, parse_bus_spec
-    from cranehil.runtime.port import BusPort
-    from cranehil.runtime.runner import serve_lockstep
-
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
-    scenario = load_scenario("rectangle", SHORT)
-    nodes, _, recorder = build_nodes(scenario, codecs, Path(out) if index == -1 else Path(out + f".unused{index}"))
-    node = recorder if index == -1 else nodes[index]
-    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec("socketcan:vcan0"))),
-             "rig": BusPort("rig", open_bus(parse_bus_spec("socketcan:vcan1")))}
-    ready.set()
-    go.wait(600)
-    try:
-        serve_lockstep(node, ports, TICK_S, tick_timeout_s=120.0)
-    finally:
-        for port in ports.values():
-            port.close()
+def cranehil_up(*args: str) -> list[str]:
+    return [sys.executable, "-m", "cranehil", "up", *args, "--bus", "socketcan:vcan0", "--rig-bus", "socketcan:vcan1",
+            "--ready-timeout", "900", "--tick-timeout", "120"]
 
 
 @pytest.mark.slow
-def test_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path):
-    from cranehil.dbc.codec import machine_codec, rig_codec
-    from cranehil.runtime.busspec import open_bus, parse_bus_spec
-    from cranehil.runtime.node import Node
-    from cranehil.runtime.port import BusPort
-    from cranehil.runtime.runner import LocalRunner
-
-    scenario = load_scenario("rectangle", SHORT)
+def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path):
     local = tmp_path / "local.mcap"
-    run_scenario(scenario, RunOptions(out=local))
+    run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=local))
     split = tmp_path / "split.mcap"
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
-    names = [n.name for n in build_nodes(scenario, codecs, tmp_path / "names.mcap")[0]]
-    ctx = mp.get_context("spawn")
-    go = ctx.Event()
-    children = []
-    for i, name in enumerate(names):
-        ready = ctx.Event()
-        p = ctx.Process(target=_serve, args=(-1 if name == "Recorder" else i, str(split), ready, go), name=name)
-        p.start()
-        children.append((p, ready))
-    for p, ready in children:
-        assert ready.wait(600), f"{p.name} did not start"
-    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec("socketcan:vcan0"))),
-             "rig": BusPort("rig", open_bus(parse_bus_spec("socketcan:vcan1")))}
-    go.set()
-    runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),
-                         ack_timeout_s=60.0)
-    t0 = time.perf_counter()
-    stats = runner.run_lockstep(scenario.duration_s)
-    wall = time.perf_counter() - t0
-    for p, _ in children:
-        p.join(120)
-        assert p.exitcode == 0, f"{p.name} exited {p.exitcode}"
-    for port in ports.values():
-        port.close()
-    print(f"multi-process lockstep on vcan0/vcan1: {stats.sim_time_s:.2f} s simulated in {wall:.2f} s "
-          f"({stats.sim_time_s / wall:.2f}x real time, {len(names)} processes)")
+    sets = [a for o in SHORT for a in ("--set", o)]
+    proc = subprocess.run(cranehil_up("rectangle", *sets, "--out", str(split), "--json"), capture_output=True,
+                          text=True, timeout=1800, check=False)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.splitlines()[-1])
+    print(f"cranehil up on vcan0/vcan1: {result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s "
+          f"({result['sim_time_s'] / result['wall_time_s']:.2f}x real time, {result['processes']} processes)")
+    assert result["processes"] == 9 and all(result["passed"].values()), result
     assert split.read_bytes() == local.read_bytes()
+
+
+@pytest.mark.slow
+def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
+    out = tmp_path / "killed.mcap"
+    up = subprocess.Popen(cranehil_up("rectangle", "--out", str(out)), stderr=subprocess.PIPE,
+                          stdout=subprocess.PIPE, text=True)
+    pid = None
+    lines = []
+    try:
+        for line in up.stderr:
+            lines.append(line)
+            if line.startswith("started Valve2 (pid "):
+                pid = int(line.split("pid ")[1].rstrip(")\n"))
+                break
+        assert pid is not None, "".join(lines)
+        time.sleep(3.0)  # let it run a little
+        os.kill(pid, signal.SIGKILL)
+        rest = up.communicate(timeout=600)[1]
+    finally:
+        if up.poll() is None:
+            up.kill()
+    assert up.returncode == 3, rest
+    assert "node Valve2 died (killed by signal 9)" in rest
+    with open(out, "rb") as f:   # the recorder got SIGTERM and finished the file
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics.message_count > 100
 
 
 @pytest.mark.skipif(shutil.which("candump") is None, reason="can-utils not installed")

@@ -1,0 +1,161 @@
+"""`cranehil up SCENARIO --bus … --rig-bus …`: the rig with one process per node, supervised.
+
+Every emulated node (by default all of them: plant, the four valves,
+controller, operator, recorder) runs as `cranehil node NAME` in its own
+process on the given buses. In lockstep (the default, for vcan0 and CI) this
+process is the rig clock: it ticks the nodes as fast as they go, so the
+recording is the same as `cranehil run`'s. With real hardware on the bus
+(`--emulate` leaves those nodes out), real valves or a real controller cannot
+take part in lockstep: run `--realtime`, every node on the wall clock. A node
+that dies is reported by name with its exit status and the run stops cleanly;
+Ctrl-C (or SIGTERM) stops every node and lets the recorder finish its file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.assembly import TICK_S, default_out
+from cranehil.rig.node_process import NODE_NAMES
+from cranehil.rig.scenario import load_scenario
+from cranehil.rig.supervisor import NodeDied, Supervisor
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.lockstep import LockstepTimeout
+from cranehil.runtime.node import Node
+from cranehil.runtime.port import BusPort
+from cranehil.runtime.runner import LocalRunner
+
+GROUPS = {"plant": ["Plant"], "valves": ["Valve0", "Valve1", "Valve2", "Valve3"], "controller": ["Controller"],
+          "operator": ["Operator"], "recorder": ["Recorder"]}
+
+
+def emulated_nodes(spec: str) -> list[str]:
+    """Node names from a comma-separated list of groups (plant, valves, controller, operator, recorder) or names."""
+    names: list[str] = []
+    for item in (s.strip() for s in spec.split(",") if s.strip()):
+        found = GROUPS.get(item.lower()) or ([item] if item in NODE_NAMES else None)
+        if found is None:
+            raise ValueError(f"--emulate: unknown node {item!r} (groups: {', '.join(GROUPS)}; "
+                             f"nodes: {', '.join(NODE_NAMES)})")
+        names += [n for n in found if n not in names]
+    return [n for n in NODE_NAMES if n in names]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("up", help="run the rig with one process per node on real buses (vcan0, can0, slcan)",
+                       description=__doc__.split("\n\n")[1])
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--bus", required=True,
+                   help="machine bus: socketcan:vcan0, socketcan:can0, slcan:/dev/ttyACM0@250000")
+    p.add_argument("--rig-bus", required=True, help="rig I/O bus, e.g. socketcan:vcan1")
+    p.add_argument("--emulate", default=",".join(GROUPS),
+                   help="nodes to emulate: groups plant, valves, controller, operator, recorder or node names "
+                        "(default: all)")
+    p.add_argument("--realtime", action="store_true", help="every node on the wall clock (needed with hardware)")
+    p.add_argument("--out", type=Path, help="MCAP file (default out/<scenario>-seed<N>.mcap)")
+    p.add_argument("--ready-timeout", type=float, default=120.0, help="seconds for the node processes to start")
+    p.add_argument("--tick-timeout", type=float, default=30.0, help="seconds a node may take for one tick")
+    p.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.set_defaults(func=main)
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, args.overrides)
+    names = emulated_nodes(args.emulate)
+    if not args.realtime and len(names) < len(NODE_NAMES):
+        missing = [n for n in NODE_NAMES if n not in names]
+        raise ValueError(f"lockstep needs every node emulated ({', '.join(missing)} would be real hardware, which "
+                         "cannot take part): add --realtime")
+    out = args.out or default_out(scenario)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    signal.signal(signal.SIGTERM, _terminate)
+
+    def argv(name: str) -> list[str]:
+        cmd = [sys.executable, "-m", "cranehil", "node", name, args.scenario, "--bus", args.bus,
+               "--rig-bus", args.rig_bus, "--out", str(out), "--tick-timeout", str(args.tick_timeout)]
+        cmd += [a for o in args.overrides for a in ("--set", o)]
+        return cmd + (["--realtime"] if args.realtime else [])
+
+    supervisor = Supervisor(argv, names)
+    t0 = time.perf_counter()
+    status = 1
+    try:
+        supervisor.wait_ready(args.ready_timeout)
+        for child in supervisor.children.values():
+            print(f"started {child.name} (pid {child.proc.pid})", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        if args.realtime:
+            _run_realtime(supervisor, scenario.duration_s)
+            sim_s = scenario.duration_s
+        else:
+            sim_s = _run_lockstep(supervisor, names, args)
+        statuses = supervisor.wait(args.tick_timeout + 30.0)
+        bad = {n: s for n, s in statuses.items() if s != 0}
+        if bad:
+            name, code = next(iter(bad.items()))
+            raise NodeDied(name, code if code is not None else 0)
+        status = 0
+    except NodeDied as exc:
+        print(f"cranehil up: {exc}; stopping the rig", file=sys.stderr)
+        supervisor.stop()
+        return 3
+    except KeyboardInterrupt:
+        print("cranehil up: interrupted; stopping every node", file=sys.stderr)
+        supervisor.stop()
+        return 130
+    finally:
+        if status != 0:
+            supervisor.stop()
+    wall = time.perf_counter() - t0
+    metrics = (supervisor.result("Operator") or {}).get("metrics", {})
+    passed = {k: bool(metrics.get(k, float("inf")) <= b) for k, b in scenario.bounds.items()}
+    result = {"scenario": scenario.name, "seed": scenario.seed, "processes": len(names), "sim_time_s": sim_s,
+              "wall_time_s": wall, **metrics, "passed": passed, "mcap": str(out)}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"scenario {scenario.name}: {sim_s:.2f} s simulated in {wall:.2f} s "
+              f"({sim_s / max(wall, 1e-9):.2f}x) by {len(names)} processes")
+        for key, ok in passed.items():
+            print(f"  {key:20s} {metrics[key]:.4f}  bound {scenario.bounds[key]:g}  {'pass' if ok else 'FAIL'}")
+        print(f"mcap: {out}")
+    return 0
+
+
+def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace) -> float:
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    scenario = load_scenario(args.scenario, args.overrides)
+    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus))),
+             "rig": BusPort("rig", open_bus(parse_bus_spec(args.rig_bus)))}
+    try:
+        runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),
+                             ack_timeout_s=args.tick_timeout, watch=supervisor.check)
+        try:
+            return runner.run_lockstep(scenario.duration_s).sim_time_s
+        except LockstepTimeout:
+            time.sleep(0.5)
+            supervisor.check()   # a silent node is usually a dead one: name it with its status
+            raise
+    finally:
+        for port in ports.values():
+            port.close()
+
+
+def _run_realtime(supervisor: Supervisor, duration_s: float) -> None:
+    deadline = time.monotonic() + duration_s + 10.0
+    while time.monotonic() < deadline:
+        supervisor.check()
+        if all(c.proc.poll() is not None for c in supervisor.children.values()):
+            return
+        time.sleep(0.1)

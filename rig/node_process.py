@@ -1,0 +1,67 @@
+"""One rig node in a process of its own: build the scenario's nodes, keep the one asked for, serve it.
+
+The node opens its own connections to both buses and then either takes part
+in the lockstep that the supervisor (`cranehil up`) drives over the rig bus,
+or runs on the wall clock (`realtime`, for a rig with real hardware, which
+cannot take part in lockstep). It prints `ready NAME` once its buses are open,
+and the operator prints its metrics as one JSON line when the run ends.
+SIGTERM ends the run like Ctrl-C: the node closes, the recorder finishes its file.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+from pathlib import Path
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.port import BusPort
+from cranehil.runtime.runner import LocalRunner, serve_lockstep
+
+from .assembly import TICK_S, build_nodes
+from .operator_node import OperatorNode
+from .scenario import Scenario
+
+NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Operator", "Recorder")
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def serve_node(name: str, scenario: Scenario, machine_bus: str, rig_bus: str, out: Path, *, realtime: bool = False,
+               tick_timeout_s: float = 60.0) -> int:
+    """Serve node `name` until the run ends; returns the ticks served."""
+    if name not in NODE_NAMES:
+        raise ValueError(f"no rig node named {name!r} (nodes: {', '.join(NODE_NAMES)})")
+    signal.signal(signal.SIGTERM, _terminate)
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    nodes, operator, recorder = build_nodes(scenario, codecs, out, realtime, record=name == "Recorder")
+    node = next(n for n in nodes if n.name == name)
+    for other in nodes:
+        if other is not node:
+            other.close()
+    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(machine_bus))),
+             "rig": BusPort("rig", open_bus(parse_bus_spec(rig_bus)))}
+    try:
+        print(f"ready {name}", flush=True)
+        if realtime:
+            until = (lambda: operator.done) if node is operator else None
+            ticks = LocalRunner([node], ports, TICK_S).run_realtime(scenario.duration_s, until).ticks
+            node.close()
+        else:
+            ticks = serve_lockstep(node, ports, TICK_S, tick_timeout_s)
+    except KeyboardInterrupt:
+        node.close()
+        ticks = 0
+    finally:
+        for port in ports.values():
+            port.close()
+    if isinstance(node, OperatorNode):
+        print(json.dumps({"metrics": node.metrics()}), flush=True)
+    if recorder is not None and recorder.error is not None:
+        print(f"Recorder: {recorder.error}", file=sys.stderr)
+        return -1
+    return ticks

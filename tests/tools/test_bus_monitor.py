@@ -1,0 +1,66 @@
+"""The bus monitor on frames from the rig's own nodes: cycle times against the DBC, staleness, load, faults."""
+
+import can
+import pytest
+
+from cranehil.cli import main
+from cranehil.dbc import dm1
+from cranehil.dbc.busload import frame_bits
+from cranehil.dbc.codec import machine_codec
+from cranehil.tools.bus_monitor import BusMonitor
+
+CODEC = machine_codec()
+
+
+def frame(name, values, t, source=None):
+    spec = CODEC.message(name)
+    data = CODEC.encode(name, values)
+    return can.Message(timestamp=t, arbitration_id=CODEC.arbitration_id(spec, source), data=data,
+                       is_extended_id=spec.is_extended)
+
+
+def angle(t):
+    return frame("ShoulderAngle", {"ShoulderAngle": 0.5, "SensorStatus": 0, "Counter": round(t * 50) % 16}, t,
+                 CODEC.node_addresses["ShoulderSensor"])
+
+
+def test_cycle_time_staleness_and_load():
+    mon = BusMonitor(CODEC)
+    cycle = CODEC.message("ShoulderAngle").cycle_time_s
+    for k in range(100):
+        mon.feed(angle(k * cycle))
+    stats = mon.messages["ShoulderAngle"]
+    assert stats.sender == "ShoulderSensor" and stats.count == 100
+    assert stats.period_s == pytest.approx(cycle) and stats.cycle_s == pytest.approx(cycle)
+    assert stats.values["ShoulderAngle"] == pytest.approx(0.5, abs=1e-3)
+    bits = frame_bits(CODEC.message("ShoulderAngle").length, True)
+    assert mon.load == pytest.approx(bits / cycle / 250000, rel=0.03)
+    last = 99 * cycle
+    assert not stats.stale(last + 2.9 * cycle) and stats.stale(last + 3.1 * cycle)
+    mon.feed(frame("ControllerStatus", {"Mode": 5, "ActiveStrategy": 0, "FlowSharingFactor": 1.0,
+                                        "DeflectionEstimate": 0.0, "NaturalFrequency": 1.0, "FaultSensorStale": 1,
+                                        "FaultSensorImplausible": 0, "FaultValve": 0, "FaultOperatorLost": 0,
+                                        "FlowLimited": 0, "Counter": 0}, last + 0.2, 0x20))
+    faults = mon.faults()
+    assert "ShoulderSensor: ShoulderAngle stale (0.20 s old)" in faults
+    assert "Controller: ControllerStatus.FaultSensorStale" in faults
+    screen = mon.render()
+    assert "[ShoulderSensor]" in screen and "STALE" in screen and "load" in screen
+
+
+def test_dm1_codes_come_and_go_and_bad_frames_are_counted():
+    mon = BusMonitor(CODEC)
+    mon.feed(frame("DM1", dm1.dm1_values([dm1.Dtc(dm1.SPN_VALVE, dm1.FMI_CONDITION, 2)], amber=True), 0.0, 0x20))
+    assert any("DM1 SPN 520198 FMI 31 (x2)" in f for f in mon.faults())
+    mon.feed(frame("DM1", dm1.dm1_values([]), 1.0, 0x20))
+    assert not any("DM1" in f for f in mon.faults())
+    mon.feed(can.Message(timestamp=1.1, arbitration_id=0x123, data=b"\x00", is_extended_id=False))
+    short = angle(1.2)
+    short.data, short.dlc = short.data[:2], 2
+    mon.feed(short)
+    assert mon.unknown == 1 and mon.malformed == 1 and "1 malformed frames" in mon.faults()
+
+
+def test_the_command_prints_a_last_screen(capsys):
+    assert main(["monitor", "--bus", "virtual:monitor-test", "--duration", "0.2"]) == 0
+    assert "machine bus: load   0.0 %" in capsys.readouterr().out
