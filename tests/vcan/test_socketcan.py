@@ -60,7 +60,7 @@ def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path)
     result = json.loads(proc.stdout.splitlines()[-1])
     print(f"cranehil up on vcan0/vcan1: {result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s "
           f"({result['sim_time_s'] / result['wall_time_s']:.2f}x real time, {result['processes']} processes)")
-    assert result["processes"] == 9 and all(result["passed"].values()), result
+    assert result["processes"] == 8 and all(result["passed"].values()), result
     assert split.read_bytes() == local.read_bytes()
 
 

@@ -1,0 +1,41 @@
+"""`cranehil export LOG.mcap --to FILE`: a recording to BLF, ASC, candump log or CSV of decoded signals."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tqdm import tqdm
+
+from cranehil.tools.export import export
+from cranehil.tools.log_frames import FrameFilter, LogFrames
+
+
+def add_filters(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--bus", dest="buses", action="append", choices=("machine", "rig"), help="only this bus")
+    p.add_argument("--message", dest="messages", action="append", metavar="NAME", help="only this DBC message")
+    p.add_argument("--start", type=float, help="from this many seconds after the log's first frame")
+    p.add_argument("--end", type=float, help="up to this many seconds after the log's first frame")
+
+
+def selection(args: argparse.Namespace) -> FrameFilter:
+    return FrameFilter(set(args.buses) if args.buses else None, args.start, args.end,
+                       set(args.messages) if args.messages else None)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("export", help="export a recording to BLF, ASC, candump log or CSV of decoded signals")
+    p.add_argument("log", type=Path, metavar="LOG.mcap")
+    p.add_argument("--to", type=Path, required=True, metavar="FILE", help="x.blf, x.asc, x.log (candump) or x.csv")
+    add_filters(p)
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    frames = LogFrames(args.log, selection(args))
+    with tqdm(total=frames.frame_count, unit="frame", unit_scale=True, leave=False) as bar:
+        report = export(frames, args.to, bar.update)
+    extra = f", {report.rows} signal rows, {report.undecoded} frames not in the DBC" if args.to.suffix == ".csv" \
+        else ""
+    print(f"{args.to}: {report.frames} frames{extra}")
+    return 0

@@ -1,0 +1,46 @@
+"""`cranehil replay LOG.mcap --bus …`: the recorded frames back on the bus with their original timing."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.tools.log_frames import LogFrames
+from cranehil.tools.replay import replay
+
+from .export import add_filters, selection
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("replay", help="put a recording's frames back on a bus with their original timing")
+    p.add_argument("log", type=Path, metavar="LOG.mcap")
+    p.add_argument("--to-bus", dest="machine_bus", default="virtual", metavar="SPEC",
+                   help="where the machine bus's frames go (default: virtual)")
+    p.add_argument("--to-rig-bus", dest="rig_bus", metavar="SPEC", help="where the rig bus's frames go (default: "
+                   "not replayed unless --bus rig is given, then the machine bus's target)")
+    p.add_argument("--speed", type=float, default=1.0, help="time factor: 2 = twice as fast")
+    p.add_argument("--loop", type=int, default=1, metavar="N", help="passes; 0 = until Ctrl-C")
+    add_filters(p)
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    sel = selection(args)
+    if sel.buses is None:
+        sel.buses = {"machine", "rig"} if args.rig_bus else {"machine"}
+    frames = LogFrames(args.log, sel)
+    targets = {"machine": args.machine_bus, "rig": args.rig_bus or args.machine_bus}
+    buses = {name: open_bus(parse_bus_spec(targets[name])) for name in sel.buses}
+    try:
+        stats = replay(lambda: iter(frames), lambda msg: buses[msg.channel].send(msg), speed=args.speed,
+                       loops=args.loop)
+    except KeyboardInterrupt:
+        print("replay interrupted")
+        return 130
+    finally:
+        for bus in buses.values():
+            bus.shutdown()
+    print(f"{args.log}: {stats.frames} frames replayed in {stats.passes} pass(es), "
+          f"worst lateness {stats.max_lateness_s * 1e3:.2f} ms")
+    return 0

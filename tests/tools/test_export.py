@@ -1,0 +1,65 @@
+"""Export of a rig recording: BLF, ASC and candump logs that python-can reads back frame for frame, CSV of the
+decoded signals, filters, and clear errors on bad input."""
+
+import csv
+
+import can
+import pytest
+
+from cranehil.cli import main
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.scenario import load_scenario
+from cranehil.tools.export import export
+from cranehil.tools.log_frames import FrameFilter, LogError, LogFrames
+
+SHORT = ["path.legs_m=[[0.1, 0.0]]", "path.pause_s=0", "lead_in_s=0.3", "settle_s=0.2"]
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export") / "run.mcap"
+    run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=out))
+    return out
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log"])
+def test_python_can_reads_the_export_back_frame_for_frame(log, tmp_path, suffix):
+    target = tmp_path / f"x{suffix}"
+    report = export(LogFrames(log, FrameFilter(buses={"machine"})), target)
+    original = list(LogFrames(log, FrameFilter(buses={"machine"})))
+    back = list(can.LogReader(str(target)))
+    assert report.frames == len(original) == len(back) > 500
+    for a, b in zip(original, back, strict=True):
+        assert (a.arbitration_id, bytes(a.data), a.is_extended_id) == (b.arbitration_id, bytes(b.data),
+                                                                        b.is_extended_id)
+        assert b.timestamp - back[0].timestamp == pytest.approx(a.timestamp - original[0].timestamp, abs=1e-5)
+
+
+def test_csv_has_the_decoded_signals_and_filters_apply(log, tmp_path):
+    target = tmp_path / "x.csv"
+    report = export(LogFrames(log, FrameFilter(messages={"ShoulderAngle", "PlantTool"}, start_s=0.5)), target)
+    with open(target) as f:
+        rows = list(csv.DictReader(f))
+    assert report.rows == len(rows) > 50 and report.undecoded == 0
+    assert {r["message"] for r in rows} == {"ShoulderAngle", "PlantTool"}
+    assert {r["bus"] for r in rows} == {"machine", "rig"}
+    assert min(float(r["time_s"]) for r in rows) >= 0.5
+    angles = [float(r["value"]) for r in rows if r["signal"] == "ShoulderAngle"]
+    assert all(abs(a - 0.5236) < 0.02 for a in angles)   # the rectangle's shoulder is held at 30°
+
+
+def test_bad_input_names_the_file(log, tmp_path, capsys):
+    with pytest.raises(LogError, match="no such file"):
+        LogFrames(tmp_path / "missing.mcap")
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    with pytest.raises(LogError, match=r"junk\.mcap: not a readable MCAP file"):
+        LogFrames(junk)
+    with pytest.raises(LogError, match="no bus can9"):
+        LogFrames(log, FrameFilter(buses={"can9"}))
+    assert main(["export", str(log), "--to", str(tmp_path / "x.xlsx")]) == 2
+    assert "cannot export to .xlsx (formats: .asc, .blf, .csv, .log)" in capsys.readouterr().err
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(log.read_bytes()[: len(log.read_bytes()) // 2])
+    with pytest.raises(LogError, match=r"cut\.mcap: .*cut short, `cranehil recover` makes it whole"):
+        LogFrames(cut)
