@@ -1,11 +1,21 @@
-"""Run every benchmark, or those named: `python -m bench [codec] [valve] [controller] [plant] [rig] [recorder]`."""
+"""Run every benchmark, or those named on the command line (`python -m bench rig replay`); see BENCHES."""
 
 import sys
 
-from . import bench_codec, bench_controller, bench_plant, bench_recorder, bench_rig, bench_valve
+from . import (
+    bench_codec,
+    bench_controller,
+    bench_decode,
+    bench_plant,
+    bench_recorder,
+    bench_replay,
+    bench_rig,
+    bench_valve,
+)
 
 BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "controller": bench_controller.main,
-           "plant": bench_plant.main, "rig": bench_rig.main, "recorder": bench_recorder.main}
+           "plant": bench_plant.main, "rig": bench_rig.main, "recorder": bench_recorder.main,
+           "replay": bench_replay.main, "decode": bench_decode.main}
 
 
 def main(argv: list[str]) -> int:

@@ -6,6 +6,7 @@ the baseline in the same run is `can.BLFWriter` writing the raw frames only,
 which is what a plain bus logger does.
 """
 
+import contextlib
 import tempfile
 import time
 from pathlib import Path
@@ -18,10 +19,18 @@ from cranehil.rig.recorder import RecorderNode
 from cranehil.rig.scenario import load_scenario
 
 
-def _frames(tmp: Path) -> list[can.Message]:
-    source = tmp / "source.mcap"
-    run_scenario(load_scenario("rectangle"), RunOptions(out=source))
-    return list(can.LogReader(str(source)))
+@contextlib.contextmanager
+def recorded_rectangle():
+    """The path of a freshly recorded rectangle run, removed afterwards."""
+    with tempfile.TemporaryDirectory() as tmp:
+        source = Path(tmp) / "source.mcap"
+        run_scenario(load_scenario("rectangle"), RunOptions(out=source))
+        yield source
+
+
+def _frames() -> list[can.Message]:
+    with recorded_rectangle() as source:
+        return list(can.LogReader(str(source)))
 
 
 def _recorder(frames: list[can.Message], out: Path) -> float:
@@ -51,7 +60,7 @@ def _blf(frames: list[can.Message], out: Path) -> float:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        frames = _frames(tmp)
+        frames = _frames()
         rec_s = _recorder(frames, tmp / "rec.mcap")
         blf_s = _blf(frames, tmp / "base.blf")
         rec_mb, blf_mb = (tmp / "rec.mcap").stat().st_size / 1e6, (tmp / "base.blf").stat().st_size / 1e6

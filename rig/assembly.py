@@ -23,7 +23,7 @@ from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
-from cranehil.model.crane import JOINTS, load_crane
+from cranehil.model.crane import JOINTS, CraneSpec, load_crane
 from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.node import Node
@@ -72,6 +72,17 @@ def default_out(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}-seed{scenario.seed}.mcap"
 
 
+def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,
+                   load_kg: float = 0.0, valve_program: int | None = None) -> list[Node]:
+    """The hardware a rig emulates: the plant (with its sensors) and one valve per joint."""
+    plant = PlantNode(crane, codecs, initial, seed, load_kg)
+    valves = [ValveNode(crane.joint(j), ValveSettings(crane.joint(j).valve_number,
+                                                      VALVE_BASE_ADDRESS + crane.joint(j).valve_number,
+                                                      program=valve_program), codecs)
+              for j in JOINTS]
+    return [plant, *valves]
+
+
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
                 record: bool = True) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node."""
@@ -87,11 +98,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         spec = crane.joint(j)
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
-    plant = PlantNode(crane, codecs, initial, scenario.seed, scenario.load_kg)
-    valves = [ValveNode(crane.joint(j), ValveSettings(crane.joint(j).valve_number,
-                                                      VALVE_BASE_ADDRESS + crane.joint(j).valve_number,
-                                                      program=scenario.valve_program), codecs)
-              for j in JOINTS]
+    plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program)
     controller = ControllerNode(crane, codecs)
     operator = OperatorNode(scenario, codecs)
     if not record:

@@ -78,8 +78,8 @@ class LogFrames:
         start_ns = None if sel.start_s is None else self.start_ns + round(sel.start_s * 1e9)
         end_ns = None if sel.end_s is None else self.start_ns + round(sel.end_s * 1e9)
         with open(self.path, "rb") as f:
-            for _, channel, message in make_reader(f).iter_messages(topics=topics, start_time=start_ns,
-                                                                     end_time=end_ns, log_time_order=True):
+            for _, channel, message in make_reader(f).iter_messages(topics=topics, starting_at=start_ns,
+                                                                     ending_at=end_ns, log_time_order=True):
                 bus = self.topics[channel.topic]
                 msg = frame_message(message.data, bus)
                 if sel.wants_message(self.codecs.get(bus), msg):

@@ -1,0 +1,91 @@
+"""`cranehil calibrate flow --valve NAME`: measure a valve's flow characteristic and write it to the valve.
+
+Without `--bus` the valve is an emulated one on an emulated crane (lockstep,
+in this process); with `--bus` the tool runs on the wall clock against the
+valve on that bus (real or emulated by `cranehil up`), the crane standing
+still otherwise and the controller in calibration mode (it then leaves the
+valves alone).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.firmware_sim.parameters import FLOW_KEYS
+from cranehil.model.crane import JOINTS, load_crane
+from cranehil.rig.assembly import TICK_S, emulated_crane
+from cranehil.rig.scenario import CRANE_DIR, resolve
+from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.node import Node
+from cranehil.runtime.port import BusPort
+from cranehil.runtime.runner import LocalRunner
+from cranehil.tools.flow_calibration import FlowCalibration
+
+EMULATED_POSE = {"slew": 0.0, "shoulder": math.radians(30.0), "elbow": math.radians(-60.0), "extension": 4.0}
+LIMIT_S = 900.0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("calibrate", help="calibrate a valve's flow characteristic (Münzer 3.3.1)",
+                       description=__doc__.split("\n\n")[1])
+    kinds = p.add_subparsers(dest="what", metavar="WHAT", required=True)
+    flow = kinds.add_parser("flow", help="dead-band and cubic per direction, written to the valve")
+    flow.add_argument("--valve", required=True, choices=JOINTS, help="the joint whose valve to calibrate")
+    flow.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
+    flow.add_argument("--bus", help="machine bus with the valve on it; without it the valve is emulated")
+    flow.add_argument("--seed", type=int, default=1, help="sensor noise seed of the emulated crane")
+    flow.add_argument("--no-write", action="store_true", help="measure and fit only; leave the valve as it was")
+    flow.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    flow.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    crane = load_crane(resolve(args.crane, CRANE_DIR, "crane"))
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
+    if args.bus is None:
+        nodes = emulated_crane(crane, codecs, EMULATED_POSE, args.seed)
+        ports = {b: BusPort(b, open_bus(parse_bus_spec(f"virtual:calibrate-{b}"))) for b in ("machine", "rig")}
+        runner = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs))
+    else:
+        ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus)))}
+        runner = LocalRunner([tool], ports, TICK_S)
+
+    def run(limit_s: float, until) -> None:
+        if args.bus is None:
+            runner.run_lockstep(limit_s, until)
+        else:
+            runner.run_realtime(limit_s, until)
+
+    try:
+        try:
+            run(LIMIT_S, lambda: tool.done and tool.idle)
+        except KeyboardInterrupt:
+            tool.abort("interrupted")  # block the valve and set the original constants back before leaving
+            run(2.0, lambda: tool.idle)
+    finally:
+        for port in ports.values():
+            port.close()
+    if tool.error is not None:
+        raise tool.error
+    rep = tool.report
+    result = {"valve": args.valve, "committed": rep.committed,
+              "constants": dict(zip(FLOW_KEYS, rep.characteristic.constants(), strict=True)),
+              "residual_rms_m3s": {"extend": rep.extend.residual_rms_m3s, "retract": rep.retract.residual_rms_m3s},
+              "hysteresis": {"extend": rep.hysteresis_extend, "retract": rep.hysteresis_retract},
+              "verify_error_of_rated": {f"{pct:+.0f}%": err for pct, err in rep.verify_errors}}
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    for direction, fit in (("extend", rep.extend), ("retract", rep.retract)):
+        c = fit.curve
+        print(f"{direction:8s} dead-band {c.deadband:.3f}, Q = " + " + ".join(
+            f"{v / crane.joint(args.valve).rated_flow_m3s:.3f}x^{i}" for i, v in enumerate(c.coefficients)) +
+            f" of rated, residual {fit.residual_rms_m3s * 6e4:.3f} L/min over {fit.points} holds")
+    for pct, err in rep.verify_errors:
+        print(f"verify {pct:+5.0f} %: measured flow off by {100 * err:+.2f} % of rated")
+    print("written and committed" if rep.committed else "not written (--no-write)")
+    return 0
