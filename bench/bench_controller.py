@@ -4,7 +4,8 @@ Sensor and operator frames are fed into its inbox (already encoded, as a bus
 delivers them); it decodes them, estimates the natural frequency, compensates
 the deflection, resolves the motion (minimum-norm strategy, the costliest
 after minimum force), shares the flow, closes the joint loops and sends its
-commands, status and scheduled damping. The baseline is a bare node that only
+commands, status and scheduled damping; the valves' status frames keep its
+supervision satisfied. The baseline is a bare node that only
 sends the four valve commands.
 """
 
@@ -44,6 +45,13 @@ def _frames(codec, k):
         spec = codec.message(name)
         frames.append(can.Message(arbitration_id=codec.arbitration_id(spec, sa["Operator"]), is_extended_id=True,
                                   data=codec.encode(name, values)))
+    status = {"SpoolReference": 0.0, "SpoolPosition": 0.0, "Program": 0, "Mode": 1, "FaultCommandTimeout": 0,
+              "FaultSpoolMonitor": 0, "FaultSequence": 0, "FaultSensor": 0, "FaultParameters": 0,
+              "ServiceUnlocked": 0, "ParamSetVersion": 1, "Counter": k % 16}
+    for n in range(4 if k % 5 == 0 else 0):   # the valves report healthy, every 100 ms as on the bus
+        spec = codec.message(f"ValveStatus_{n}")
+        frames.append(can.Message(arbitration_id=codec.arbitration_id(spec, 0x80 + n), is_extended_id=True,
+                                  data=codec.encode(spec.name, status)))
     return frames
 
 
@@ -54,7 +62,7 @@ def _ports(tag):
 def main() -> None:
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     crane = load_crane(CRANE_DIR / "hmf680.toml")
-    feeds = [_frames(codecs["machine"], k) for k in range(16)]
+    feeds = [_frames(codecs["machine"], k) for k in range(80)]
     ctrl = ControllerNode(crane, codecs)
     bare = Node("Controller", codecs, 0x20)
     for n in range(4):
@@ -67,13 +75,14 @@ def main() -> None:
         t0 = time.perf_counter()
         for k in range(CYCLES):
             if feed:
-                node.inboxes["machine"].extend(feeds[k % 16])
+                node.inboxes["machine"].extend(feeds[k % 80])
                 node.drain("machine")
             node.inboxes["machine"].clear()
             node.tick(k * 0.02)
         results[name] = (time.perf_counter() - t0) / CYCLES * 1e6
         for port in ports.values():
             port.close()
+    assert ctrl.mode == 2, f"the controller is not in coordinated mode but in mode {ctrl.mode}: the figure is void"
     print(f"controller: {results['controller']:.0f} us per 20 ms cycle (goal <= 200 us), mode {ctrl.mode}, "
           f"f_n {ctrl.natural_frequency_hz:.2f} Hz, deflection {ctrl.theta_d * 1e3:.1f} mrad")
     print(f"baseline, bare node sending the four commands: {results['bare']:.0f} us per cycle; "

@@ -47,6 +47,7 @@ DEADMAN_PRESSED = 1
 STARTUP_GRACE_S = 1.0  # sensors and valves not yet heard from are not a fault during start-up
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
 MAX_SLEW_ACCEL = 0.2  # rad/s², the slew rate's ramp in coordinated mode
+ESTIMATE_EVERY = 5  # cycles between natural-frequency estimates (100 ms; the schedule's filter is ≥ 5 periods)
 PROGRAM_JOINT_VELOCITY = 1
 REF_HOLD, REF_VELOCITY = 0, 1
 FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
@@ -71,6 +72,7 @@ class ControllerNode(Node):
         self.slew_rate = 0.0
         self.motion_speed = 0.0  # m/s
         self.ramp_time_s = 0.0
+        self._cycle = 0
         self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
         self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
         self.tool_ref: tuple[float, float] | None = None
@@ -185,8 +187,10 @@ class ControllerNode(Node):
         q = self._measured()
         settings = self._settings.values
         load = settings["LoadMass"] if settings is not None else 0.0
-        f1 = estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"], q["extension"], load)[0]
-        self.natural_frequency_hz = self.frequency.update(f1, self.period_s)
+        self._cycle += 1
+        if self._cycle % ESTIMATE_EVERY == 1 or not self.natural_frequency_hz:  # the filter is seconds slow
+            f1 = estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"], q["extension"], load)[0]
+            self.natural_frequency_hz = self.frequency.update(f1, ESTIMATE_EVERY * self.period_s)
         self.ramp_time_s = ramp_time_s(self.natural_frequency_hz)
         if self.modes.motion == MODE_MANUAL:
             self._manual(q, mode == MODE_MANUAL)

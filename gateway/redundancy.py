@@ -27,6 +27,7 @@ a damping that grows as the smallest singular value falls), so rates stay bounde
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,10 +52,14 @@ class Limits:
 
 
 def damped_pinv(j: np.ndarray) -> np.ndarray:
-    """J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹, λ = 0 away from singularities."""
-    sigma_min = np.linalg.svd(j, compute_uv=False)[-1]
+    """J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹ for a 2-row J, λ = 0 away from singularities."""
+    (a, b), (_, c) = j @ j.T
+    # the smaller singular value of J: the root of the smaller eigenvalue of the symmetric 2×2 J Jᵀ
+    sigma_min = math.sqrt(max(0.5 * (a + c) - math.hypot(0.5 * (a - c), b), 0.0))
     lam = 0.0 if sigma_min >= SINGULAR_SIGMA else SINGULAR_SIGMA * (1.0 - sigma_min / SINGULAR_SIGMA)
-    return j.T @ np.linalg.inv(j @ j.T + lam * lam * np.eye(j.shape[0]))
+    a, c = a + lam * lam, c + lam * lam
+    det = a * c - b * b
+    return j.T @ (np.array([[c, -b], [-b, a]]) / det)
 
 
 def limit_gradient(q: np.ndarray, limits: Limits, gamma: float) -> np.ndarray:

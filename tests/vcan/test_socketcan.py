@@ -78,7 +78,7 @@ def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
                 pid = int(line.split("pid ")[1].rstrip(")\n"))
                 break
         assert pid is not None, "".join(lines)
-        time.sleep(3.0)  # let it run a little
+        time.sleep(20.0)  # let it run a little (in the TCG guest ~1 simulated second)
         os.kill(pid, signal.SIGKILL)
         rest = up.communicate(timeout=600)[1]
     finally:
