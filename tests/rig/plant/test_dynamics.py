@@ -13,29 +13,10 @@ from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.scenario import CRANE_DIR
+from cranehil.tools.identify import impulse_response_hz
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 STRUCTURE = load_structure(CRANE)
-
-
-def strain_fft_lowest_hz(plant, seconds=10.0):
-    """Impulse (a kick to both beams), then the lowest clear peak of the strain spectrum."""
-    plant.x[D.BETA_D] += 0.01
-    plant.x[D.ALPHA_D] += 0.002
-    n = round(seconds / 0.01)
-    signal = np.empty(n)
-    for k in range(n):
-        plant.advance({})
-        signal[k] = plant.strain()
-    signal -= signal.mean()
-    spectrum = np.abs(np.fft.rfft(signal * np.hanning(n), 8 * n))
-    freqs = np.fft.rfftfreq(8 * n, 0.01)
-    spectrum[(freqs < 0.3) | (freqs > 12)] = 0.0
-    top = spectrum.max()
-    i = next(i for i in range(1, len(spectrum) - 1)
-             if spectrum[i] >= 0.1 * top and spectrum[i] >= spectrum[i - 1] and spectrum[i] >= spectrum[i + 1])
-    a, b, c = spectrum[i - 1 : i + 2]
-    return freqs[i] + 0.5 * (a - c) / (a - 2 * b + c) * (freqs[1] - freqs[0])
 
 
 @pytest.mark.slow
@@ -46,7 +27,7 @@ def test_strain_fft_matches_the_estimate_within_10_percent_over_the_envelope():
         q = {"slew": 0.0, "shoulder": math.radians(a), "elbow": math.radians(b), "extension": l2}
         plant.reset(q)
         estimate = estimate_hz(CRANE, STRUCTURE, q["shoulder"], q["elbow"], l2, load)[0]
-        rows.append((estimate, strain_fft_lowest_hz(plant)))
+        rows.append((estimate, impulse_response_hz(plant)))
     errors = [abs(f / e - 1) for e, f in rows]
     assert max(errors) < 0.10
     measured = sorted(f for _, f in rows)

@@ -1,0 +1,74 @@
+"""`cranehil identify`: impulse tests over the envelope, FFT frequency against the gain scheduler's estimate."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from tqdm import tqdm
+
+from cranehil.model.crane import load_crane
+from cranehil.rig.scenario import CRANE_DIR, resolve
+from cranehil.tools.identify import GRID, identify
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("identify", help="natural frequency from impulse tests over a grid, against the estimate")
+    p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
+    for key, values in GRID.items():
+        p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=_floats, default=values,
+                       help=f"grid values (default {','.join(str(v) for v in values)})")
+    p.add_argument("--seconds", type=float, default=10.0, help="strain record after each impulse")
+    p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    crane = load_crane(resolve(args.crane, CRANE_DIR, "crane"))
+    grid = {key: getattr(args, key) for key in GRID}
+    total = 1
+    for values in grid.values():
+        total *= len(values)
+    with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar:
+        rows = identify(crane, grid, args.seconds, progress=bar.update)
+    if args.json:
+        print(json.dumps([{**r.__dict__, "error": r.error} for r in rows]))
+    else:
+        print(f"{'shoulder':>8s} {'elbow':>6s} {'ext m':>6s} {'load':>5s} {'FFT Hz':>7s} {'est Hz':>7s} {'error':>7s}")
+        for r in rows:
+            print(f"{r.shoulder_deg:8.0f} {r.elbow_deg:6.0f} {r.extension_m:6.1f} {r.load_kg:5.0f} "
+                  f"{r.measured_hz:7.2f} {r.estimate_hz:7.2f} {100 * r.error:+6.1f}%")
+        worst = max(rows, key=lambda r: abs(r.error))
+        print(f"{len(rows)} tests, {min(r.measured_hz for r in rows):.2f}-{max(r.measured_hz for r in rows):.2f} Hz, "
+              f"worst error {100 * worst.error:+.1f}% at shoulder {worst.shoulder_deg:.0f}°, elbow "
+              f"{worst.elbow_deg:.0f}°, {worst.extension_m:.1f} m, {worst.load_kg:.0f} kg")
+    if args.plot:
+        _plot(rows, args.plot)
+    return 0
+
+
+def _plot(rows, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    est = [r.estimate_hz for r in rows]
+    ax.scatter(est, [r.measured_hz for r in rows], c=[r.load_kg for r in rows], cmap="viridis", s=14)
+    top = max(max(est), max(r.measured_hz for r in rows)) * 1.05
+    ax.plot([0, top], [0, top], "k--", lw=0.8)
+    ax.plot([0, top], [0, 1.1 * top], "k:", lw=0.6)
+    ax.plot([0, top], [0, 0.9 * top], "k:", lw=0.6)
+    ax.set(xlabel="estimate, Münzer §2.5 (Hz)", ylabel="strain FFT after an impulse (Hz)", xlim=(0, top), ylim=(0, top))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)

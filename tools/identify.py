@@ -1,0 +1,82 @@
+"""Frequency identification: impulse tests over a grid of configurations and loads, the lowest natural
+frequency from the FFT of the strain signal, next to the model estimate the gain scheduler uses (Münzer §2.5).
+
+Each test starts the plant at rest at the configuration, kicks both beams
+(an initial angular velocity), records the strain gauge for `seconds` at the
+rig's 10 ms and takes the lowest clear peak of its windowed, zero-padded
+spectrum (parabolic interpolation between bins). Plain computation over the
+plant model; `cranehil identify` prints the table and can plot it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cranehil.model.crane import CraneSpec
+from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.rig.plant import dynamics as D
+from cranehil.rig.plant.crane_plant import CranePlant
+
+SAMPLE_S = 0.01
+GRID = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
+        "load_kg": (0, 200, 400)}
+
+
+@dataclass(frozen=True)
+class Identified:
+    shoulder_deg: float
+    elbow_deg: float
+    extension_m: float
+    load_kg: float
+    measured_hz: float
+    estimate_hz: float
+
+    @property
+    def error(self) -> float:
+        return self.measured_hz / self.estimate_hz - 1.0
+
+
+def lowest_peak_hz(signal: np.ndarray, sample_s: float, band_hz: tuple[float, float] = (0.3, 12.0)) -> float:
+    """The lowest spectral peak above 10 % of the largest, within `band_hz`."""
+    n = len(signal)
+    spectrum = np.abs(np.fft.rfft((signal - signal.mean()) * np.hanning(n), 8 * n))
+    freqs = np.fft.rfftfreq(8 * n, sample_s)
+    spectrum[(freqs < band_hz[0]) | (freqs > band_hz[1])] = 0.0
+    top = spectrum.max()
+    i = next(i for i in range(1, len(spectrum) - 1)
+             if spectrum[i] >= 0.1 * top and spectrum[i] >= spectrum[i - 1] and spectrum[i] >= spectrum[i + 1])
+    a, b, c = spectrum[i - 1: i + 2]
+    return float(freqs[i] + 0.5 * (a - c) / (a - 2 * b + c) * (freqs[1] - freqs[0]))
+
+
+def impulse_response_hz(plant: CranePlant, seconds: float = 10.0) -> float:
+    """Kick both beams of a plant at rest and identify its lowest frequency from the strain."""
+    plant.x[D.BETA_D] += 0.01
+    plant.x[D.ALPHA_D] += 0.002
+    strain = np.empty(round(seconds / SAMPLE_S))
+    for k in range(len(strain)):
+        plant.advance({})
+        strain[k] = plant.strain()
+    return lowest_peak_hz(strain, SAMPLE_S)
+
+
+def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: float = 10.0,
+             progress: Callable[[], None] | None = None) -> list[Identified]:
+    grid = grid or GRID
+    structure = load_structure(crane)
+    rows = []
+    for a, b, l2, load in itertools.product(grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"],
+                                            grid["load_kg"]):
+        q = {"slew": 0.0, "shoulder": math.radians(a), "elbow": math.radians(b), "extension": l2}
+        plant = CranePlant(crane, load_kg=load)
+        plant.reset(q)
+        estimate = estimate_hz(crane, structure, q["shoulder"], q["elbow"], l2, load)[0]
+        rows.append(Identified(a, b, l2, load, impulse_response_hz(plant, seconds), estimate))
+        if progress:
+            progress()
+    return rows
