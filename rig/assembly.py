@@ -8,6 +8,7 @@ the pass flags of the scenario's bounds.
 
 from __future__ import annotations
 
+import json
 import math
 import platform
 import subprocess
@@ -58,7 +59,8 @@ def git_revision() -> str:
 def run_metadata(scenario: Scenario) -> dict[str, str]:
     return {"scenario": scenario.name, "seed": str(scenario.seed), "cranehil": cranehil.__version__,
             "python-can": can.__version__, "cantools": cantools.__version__, "mcap": mcap.__version__,
-            "python": platform.python_version(), "git_revision": git_revision(), "tick_s": str(TICK_S)}
+            "python": platform.python_version(), "git_revision": git_revision(), "tick_s": str(TICK_S),
+            "overrides": json.dumps(list(scenario.overrides))}
 
 
 def attachments(scenario: Scenario) -> list[Attachment]:

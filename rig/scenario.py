@@ -63,6 +63,7 @@ class Scenario:
     steps: Steps | None
     bounds: dict[str, float]
     text: str
+    overrides: tuple[str, ...] = ()   # the --set assignments applied on top of `text`
 
     @property
     def duration_s(self) -> float:
@@ -194,4 +195,5 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         steps=steps,
         bounds={k: bounds_cfg.number(k) for k in bounds_cfg.keys()},  # noqa: SIM118 - Config is not a dict
         text=Path(path).read_text(),
+        overrides=tuple(overrides or ()),
     )

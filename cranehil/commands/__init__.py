@@ -1,5 +1,19 @@
 """The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
 
-from . import calibrate, energy, export, identify, monitor, node, protocol, recover, replay, run, up, valve
+from . import (
+    analyze,
+    calibrate,
+    energy,
+    export,
+    identify,
+    monitor,
+    node,
+    protocol,
+    recover,
+    replay,
+    run,
+    up,
+    valve,
+)
 
-COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, export, protocol, energy)
+COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, export, analyze, protocol, energy)

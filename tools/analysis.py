@@ -1,0 +1,155 @@
+"""What `cranehil analyze` computes from a recording: the series people look at, and the scenario's metrics.
+
+Streams the decoded channels (nothing else is loaded) into time series: the
+true tool centre and the controller's reference, joint angles, cylinder
+pressures, spool positions, the controller's flow-sharing factor and
+deflection estimate next to the plant's true deflection, the pump energy, and
+the bus load per second from the raw frames. Metrics:
+
+- path error against the scenario's path when the recording carries the
+  scenario (anchored at the first true tool centre, as the operator node
+  does), else against the controller's reference;
+- direction error at starts: the largest angle between the tool centre's
+  velocity and the reference velocity in the first second of each start;
+- the flow-sharing factor's minimum, the deflection estimate's RMS error,
+  peak pressures, and the load-sensing pump energy.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+
+from cranehil.dbc.busload import frame_bits
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.path_metrics import PathError
+from cranehil.rig.scenario import load_scenario
+
+from .log_frames import LogError, LogFrames
+
+SERIES = {"/rig/PlantTool": ("ToolX", "ToolY"), "/machine/ControllerReference": ("ToolRefX", "ToolRefY",
+                                                                                 "ToolVelRefX", "ToolVelRefY"),
+          "/rig/PlantJoints": ("ShoulderAngle", "ElbowAngle", "ExtensionLength"),
+          "/machine/ControllerStatus": ("FlowSharingFactor", "DeflectionEstimate", "Mode"),
+          "/rig/PlantDeflection": ("ElbowDeflection",), "/rig/PlantEnergy": ("LoadSensingEnergy",),
+          **{f"/machine/CylinderPressures_{j}": ("PistonPressure", "RodPressure")
+             for j in ("Shoulder", "Elbow", "Extension")},
+          **{f"/rig/ValveInputs_{n}": ("SpoolPosition",) for n in range(4)}}
+
+
+@dataclass
+class Analysis:
+    series: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)   # topic → "t" and signals
+    bus_load: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)   # bus → (s, fraction)
+    metrics: dict[str, float] = field(default_factory=dict)
+    scenario: str | None = None
+
+
+def _scenario_text(path: Path) -> tuple[str, str, list[str]] | None:
+    """(name, file text, --set overrides) of the scenario a run recorded, if it did."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        overrides = []
+        for record in reader.iter_metadata():
+            if record.name == "run" and "overrides" in record.metadata:
+                overrides = json.loads(record.metadata["overrides"])
+        for attachment in reader.iter_attachments():
+            if attachment.name.startswith("scenario-") and attachment.name.endswith(".toml"):
+                return attachment.name[len("scenario-"):-len(".toml")], attachment.data.decode(), overrides
+    return None
+
+
+def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> Analysis:
+    path = Path(path)
+    frames = LogFrames(path)   # checks the file, and gives the raw frames for the bus load
+    out = Analysis()
+    rows: dict[str, list[tuple]] = defaultdict(list)
+    with open(path, "rb") as f:
+        for k, (_, channel, message) in enumerate(make_reader(f).iter_messages(topics=list(SERIES))):
+            d = json.loads(message.data)
+            rows[channel.topic].append((message.log_time / 1e9, *(d.get(s, math.nan) for s in SERIES[channel.topic])))
+            if progress and k % 10000 == 0:
+                progress(10000)
+    for topic, data in rows.items():
+        arr = np.array(data, dtype=float)
+        _, last = np.unique(arr[::-1, 0], return_index=True)   # one sample per time stamp, the last one
+        arr = arr[len(arr) - 1 - last]
+        out.series[topic] = {"t": arr[:, 0], **{s: arr[:, i + 1] for i, s in enumerate(SERIES[topic])}}
+    bits: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
+    t0 = frames.start_ns / 1e9
+    for msg in frames:
+        bits[msg.channel][int(msg.timestamp - t0)] += frame_bits(msg.dlc, msg.is_extended_id)
+    rates = {"machine": machine_codec().bitrate, "rig": rig_codec().bitrate}
+    for bus, per_s in bits.items():
+        seconds = np.array(sorted(per_s))
+        out.bus_load[bus] = (seconds, np.array([per_s[s] for s in seconds]) / rates[bus])
+    if "/rig/PlantTool" not in out.series:
+        raise LogError(f"{path}: no /rig/PlantTool channel: not a rig recording with the plant's truth")
+    _metrics(out, _scenario_text(path))
+    return out
+
+
+def _metrics(out: Analysis, scenario: tuple[str, str, list[str]] | None) -> None:
+    tool = out.series["/rig/PlantTool"]
+    ref = out.series.get("/machine/ControllerReference")
+    m = out.metrics
+    if scenario is not None:
+        name, text, overrides = scenario
+        out.scenario = name
+        with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+            f.write(text)
+        try:
+            sc = load_scenario(f.name, overrides)
+        finally:
+            Path(f.name).unlink()
+        x0, y0 = tool["ToolX"][0], tool["ToolY"][0]
+        sx, sy = sc.start_xy
+        err = PathError([(x - sx + x0, y - sy + y0) for x, y in sc.waypoints])
+        moving = tool["t"] >= sc.lead_in_s
+        for x, y in zip(tool["ToolX"][moving], tool["ToolY"][moving], strict=True):
+            err.add(x, y)
+        m["path_error_rms_m"], m["path_error_max_m"] = err.rms_m, err.max_m
+        m["load_kg"] = sc.load_kg
+    elif ref is not None:
+        rx = np.interp(tool["t"], ref["t"], ref["ToolRefX"])
+        ry = np.interp(tool["t"], ref["t"], ref["ToolRefY"])
+        e = np.hypot(tool["ToolX"] - rx, tool["ToolY"] - ry)
+        m["path_error_rms_m"], m["path_error_max_m"] = float(np.sqrt(np.mean(e ** 2))), float(e.max())
+    if ref is not None and len(tool["t"]) > 2:
+        vx, vy = np.gradient(tool["ToolX"], tool["t"]), np.gradient(tool["ToolY"], tool["t"])
+        rvx, rvy = (np.interp(tool["t"], ref["t"], ref[k]) for k in ("ToolVelRefX", "ToolVelRefY"))
+        speed = np.hypot(rvx, rvy)
+        starts = np.flatnonzero((speed[1:] > 0.02) & (speed[:-1] <= 0.02)) + 1
+        worst = 0.0
+        for i in starts:
+            window = (tool["t"] >= tool["t"][i]) & (tool["t"] < tool["t"][i] + 1.0) & \
+                (np.hypot(vx, vy) > 0.2 * np.maximum(speed, 0.02))
+            dot = vx[window] * rvx[window] + vy[window] * rvy[window]
+            cross = vx[window] * rvy[window] - vy[window] * rvx[window]
+            if window.any():
+                worst = max(worst, float(np.degrees(np.abs(np.arctan2(cross, dot))).max()))
+        m["direction_error_at_starts_deg"] = worst
+    status = out.series.get("/machine/ControllerStatus")
+    if status is not None:
+        m["flow_sharing_min"] = float(np.nanmin(status["FlowSharingFactor"]))
+        truth = out.series.get("/rig/PlantDeflection")
+        if truth is not None and np.any(status["DeflectionEstimate"] != 0):
+            est = np.interp(truth["t"], status["t"], status["DeflectionEstimate"])
+            m["deflection_estimate_rms_error_rad"] = float(np.sqrt(np.mean((est - truth["ElbowDeflection"]) ** 2)))
+    for j in ("Shoulder", "Elbow", "Extension"):
+        p = out.series.get(f"/machine/CylinderPressures_{j}")
+        if p is not None:
+            m[f"{j.lower()}_pressure_max_pa"] = float(np.nanmax([p["PistonPressure"], p["RodPressure"]]))
+    energy = out.series.get("/rig/PlantEnergy")
+    if energy is not None:
+        m["pump_energy_j"] = float(energy["LoadSensingEnergy"][-1] - energy["LoadSensingEnergy"][0])
+    for bus, (_, load) in out.bus_load.items():
+        m[f"{bus}_bus_load_max"] = float(load.max())
