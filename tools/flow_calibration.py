@@ -29,7 +29,7 @@ import numpy as np
 from cranehil.dbc.codec import Codec, Decoded
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import JointSpec
-from cranehil.model.flow_characteristic import FlowCharacteristic
+from cranehil.model.flow_characteristic import DirectionCurve, FlowCharacteristic
 
 from .flow_fit import DirectionFit, deadband_hysteresis, fit_direction, measured_flow
 from .service_client import ServiceClient
@@ -159,10 +159,8 @@ class FlowCalibration(ServiceClient):
         yield from self._await_service()
         self._original = {r.name: r.value for r in self.results if r.op == "get"}
         rated = self.joint.rated_flow_m3s
-        linear = {"DeadbandExtend": 0.0, "DeadbandRetract": 0.0, "FlowCoefExtend0": 0.0, "FlowCoefExtend1": rated,
-                  "FlowCoefExtend2": 0.0, "FlowCoefExtend3": 0.0, "FlowCoefRetract0": 0.0,
-                  "FlowCoefRetract1": rated, "FlowCoefRetract2": 0.0, "FlowCoefRetract3": 0.0}
-        for name, value in linear.items():
+        line = DirectionCurve(0.0, (0.0, rated, 0.0, 0.0))   # no dead-band: p % of command is p % of stroke
+        for name, value in zip(FLOW_KEYS, FlowCharacteristic(line, line).constants(), strict=True):
             self.set(name, value)
         yield from self._await_service()
         points = {1: [], -1: []}
@@ -190,12 +188,5 @@ class FlowCalibration(ServiceClient):
         self.report.committed = True
         for pct in VERIFY_PCT:
             for sign in (1, -1):
-                self._command = (pct, STATE_EXTEND if sign > 0 else STATE_RETRACT)
-                yield self.settle_s
-                self._samples = []
-                yield self.measure_s
-                samples, self._samples = np.array(self._samples), None
-                self._command = (0.0, STATE_BLOCKED)
-                q = measured_flow(self.joint, samples[:, 0], samples[:, 1])
-                self.report.verify_errors.append((sign * pct, (abs(q) - pct / 100 * rated) / rated))
-                yield 0.1
+                yield from self._hold(sign * pct / 100.0)
+                self.report.verify_errors.append((sign * pct, (abs(self._measured) - pct / 100 * rated) / rated))
