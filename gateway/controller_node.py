@@ -218,8 +218,8 @@ class ControllerNode(Node):
             q["elbow"] += self.theta_d
         # the motion's speed: the fastest asked for since the crane was last at rest, so starting and stopping
         # each take one ramp time
-        self.motion_speed = max(self.motion_speed, math.hypot(*target)) if not self.ramp.stopped or any(target) \
-            else math.hypot(*target)
+        speed = math.hypot(*target)
+        self.motion_speed = max(self.motion_speed, speed) if not self.ramp.stopped or speed > 0 else 0.0
         self.ramp.max_accel_m_s2 = min(self.max_accel_m_s2, max(self.motion_speed, 1e-3) / self.ramp_time_s)
         vx, vy = self.ramp.update(*target, self.period_s)
         slew_target = op["SlewRate"] if op is not None else 0.0

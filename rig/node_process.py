@@ -5,13 +5,13 @@ in the lockstep that the supervisor (`cranehil up`) drives over the rig bus,
 or runs on the wall clock (`realtime`, for a rig with real hardware, which
 cannot take part in lockstep). It prints `ready NAME` once its buses are open,
 and the operator prints its metrics as one JSON line when the run ends.
-SIGTERM ends the run like Ctrl-C: the node closes, the recorder finishes its file.
+SIGTERM (which the `cranehil` command turns into Ctrl-C) ends the run: the node closes, the recorder
+finishes its file.
 """
 
 from __future__ import annotations
 
 import json
-import signal
 import sys
 from pathlib import Path
 
@@ -27,16 +27,12 @@ from .scenario import Scenario
 NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Operator", "Recorder")
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
 
 def serve_node(name: str, scenario: Scenario, machine_bus: str, rig_bus: str, out: Path, *, realtime: bool = False,
                tick_timeout_s: float = 60.0) -> int:
     """Serve node `name` until the run ends; returns the ticks served."""
     if name not in NODE_NAMES:
         raise ValueError(f"no rig node named {name!r} (nodes: {', '.join(NODE_NAMES)})")
-    signal.signal(signal.SIGTERM, _terminate)
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     nodes, operator, recorder = build_nodes(scenario, codecs, out, realtime, record=name == "Recorder")
     node = next(n for n in nodes if n.name == name)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 from pathlib import Path
 
 from cranehil.rig.assembly import RunOptions, run_scenario
@@ -27,12 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt  # unwinds through the runner, so every node closes and the recording is finished
-
 
 def main(args: argparse.Namespace) -> int:
-    signal.signal(signal.SIGTERM, _terminate)
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -66,9 +65,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
 
 def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
@@ -79,7 +75,6 @@ def main(args: argparse.Namespace) -> int:
                          "cannot take part): add --realtime")
     out = args.out or default_out(scenario)
     out.parent.mkdir(parents=True, exist_ok=True)
-    signal.signal(signal.SIGTERM, _terminate)
 
     def argv(name: str) -> list[str]:
         cmd = [sys.executable, "-m", "cranehil", "node", name, args.scenario, "--bus", args.bus,
@@ -88,7 +83,6 @@ def main(args: argparse.Namespace) -> int:
         return cmd + (["--realtime"] if args.realtime else [])
 
     supervisor = Supervisor(argv, names)
-    t0 = time.perf_counter()
     status = 1
     try:
         supervisor.wait_ready(args.ready_timeout)
@@ -99,7 +93,7 @@ def main(args: argparse.Namespace) -> int:
             _run_realtime(supervisor, scenario.duration_s)
             sim_s = scenario.duration_s
         else:
-            sim_s = _run_lockstep(supervisor, names, args)
+            sim_s = _run_lockstep(supervisor, names, args, scenario.duration_s)
         statuses = supervisor.wait(args.tick_timeout + 30.0)
         bad = {n: s for n, s in statuses.items() if s != 0}
         if bad:
@@ -108,14 +102,12 @@ def main(args: argparse.Namespace) -> int:
         status = 0
     except NodeDied as exc:
         print(f"cranehil up: {exc}; stopping the rig", file=sys.stderr)
-        supervisor.stop()
         return 3
     except KeyboardInterrupt:
         print("cranehil up: interrupted; stopping every node", file=sys.stderr)
-        supervisor.stop()
         return 130
     finally:
-        if status != 0:
+        if status != 0:   # stopped by a death, an interrupt or an error: end every node, the recorder last
             supervisor.stop()
     wall = time.perf_counter() - t0
     metrics = (supervisor.result("Operator") or {}).get("metrics", {})
@@ -133,16 +125,15 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace) -> float:
+def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace, duration_s: float) -> float:
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
-    scenario = load_scenario(args.scenario, args.overrides)
     ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus))),
              "rig": BusPort("rig", open_bus(parse_bus_spec(args.rig_bus)))}
     try:
         runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),
                              ack_timeout_s=args.tick_timeout, watch=supervisor.check)
         try:
-            return runner.run_lockstep(scenario.duration_s).sim_time_s
+            return runner.run_lockstep(duration_s).sim_time_s
         except LockstepTimeout:
             time.sleep(0.5)
             supervisor.check()   # a silent node is usually a dead one: name it with its status
