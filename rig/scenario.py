@@ -162,7 +162,16 @@ def _choice(cfg: Config, key: str, names: tuple[str, ...], default: str) -> int:
 
 def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
     path = resolve(name_or_path, SCENARIO_DIR, "scenario")
-    base = Config.load(path)
+    return _scenario(Config.load(path), Path(path).read_text(), overrides)
+
+
+def scenario_from_text(text: str, source: str, overrides: list[str] | None = None) -> Scenario:
+    """A scenario from its TOML text (a recording's attachment); `source` names it in errors."""
+    return _scenario(Config.parse(text, source), text, overrides)
+
+
+def _scenario(base: Config, text: str, overrides: list[str] | None) -> Scenario:
+    path = base.source
     data = base.data
     for assignment in overrides or []:
         _apply_override(data, assignment)
@@ -194,6 +203,6 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
         steps=steps,
         bounds={k: bounds_cfg.number(k) for k in bounds_cfg.keys()},  # noqa: SIM118 - Config is not a dict
-        text=Path(path).read_text(),
+        text=text,
         overrides=tuple(overrides or ()),
     )

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import math
-import tempfile
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,7 +30,7 @@ from mcap.reader import make_reader
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.rig.path_metrics import PathError
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.scenario import scenario_from_text
 
 from .log_frames import LogError, LogFrames
 
@@ -104,12 +103,7 @@ def _metrics(out: Analysis, scenario: tuple[str, str, list[str]] | None) -> None
     if scenario is not None:
         name, text, overrides = scenario
         out.scenario = name
-        with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
-            f.write(text)
-        try:
-            sc = load_scenario(f.name, overrides)
-        finally:
-            Path(f.name).unlink()
+        sc = scenario_from_text(text, f"scenario-{name}.toml (attached)", overrides)
         x0, y0 = tool["ToolX"][0], tool["ToolY"][0]
         sx, sy = sc.start_xy
         err = PathError([(x - sx + x0, y - sy + y0) for x, y in sc.waypoints])

@@ -31,11 +31,16 @@ class Config:
             text = path.read_text()
         except OSError as exc:
             raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+        return cls.parse(text, str(path))
+
+    @classmethod
+    def parse(cls, text: str, source: str) -> Config:
+        """A configuration from TOML text; `source` names it in errors."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
-        return cls(data, str(path))
+            raise ConfigError(f"{source}: not valid TOML: {exc}") from exc
+        return cls(data, source)
 
     def _where(self) -> str:
         return f"{self.source}: [{self.path}]" if self.path else f"{self.source}:"
