@@ -16,7 +16,7 @@ import can
 from cranehil.dbc import dm1
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import Codec
-from cranehil.dbc.errors import ProtocolError
+from cranehil.dbc.errors import ProtocolError, UnknownFrameError
 
 STALE_CYCLES = 3.0
 LOAD_WINDOW_S = 1.0
@@ -58,15 +58,14 @@ class BusMonitor:
             self._bits_total -= self._bits.popleft()[1]
         try:
             decoded = self.codec.decode(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
-        except ProtocolError as exc:
-            if type(exc).__name__ == "UnknownFrameError":
-                self.unknown += 1
-            else:
-                self.malformed += 1
+        except UnknownFrameError:
+            self.unknown += 1
+            return
+        except ProtocolError:
+            self.malformed += 1
             return
         spec = self.codec.message(decoded.name)
-        sender = self._names.get(decoded.source, spec.senders[0] if spec.senders else "?") \
-            if decoded.source is not None else (spec.senders[0] if spec.senders else "?")
+        sender = self._names.get(decoded.source, spec.senders[0] if spec.senders else "?")
         stats = self.messages.get(decoded.name)
         if stats is None:
             stats = self.messages[decoded.name] = MessageStats(decoded.name, sender, spec.cycle_time_s)

@@ -37,6 +37,8 @@ def export(frames: LogFrames, target: Path, progress: Callable[[int], None] | No
             out.writerow(["time_s", "bus", "message", "source", "signal", "value"])
             for msg in frames:
                 report.frames += 1
+                if progress and report.frames % 10000 == 0:
+                    progress(10000)
                 try:
                     decoded = frames.codecs[msg.channel].decode(msg.arbitration_id, bytes(msg.data),
                                                                 msg.is_extended_id)
@@ -47,8 +49,6 @@ def export(frames: LogFrames, target: Path, progress: Callable[[int], None] | No
                 for name, value in decoded.values.items():
                     out.writerow([f"{msg.timestamp:.6f}", msg.channel, decoded.name, source, name, value])
                     report.rows += 1
-                if progress and report.frames % 10000 == 0:
-                    progress(10000)
         return report
     writer_type = FORMATS.get(suffix)
     if writer_type is None:

@@ -29,7 +29,7 @@ class CranePlant:
                  dt_s: float = 2e-4, tick_s: float = 0.01, rope_m: float = 0.0):
         """`load_kg` rigid at the tool centre, or hanging on a rope `rope_m` (m) long when that is above 0."""
         self.crane = crane
-        self.physics = physics or load_physics(crane, load_kg, rope_m)
+        self.physics = physics or load_physics(crane)
         set_payload(self.physics.scalars, self.physics.structure.tool_mass_kg, load_kg, rope_m,
                     self.physics.rope_ea_n)
         self.dt_s = dt_s

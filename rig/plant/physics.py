@@ -52,8 +52,8 @@ def _list(c: Config, key: str, n: int) -> list[float]:
     return [float(v) for v in value]
 
 
-def load_physics(crane: CraneSpec, load_kg: float = 0.0, rope_m: float = 0.0) -> PlantPhysics:
-    """The packed parameters with `load_kg` rigid at the tool centre, or hanging `rope_m` below it."""
+def load_physics(crane: CraneSpec) -> PlantPhysics:
+    """The packed parameters, with the tool and no payload (`set_payload` adds one)."""
     cfg = Config.load(crane.source)
     mech, hyd_cfg, valve, oc, supply, sens = (cfg.section(k) for k in (
         "mechanics", "hydraulics", "valve_dynamics", "overcentre", "supply", "sensors"))
@@ -67,7 +67,7 @@ def load_physics(crane: CraneSpec, load_kg: float = 0.0, rope_m: float = 0.0) ->
     sc[D.C2] = structure.extension_com_fraction
     sc[D.SUPPLY_P] = crane.supply_pressure_pa
     rope_ea = mech.number("rope_axial_stiffness_n", 1.0e7, minimum=1e3)  # Ø10 mm steel wire rope ≈ 8e6 N
-    set_payload(sc, structure.tool_mass_kg, load_kg, rope_m, rope_ea)
+    set_payload(sc, structure.tool_mass_kg, 0.0, 0.0, rope_ea)
     sc[D.J_SLEW] = mech.number("slew_inertia_kg_m2", minimum=1.0)
     sc[D.K_SHOULDER] = structure.shoulder_stiffness_n_m_per_rad
     sc[D.EI_EXT] = structure.extension_ei_n_m2
