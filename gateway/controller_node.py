@@ -36,7 +36,7 @@ from . import modes, redundancy
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
 from .gain_schedule import DampingSchedule, FrequencyFilter
-from .joint_loop import STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, JointLoop
+from .joint_loop import KI_PER_S2, KP_PER_S, STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, JointLoop
 from .manual import LeverRamp, lever_rate
 from .setpoint import VelocityRamp, ramp_time_s
 from .supervision import SensorPlausibility, valve_faulted
@@ -62,7 +62,7 @@ class ControllerNode(Node):
     period_s = 0.02
 
     def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 1.0,
-                 kp_per_s: float = 1.5, ki_per_s2: float = 0.3):
+                 kp_per_s: float = KP_PER_S, ki_per_s2: float = KI_PER_S2):
         super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
         self.crane = crane
         self.modes = modes.ModeMachine()

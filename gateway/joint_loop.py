@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from cranehil.model.crane import JointSpec
 
 STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT = 0, 1, 2
+KP_PER_S, KI_PER_S2 = 1.5, 0.3  # the controller's default position-loop gains
 
 
 @dataclass

@@ -12,8 +12,10 @@ from . import (
     recover,
     replay,
     run,
+    stability,
     up,
     valve,
 )
 
-COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, export, analyze, protocol, energy)
+COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, export, analyze, protocol, energy,
+            stability)

@@ -13,7 +13,7 @@ from cranehil.rig.scenario import CRANE_DIR, resolve
 from cranehil.tools.identify import GRID, identify
 
 
-def _floats(text: str) -> tuple[float, ...]:
+def floats(text: str) -> tuple[float, ...]:
     try:
         return tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("identify", help="natural frequency from impulse tests over a grid, against the estimate")
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
     for key, values in GRID.items():
-        p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=_floats, default=values,
+        p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=floats, default=values,
                        help=f"grid values (default {','.join(str(v) for v in values)})")
     p.add_argument("--seconds", type=float, default=10.0, help="strain record after each impulse")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")

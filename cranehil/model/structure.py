@@ -77,15 +77,21 @@ def load_structure(crane: CraneSpec) -> StructureSpec:
     )
 
 
-def _joint_stiffness(crane: CraneSpec, s: StructureSpec, joint: str, angle: float) -> float:
+def chamber_volumes(crane: CraneSpec, s: StructureSpec, joint: str, angle: float) -> tuple[float, float]:
+    """Oil volumes (m³) of the piston and rod chambers at joint position `angle`, dead volumes included."""
     spec = crane.joint(joint)
     g = spec.geometry
     lo, hi = sorted((g.length(spec.minimum), g.length(spec.maximum)))
     length = g.length(angle)
-    a_p, a_r = spec.areas.piston_m2, spec.areas.annulus_m2
-    k_h = hydraulic_stiffness(s.bulk_modulus_pa, a_p, a_r, s.dead_volume_m3 + a_p * (length - lo),
-                              s.dead_volume_m3 + a_r * (hi - length))
-    return k_h * g.gain(angle) ** 2
+    return (s.dead_volume_m3 + spec.areas.piston_m2 * (length - lo),
+            s.dead_volume_m3 + spec.areas.annulus_m2 * (hi - length))
+
+
+def _joint_stiffness(crane: CraneSpec, s: StructureSpec, joint: str, angle: float) -> float:
+    areas = crane.joint(joint).areas
+    k_h = hydraulic_stiffness(s.bulk_modulus_pa, areas.piston_m2, areas.annulus_m2,
+                              *chamber_volumes(crane, s, joint, angle))
+    return k_h * crane.joint(joint).geometry.gain(angle) ** 2
 
 
 def estimate_hz(crane: CraneSpec, s: StructureSpec, shoulder: float, elbow: float, extension_m: float,

@@ -1,0 +1,115 @@
+"""The envelope check: error box, corner and Kharitonov verdicts, the command line, and its prediction
+held against the nonlinear rig."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from cranehil import cli
+from cranehil.model.crane import load_crane
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.scenario import CRANE_DIR, resolve, scenario_from_text
+from cranehil.tools.coupled_model import Gains, Valve
+from cranehil.tools.stability import check_point, error_levels
+
+SMALL = ["--shoulder-deg=20,80", "--elbow-deg=-20,-65", "--extension-m=4.5,7", "--load-kg=200,400"]
+
+
+@pytest.fixture(scope="module")
+def crane():
+    return load_crane(resolve("hmf680", CRANE_DIR, "crane"))
+
+
+def test_error_levels_are_the_thesis_ratios():
+    assert error_levels(0.2) == pytest.approx((1 / 1.2, 1.0, 1.25))
+    with pytest.raises(ValueError, match="estimation error"):
+        error_levels(1.0)
+
+
+def _point(shoulder, elbow, extension, load):
+    return {"shoulder_deg": shoulder, "elbow_deg": elbow, "extension_m": extension, "load_kg": load}
+
+
+def test_robust_points_are_stable_at_every_corner_and_the_box_grows_the_worst_corner(crane):
+    valve, gains = Valve.of(crane), Gains(0.5, 0.1, None)
+    narrow = check_point(crane, gains, valve, _point(20, -65, 4.5, 200), True, 0.02)
+    wide = check_point(crane, gains, valve, _point(20, -65, 4.5, 200), True, 0.2)
+    assert narrow.robust and narrow.corner_degree < 0 and narrow.nominal_degree < 0
+    assert wide.nominal_degree == pytest.approx(narrow.nominal_degree)
+    assert wide.corner_degree > narrow.corner_degree
+    assert wide.kharitonov_degree > narrow.kharitonov_degree   # conservative: the wide box is not proven
+    assert len(wide.worst_corner) == 5 and all(v != 1.0 for v in wide.worst_corner)
+
+
+def test_the_command_reports_the_unstable_corner_and_fails(crane, capsys):
+    assert cli.main(["stability", *SMALL]) == 1
+    out = capsys.readouterr().out
+    assert "shoulder 80°, elbow -20°, 7.0 m, 400 kg" in out
+    assert "points with an unstable corner" in out
+
+
+def test_a_gentler_loop_passes_where_the_default_does_not(crane, capsys):
+    grid = ["--shoulder-deg=80", "--elbow-deg=-20", "--extension-m=7", "--load-kg=400"]
+    assert cli.main(["stability", *grid, "--json"]) == 1
+    default = json.loads(capsys.readouterr().out)
+    assert cli.main(["stability", *grid, "--json", "--kp", "0.5", "--ki", "0.1", "--estimation-error", "0.05"]) == 0
+    gentle = json.loads(capsys.readouterr().out)
+    assert len(default) == len(gentle) == 2
+    assert all(d["nominal_degree"] > 0 > g["corner_degree"] for d, g in zip(default, gentle, strict=True))
+
+
+def test_bad_input_is_named(capsys):
+    with pytest.raises(SystemExit, match="estimation-error"):
+        cli.main(["stability", "--estimation-error", "1.5"])
+    with pytest.raises(SystemExit, match=r"usewood.*orifice"):
+        cli.main(["stability", "--crane", "usewood", *SMALL])
+
+
+HOLD = """
+name = "hold"
+description = "hold the tool still at one pose"
+crane = "hmf680"
+seed = 3
+shoulder_deg = {shoulder}
+load_kg = {load}
+lead_in_s = 1.0
+settle_s = 18.0
+[start]
+x_m = {x}
+y_m = {y}
+[path]
+speed_m_s = 0.1
+pause_s = 1.0
+legs_m = [[0.2, 0.0], [-0.2, 0.0]]
+[bounds]
+end_error_m = 1.0
+"""
+
+
+def _elbow_swing(tmp_path, shoulder, elbow, extension, load):
+    """Peak-to-peak elbow angle (rad) just after the short path and late in the hold, on the nonlinear rig."""
+    a, b = math.radians(shoulder), math.radians(elbow)
+    x, y = 3.2 * math.cos(a) + extension * math.cos(a + b), 3.2 * math.sin(a) + extension * math.sin(a + b)
+    scenario = scenario_from_text(HOLD.format(shoulder=shoulder, load=load, x=x, y=y), "hold.toml")
+    out = tmp_path / f"hold{shoulder}.mcap"
+    run_scenario(scenario, RunOptions(out=out))
+    with open(out, "rb") as f:
+        samples = [(m.log_time * 1e-9, json.loads(m.data)["ElbowAngle"])
+                   for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantJoints"])]
+    t, e = np.array(samples).T
+    return np.ptp(e[(t > 6) & (t < 8)]), np.ptp(e[t > 18])
+
+
+@pytest.mark.slow
+def test_the_rig_swings_where_the_model_predicts_instability_and_settles_where_it_does_not(tmp_path, crane):
+    gains = Gains(1.5, 0.3, None)
+    unstable, stable = _point(80, -20, 7.0, 400), _point(20, -65, 4.5, 200)
+    assert check_point(crane, gains, Valve.of(crane), unstable, True, 0.0).nominal_degree > 0.1
+    assert check_point(crane, gains, Valve.of(crane), stable, True, 0.0).nominal_degree < -0.1
+    early, late = _elbow_swing(tmp_path, 80, -20, 6.99, 400)   # the start solves to just inside 7 m
+    assert late > 2.5 * early and late > 0.2   # a limit cycle of ±10° on the elbow
+    early, late = _elbow_swing(tmp_path, 20, -65, 4.5, 200)
+    assert late < 0.005
