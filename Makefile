@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench lint fixtures clean
 
 $(BIN)/python:
 	@$(PYTHON) -m venv $(VENV) 2>/dev/null || { \
@@ -33,6 +33,14 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m bench
+
+# Re-record the re-simulation fixtures after a deliberate change of the controller, the valves or the plant.
+FIXTURES := tests/tools/fixtures
+fixtures: $(STAMP)
+	$(BIN)/cranehil run line --set 'path.legs_m=[[0.2,0.0]]' --set lead_in_s=0.5 --set settle_s=0.5 \
+	  --out $(FIXTURES)/line-short.mcap
+	$(BIN)/cranehil run manual-shoulder --set path.hold_s=1.5 --set lead_in_s=0.5 --set settle_s=0.5 \
+	  --set gain_scheduling=true --out $(FIXTURES)/manual-shoulder-short.mcap
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

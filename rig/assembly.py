@@ -12,6 +12,7 @@ import json
 import math
 import platform
 import subprocess
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort
-from cranehil.runtime.runner import LocalRunner
+from cranehil.runtime.runner import LocalRunner, RunStats
 
 from .operator_node import OperatorNode
 from .plant_node import PlantNode
@@ -86,8 +87,10 @@ def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str
 
 
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
-                record: bool = True) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
-    """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node."""
+                record: bool = True, controller_options: dict[str, float] | None = None,
+                ) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+    """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
+    `controller_options` are the controller's keyword arguments (gains), for re-simulation."""
     crane = load_crane(scenario.crane_path)
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -101,7 +104,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
     plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program)
-    controller = ControllerNode(crane, codecs)
+    controller = ControllerNode(crane, codecs, **(controller_options or {}))
     operator = OperatorNode(scenario, codecs)
     if not record:
         return [plant, *valves, controller, operator], operator, None
@@ -111,30 +114,31 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     return [plant, *valves, controller, operator, recorder], operator, recorder
 
 
+def run_nodes(nodes: list[Node], codecs: dict[str, Codec], duration_s: float, options: RunOptions,
+              until: Callable[[], bool] | None = None) -> RunStats:
+    """Run nodes in one process on the option's buses, lockstep behind a RigClock (or real time); close them."""
+    ports: dict[str, BusPort] = {}
+    try:
+        for role, spec in (("machine", options.machine_bus), ("rig", options.rig_bus)):
+            ports[role] = BusPort(role, open_bus(parse_bus_spec(spec, f"cranehil-{role}")))
+        runner = LocalRunner(nodes, ports, TICK_S, clock_node=Node("RigClock", codecs))
+        if options.realtime:
+            return runner.run_realtime(duration_s, until)
+        return runner.run_lockstep(duration_s, until)
+    finally:
+        for node in nodes:
+            node.close()
+        for port in ports.values():
+            port.close()
+
+
 def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     out = options.out or default_out(scenario)
-    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(options.machine_bus, "cranehil-machine"))),
-             "rig": BusPort("rig", open_bus(parse_bus_spec(options.rig_bus, "cranehil-rig")))}
-    try:
-        nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
-        assert recorder is not None
-        clock = Node("RigClock", codecs)
-        runner = LocalRunner(nodes, ports, TICK_S, clock_node=clock)
-        try:
-            def until() -> bool:
-                return operator.done or recorder.error is not None
-
-            if options.realtime:
-                stats = runner.run_realtime(scenario.duration_s, until)
-            else:
-                stats = runner.run_lockstep(scenario.duration_s, until)
-        finally:
-            for node in nodes:
-                node.close()
-    finally:
-        for port in ports.values():
-            port.close()
+    nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
+    assert recorder is not None
+    stats = run_nodes(nodes, codecs, scenario.duration_s, options,
+                      lambda: operator.done or recorder.error is not None)
     if recorder.error is not None:
         raise recorder.error
     metrics = operator.metrics()

@@ -30,9 +30,9 @@ from mcap.reader import make_reader
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.rig.path_metrics import PathError
-from cranehil.rig.scenario import scenario_from_text
+from cranehil.rig.scenario import Scenario
 
-from .log_frames import LogError, LogFrames
+from .log_frames import LogError, LogFrames, recorded_scenario
 
 SERIES = {"/rig/PlantTool": ("ToolX", "ToolY"), "/machine/ControllerReference": ("ToolRefX", "ToolRefY",
                                                                                  "ToolVelRefX", "ToolVelRefY"),
@@ -50,20 +50,6 @@ class Analysis:
     bus_load: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)   # bus → (s, fraction)
     metrics: dict[str, float] = field(default_factory=dict)
     scenario: str | None = None
-
-
-def _scenario_text(path: Path) -> tuple[str, str, list[str]] | None:
-    """(name, file text, --set overrides) of the scenario a run recorded, if it did."""
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        overrides = []
-        for record in reader.iter_metadata():
-            if record.name == "run" and "overrides" in record.metadata:
-                overrides = json.loads(record.metadata["overrides"])
-        for attachment in reader.iter_attachments():
-            if attachment.name.startswith("scenario-") and attachment.name.endswith(".toml"):
-                return attachment.name[len("scenario-"):-len(".toml")], attachment.data.decode(), overrides
-    return None
 
 
 def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> Analysis:
@@ -92,18 +78,16 @@ def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> 
         out.bus_load[bus] = (seconds, np.array([per_s[s] for s in seconds]) / rates[bus])
     if "/rig/PlantTool" not in out.series:
         raise LogError(f"{path}: no /rig/PlantTool channel: not a rig recording with the plant's truth")
-    _metrics(out, _scenario_text(path))
+    _metrics(out, recorded_scenario(path))
     return out
 
 
-def _metrics(out: Analysis, scenario: tuple[str, str, list[str]] | None) -> None:
+def _metrics(out: Analysis, sc: Scenario | None) -> None:
     tool = out.series["/rig/PlantTool"]
     ref = out.series.get("/machine/ControllerReference")
     m = out.metrics
-    if scenario is not None:
-        name, text, overrides = scenario
-        out.scenario = name
-        sc = scenario_from_text(text, f"scenario-{name}.toml (attached)", overrides)
+    if sc is not None:
+        out.scenario = sc.name
         x0, y0 = tool["ToolX"][0], tool["ToolY"][0]
         sx, sy = sc.start_xy
         err = PathError([(x - sx + x0, y - sy + y0) for x, y in sc.waypoints])

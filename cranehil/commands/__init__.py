@@ -11,11 +11,12 @@ from . import (
     protocol,
     recover,
     replay,
+    resim,
     run,
     stability,
     up,
     valve,
 )
 
-COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, export, analyze, protocol, energy,
-            stability)
+COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, resim, export, analyze, protocol,
+            energy, stability)

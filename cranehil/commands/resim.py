@@ -1,0 +1,85 @@
+"""`cranehil resim LOG.mcap`: re-run a recording with the current controller (and plant) and diff the outputs.
+
+Prints the signals whose difference exceeds their tolerance (worst first,
+relative to the tolerance), the messages whose frame counts differ, and a
+summary; `--all` lists every compared signal. Exit status 0 when the
+re-simulation reproduces the recording within the tolerances, 1 when it does
+not: the check a regression test runs on stored logs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from tqdm import tqdm
+
+from cranehil.tools.log_frames import LogError
+from cranehil.tools.resim import MODES, ResimError, controller_options, resimulate
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("resim", help="re-simulate a recording with the current controller and diff the outputs")
+    p.add_argument("log", type=Path, help="a recording made by `cranehil run` or `cranehil up` (or on the rig)")
+    p.add_argument("--mode", choices=MODES, default="plant",
+                   help="plant: rebuild the recorded scenario and close the loop; sensors: feed the recorded "
+                        "sensor stream to the controller alone (default plant)")
+    p.add_argument("--controller", action="append", default=[], metavar="KEY=VALUE",
+                   help="controller keyword argument to try, e.g. kp_per_s=2.0 (repeatable)")
+    p.add_argument("--tolerance", action="append", default=[], metavar="SIGNAL=ABS",
+                   help="tolerance of a signal (name or Message.Signal), in the DBC's unit (repeatable)")
+    p.add_argument("--steps", type=float, default=1.0,
+                   help="default tolerance in steps of each signal's DBC scaling (default 1)")
+    p.add_argument("--crane", help="crane set for a log without a recorded scenario (sensors mode)")
+    p.add_argument("--all", action="store_true", help="list every compared signal")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=main)
+
+
+def _tolerances(items: list[str]) -> dict[str, float]:
+    out = {}
+    for text in items:
+        name, sep, value = text.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out[name] = float(value)
+        except ValueError:
+            raise SystemExit(f"cranehil resim: --tolerance {text!r}: expected SIGNAL=NUMBER") from None
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        options = controller_options(args.controller)
+        with tqdm(unit="tick", disable=args.json, leave=False) as bar:
+            result = resimulate(args.log, args.mode, options, _tolerances(args.tolerance), args.steps, args.crane,
+                                progress=bar.update)
+    except (ResimError, LogError) as exc:
+        raise SystemExit(f"cranehil resim: {exc}") from None
+    exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))
+    if args.json:
+        print(json.dumps({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,
+                          "notes": result.notes, "counts": [c.__dict__ for c in result.counts],
+                          "signals": [{**d.__dict__, "exceeded": d.exceeded} for d in
+                                      (result.signals if args.all else exceeded)]}))
+        return 0 if result.passed else 1
+    for note in result.notes:
+        print(f"note: {note}")
+    shown = result.signals if args.all else exceeded
+    if shown:
+        print(f"{'message':28s} {'sender':>6s} {'signal':24s} {'frames':>6s} {'max |Δ|':>10s} {'tolerance':>10s} "
+              f"{'at s':>7s}")
+        for d in shown:
+            sender = "-" if d.source is None else f"0x{d.source:02X}"
+            print(f"{d.message:28s} {sender:>6s} {d.signal:24s} {d.compared:6d} {d.max_abs:10.4g} {d.tolerance:10.4g} "
+                  f"{d.at_s:7.2f}{'  !' if d.exceeded else ''}")
+    for c in result.counts:
+        sender = "-" if c.source is None else f"0x{c.source:02X}"
+        print(f"frame count differs: {c.message} from {sender}: {c.recorded} recorded, {c.resimulated} now")
+    messages = {(d.message, d.source) for d in result.signals}
+    print(f"{result.mode} re-simulation over {result.duration_s:.2f} s: {len(result.signals)} signals of "
+          f"{len(messages)} messages compared, {len(exceeded)} beyond tolerance, {len(result.counts)} with other "
+          f"frame counts: {'reproduced' if result.passed else 'DIFFERS'}")
+    return 0 if result.passed else 1

@@ -1,0 +1,113 @@
+"""Re-simulation: a recording reproduces frame for frame, a changed gain is caught and named, stored logs
+re-run on every change, and bad input is refused by name."""
+
+import json
+from pathlib import Path
+
+import can
+import pytest
+
+from cranehil import cli
+from cranehil.dbc.codec import machine_codec
+from cranehil.rig.assembly import RunOptions, run_scenario
+from cranehil.rig.scenario import load_scenario
+from cranehil.tools.log_frames import LogError
+from cranehil.tools.resim import ResimError, controller_options, diff_frames, resimulate
+
+FIXTURES = sorted((Path(__file__).parent / "fixtures").glob("*.mcap"))
+SHORT = ["path.legs_m=[[0.3, 0.0]]", "lead_in_s=0.5", "settle_s=0.5"]
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("resim") / "line.mcap"
+    run_scenario(load_scenario("line", SHORT), RunOptions(out=out))
+    return out
+
+
+@pytest.mark.parametrize("mode", ["plant", "sensors"])
+def test_an_unchanged_controller_reproduces_the_recording_exactly(recording, mode):
+    result = resimulate(recording, mode)
+    assert result.passed and not result.counts
+    assert all(d.max_abs == 0.0 for d in result.signals)
+    compared = {d.message for d in result.signals}
+    assert {"AuxValveCommand_0", "AuxValveCommand_1", "ControllerStatus"} <= compared
+    if mode == "plant":   # the plant's sensors and the valves' answers are compared too
+        assert {"ShoulderAngle", "BeamStrain", "ValveStatus_1"} <= compared
+    assert max(d.compared for d in result.signals) >= 200
+
+
+@pytest.mark.parametrize("mode", ["plant", "sensors"])
+def test_a_changed_position_gain_is_caught_and_named(recording, mode):
+    result = resimulate(recording, mode, {"kp_per_s": 2.0})
+    assert not result.passed
+    moved = {(d.message, d.signal) for d in result.signals if d.exceeded}
+    assert ("AuxValveCommand_1", "PortFlowCommandExt") in moved
+    assert all(0.0 < d.at_s < result.duration_s for d in result.signals if d.exceeded)
+
+
+def test_a_tolerance_can_absorb_a_small_change(recording):
+    loose = {f"AuxValveCommand_{i}.{s}": 100.0 for i in range(4)
+             for s in ("PortFlowCommandExt", "PortFlowCommand", "ValveState")}
+    result = resimulate(recording, "sensors", {"kp_per_s": 1.55}, loose)
+    assert result.passed
+    assert any(d.max_abs > 0 for d in result.signals)
+
+
+@pytest.mark.parametrize("fixture", FIXTURES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("mode", ["plant", "sensors"])
+def test_stored_logs_still_reproduce(fixture, mode):
+    """Regression: if this fails, the change altered behaviour; see fixtures/README.md."""
+    result = resimulate(fixture, mode)
+    worst = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs)[:5]
+    assert result.passed, f"{fixture.name} ({mode}): {worst} {result.counts}"
+
+
+def test_fixtures_are_there():
+    assert len(FIXTURES) >= 2
+
+
+def _frame(codec, t, value):
+    spec = codec.message("ShoulderAngle")
+    data = codec.encode("ShoulderAngle", {"ShoulderAngle": value, "SensorStatus": 0, "Counter": 0})
+    return t, can.Message(timestamp=t, arbitration_id=codec.arbitration_id(spec, 0x81), is_extended_id=True,
+                          data=data)
+
+
+def test_the_diff_counts_missing_frames_and_takes_per_signal_tolerances():
+    codec = machine_codec()
+    recorded = [_frame(codec, 0.01 * k, 0.1 * k) for k in range(1, 6)]
+    resim = [_frame(codec, 0.01 * k, 0.1 * k + (0.01 if k == 3 else 0.0)) for k in range(1, 5)]
+    signals, counts = diff_frames(recorded, resim, codec)
+    angle = next(d for d in signals if d.signal == "ShoulderAngle")
+    assert angle.exceeded and angle.at_s == pytest.approx(0.03) and angle.compared == 4
+    assert [(c.message, c.recorded, c.resimulated) for c in counts] == [("ShoulderAngle", 5, 4)]
+    signals, _ = diff_frames(recorded, resim, codec, {"ShoulderAngle.ShoulderAngle": 0.02})
+    assert not next(d for d in signals if d.signal == "ShoulderAngle").exceeded
+
+
+def test_bad_input_is_refused_by_name(tmp_path, recording):
+    with pytest.raises(ResimError, match="kp_per_s"):
+        controller_options(["kp=2"])
+    with pytest.raises(ResimError, match="not a number"):
+        controller_options(["kp_per_s=fast"])
+    with pytest.raises(LogError, match="no such file"):
+        resimulate(tmp_path / "missing.mcap")
+    bare = tmp_path / "bare.mcap"   # raw frames only, as can_logger writes them: no scenario attached
+    with can.Logger(str(bare)) as writer:
+        for _, msg in [_frame(machine_codec(), 0.01 * k, 0.1) for k in range(1, 4)]:
+            writer(msg)
+    with pytest.raises(ResimError, match="no scenario attached"):
+        resimulate(bare, "plant")
+    alone = resimulate(bare, "sensors")   # the controller runs on it, and sends what nobody recorded
+    assert not alone.passed and alone.counts and all(c.recorded == 0 < c.resimulated for c in alone.counts)
+
+
+def test_the_command_exits_by_the_verdict(recording, capsys):
+    assert cli.main(["resim", str(recording), "--mode", "sensors"]) == 0
+    assert "reproduced" in capsys.readouterr().out
+    assert cli.main(["resim", str(recording), "--mode", "sensors", "--controller", "kp_per_s=2", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert not out["passed"] and any(s["signal"] == "PortFlowCommandExt" for s in out["signals"])
+    with pytest.raises(SystemExit, match="--tolerance"):
+        cli.main(["resim", str(recording), "--tolerance", "oops"])
