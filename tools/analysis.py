@@ -1,10 +1,11 @@
 """What `cranehil analyze` computes from a recording: the series people look at, and the scenario's metrics.
 
-Streams the decoded channels (nothing else is loaded) into time series: the
-true tool centre and the controller's reference, joint angles, cylinder
-pressures, spool positions, the controller's flow-sharing factor and
-deflection estimate next to the plant's true deflection, the pump energy, and
-the bus load per second from the raw frames. Metrics:
+Decodes the raw frames in columns (`FrameReader` batches through
+`SignalColumns`; nothing else is loaded) into time series: the true tool
+centre and the controller's reference, joint angles, cylinder pressures, spool
+positions, the controller's flow-sharing factor and deflection estimate next
+to the plant's true deflection, the pump energy, and the
+bus load per second from the raw frames. Metrics:
 
 - path error against the scenario's path when the recording carries the
   scenario (anchored at the first true tool centre, as the operator node
@@ -17,22 +18,21 @@ the bus load per second from the raw frames. Metrics:
 
 from __future__ import annotations
 
-import json
-import math
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.rig.path_metrics import PathError
 from cranehil.rig.scenario import Scenario
 
-from .log_frames import LogError, LogFrames, recorded_scenario
+from .frame_columns import FrameReader
+from .log_frames import LogError, recorded_scenario
+from .signal_columns import SignalColumns
 
 SERIES = {"/rig/PlantTool": ("ToolX", "ToolY"), "/machine/ControllerReference": ("ToolRefX", "ToolRefY",
                                                                                  "ToolVelRefX", "ToolVelRefY"),
@@ -54,28 +54,42 @@ class Analysis:
 
 def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> Analysis:
     path = Path(path)
-    frames = LogFrames(path)   # checks the file, and gives the raw frames for the bus load
+    reader = FrameReader(path)   # checks the file
+    decoders = {bus: SignalColumns(reader.log.codecs[bus]) for bus in reader.buses if bus in reader.log.codecs}
     out = Analysis()
-    rows: dict[str, list[tuple]] = defaultdict(list)
-    with open(path, "rb") as f:
-        for k, (_, channel, message) in enumerate(make_reader(f).iter_messages(topics=list(SERIES))):
-            d = json.loads(message.data)
-            rows[channel.topic].append((message.log_time / 1e9, *(d.get(s, math.nan) for s in SERIES[channel.topic])))
-            if progress and k % 10000 == 0:
-                progress(10000)
-    for topic, data in rows.items():
-        arr = np.array(data, dtype=float)
+    parts: dict[str, list[np.ndarray]] = defaultdict(list)
+    bits: dict[str, np.ndarray] = {}
+    t0_ns = reader.log.start_ns
+    for batch in reader.batches():
+        second = (batch.log_time_ns - t0_ns) // 1_000_000_000
+        wire = np.where(batch.extended, frame_bits(batch.dlc.astype(np.int64), True),
+                        frame_bits(batch.dlc.astype(np.int64), False))
+        for i, bus in enumerate(reader.buses):
+            on_bus = batch.bus == i
+            per_s = np.bincount(second[on_bus], weights=wire[on_bus])
+            total = bits.get(bus, np.zeros(0))
+            if len(per_s) > len(total):
+                total = np.pad(total, (0, len(per_s) - len(total)))
+            total[:len(per_s)] += per_s
+            bits[bus] = total
+            if bus not in decoders:
+                continue
+            for message in decoders[bus].decode(batch, i):
+                topic = f"/{bus}/{message.name}"
+                if topic in SERIES:
+                    parts[topic].append(np.column_stack([message.t, *(message.signals[s] for s in SERIES[topic])]))
+        if progress:
+            progress(len(batch))
+    for topic, chunks in parts.items():
+        arr = np.concatenate(chunks)
+        arr = arr[np.argsort(arr[:, 0], kind="stable")]
         _, last = np.unique(arr[::-1, 0], return_index=True)   # one sample per time stamp, the last one
         arr = arr[len(arr) - 1 - last]
         out.series[topic] = {"t": arr[:, 0], **{s: arr[:, i + 1] for i, s in enumerate(SERIES[topic])}}
-    bits: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
-    t0 = frames.start_ns / 1e9
-    for msg in frames:
-        bits[msg.channel][int(msg.timestamp - t0)] += frame_bits(msg.dlc, msg.is_extended_id)
     rates = {"machine": machine_codec().bitrate, "rig": rig_codec().bitrate}
     for bus, per_s in bits.items():
-        seconds = np.array(sorted(per_s))
-        out.bus_load[bus] = (seconds, np.array([per_s[s] for s in seconds]) / rates[bus])
+        seconds = np.flatnonzero(per_s)
+        out.bus_load[bus] = (seconds, per_s[seconds] / rates.get(bus, 250_000))
     if "/rig/PlantTool" not in out.series:
         raise LogError(f"{path}: no /rig/PlantTool channel: not a rig recording with the plant's truth")
     _metrics(out, recorded_scenario(path))

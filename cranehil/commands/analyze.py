@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    with tqdm(unit="msg", unit_scale=True, leave=False, disable=args.json) as bar:
+    with tqdm(unit="frame", unit_scale=True, leave=False, disable=args.json) as bar:
         result = analyze(args.log, bar.update)
     out = args.out or args.log.with_name(f"{args.log.stem}-report")
     files = write_report(result, out, f"{args.log.name}" + (f" ({result.scenario})" if result.scenario else ""))

@@ -1,0 +1,280 @@
+"""The raw frames of a recording as columns: chunk by chunk into numpy arrays, without a Python object per frame.
+
+Reading 1 M frames through `mcap.reader` and `json.loads` costs several µs a
+frame; analysis needs them far faster. This reader takes the summary's chunk
+index, reads and decompresses one chunk at a time (zstd or lz4, as the MCAP
+specification allows), and a compiled scan walks the chunk's records: for each
+Message record on a raw-frame channel it parses the flat JSON frame (keys in
+any order; the value types of `mcap_frames.FRAME_SCHEMA`) into fixed columns.
+Memory is one chunk plus its columns. Frames come in file order, which for
+the recorder and the `.mcap` plugin is time order; a frame whose JSON cannot
+be parsed is counted in `bad`, not yielded. A file without a summary (cut
+short) is refused with the file named, as `LogFrames` does.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from .log_frames import FrameFilter, LogFrames
+
+MAX_DATA = 64   # CAN FD's largest payload
+OP_MESSAGE = 0x05
+_CHUNK_HEAD = struct.Struct("<BQQQQI")   # opcode, record length, start, end, uncompressed size, crc
+
+
+@dataclass
+class FrameColumns:
+    """One chunk's frames; `bus` indexes `FrameReader.buses`."""
+
+    bus: np.ndarray          # int8
+    log_time_ns: np.ndarray  # int64
+    timestamp_s: np.ndarray  # float64, the bus time stamp
+    arbitration_id: np.ndarray  # int64
+    extended: np.ndarray     # bool
+    error: np.ndarray        # bool
+    remote: np.ndarray       # bool
+    dlc: np.ndarray          # int16: the data length in bytes
+    data: np.ndarray         # uint8, (n, 64), zero past the data
+
+    def __len__(self) -> int:
+        return len(self.bus)
+
+
+@njit(cache=True)
+def _number(buf, p, end):
+    """A JSON number at p: (value, next position); next = -1 when there is none."""
+    sign = 1.0
+    if p < end and buf[p] == 45:   # '-'
+        sign = -1.0
+        p += 1
+    mant, digits, exp10 = 0, 0, 0
+    while p < end and 48 <= buf[p] <= 57:
+        if digits < 18:
+            mant = mant * 10 + (buf[p] - 48)
+            digits += 1
+        else:
+            exp10 += 1
+        p += 1
+    if p < end and buf[p] == 46:   # '.'
+        p += 1
+        while p < end and 48 <= buf[p] <= 57:
+            if digits < 18:
+                mant = mant * 10 + (buf[p] - 48)
+                digits += 1
+                exp10 -= 1
+            p += 1
+    if digits == 0:
+        return 0.0, -1
+    if p < end and (buf[p] == 101 or buf[p] == 69):   # 'e' / 'E'
+        p += 1
+        esign = 1
+        if p < end and (buf[p] == 45 or buf[p] == 43):
+            esign = -1 if buf[p] == 45 else 1
+            p += 1
+        e = 0
+        while p < end and 48 <= buf[p] <= 57:
+            e = e * 10 + (buf[p] - 48)
+            p += 1
+        exp10 += esign * e
+    value = float(mant)
+    if exp10 > 0:
+        value *= 10.0 ** exp10
+    elif exp10 < 0:
+        value /= 10.0 ** (-exp10)
+    return sign * value, p
+
+
+@njit(cache=True)
+def _hex(c):
+    if 48 <= c <= 57:
+        return c - 48
+    if 97 <= c <= 102:
+        return c - 87
+    if 65 <= c <= 70:
+        return c - 55
+    return -1
+
+
+@njit(cache=True)
+def _frame(buf, p, end, row, ts, arb, ext, err, rem, dlc, data):
+    """Parse one flat JSON frame object in buf[p:end] into row `row`; False when it is not one."""
+    found = 0
+    while p < end and buf[p] != 123:   # '{'
+        p += 1
+    p += 1
+    while p < end:
+        c = buf[p]
+        if c == 125:   # '}'
+            return found == 127
+        if c != 34:    # not '"': separators and spaces
+            p += 1
+            continue
+        k0 = p + 1
+        p = k0
+        while p < end and buf[p] != 34:
+            p += 1
+        klen, first = p - k0, buf[k0]
+        p += 1
+        while p < end and (buf[p] == 58 or buf[p] == 32):   # ':' and spaces
+            p += 1
+        if p >= end:
+            return False
+        v = buf[p]
+        if v == 34:    # a string: only "data" (hex)
+            p += 1
+            n = 0
+            while p + 1 < end and buf[p] != 34:
+                hi, lo = _hex(buf[p]), _hex(buf[p + 1])
+                if hi < 0 or lo < 0 or n >= 64:
+                    return False
+                data[row, n] = hi * 16 + lo
+                n += 1
+                p += 2
+            p += 1
+            if klen == 4 and first == 100:
+                found |= 1
+        elif v == 116 or v == 102:   # true / false
+            flag = v == 116
+            p += 4 if flag else 5
+            if klen == 8 and first == 101:
+                ext[row] = flag
+                found |= 2
+            elif klen == 5 and first == 101:
+                err[row] = flag
+                found |= 4
+            elif klen == 6 and first == 114:
+                rem[row] = flag
+                found |= 8
+        else:
+            value, p = _number(buf, p, end)
+            if p < 0:
+                return False
+            if klen == 9 and first == 116:
+                ts[row] = value
+                found |= 16
+            elif klen == 2 and first == 105:
+                arb[row] = np.int64(value)
+                found |= 32
+            elif klen == 3 and first == 100:
+                dlc[row] = np.int16(value)
+                found |= 64
+    return False
+
+
+@njit(cache=True)
+def _scan(buf, bus_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time):
+    """Walk a chunk's records; returns (frames, bad frames)."""
+    n, bad, p, size = 0, 0, 0, len(buf)
+    while p + 9 <= size:
+        op = buf[p]
+        length = 0
+        for i in range(8):
+            length |= np.int64(buf[p + 1 + i]) << (8 * i)
+        body = p + 9
+        p = body + length
+        if op != OP_MESSAGE or length < 22 or p > size:
+            continue
+        channel = np.int64(buf[body]) | (np.int64(buf[body + 1]) << 8)
+        if channel >= len(bus_of_channel) or bus_of_channel[channel] < 0:
+            continue
+        t = 0
+        for i in range(8):
+            t |= np.int64(buf[body + 6 + i]) << (8 * i)
+        if _frame(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data):
+            bus[n] = bus_of_channel[channel]
+            log_time[n] = t
+            n += 1
+        else:
+            data[n, :] = 0
+            bad += 1
+    return n, bad
+
+
+class FrameReader:
+    """Iterate a recording's raw frames as `FrameColumns`, one chunk at a time."""
+
+    def __init__(self, path: str | Path, buses: set[str] | None = None):
+        self.log = LogFrames(path, FrameFilter(buses=buses))   # checks the file and finds the frame channels
+        self.path = self.log.path
+        with open(self.path, "rb") as f:
+            from mcap.reader import make_reader
+
+            summary = make_reader(f).get_summary()
+        wanted = {t for t, b in self.log.topics.items() if buses is None or b in buses}
+        self.buses = sorted({self.log.topics[t] for t in wanted})
+        channels = {cid: self.buses.index(self.log.topics[ch.topic]) for cid, ch in summary.channels.items()
+                    if ch.topic in wanted}
+        self._bus_of_channel = np.full(max(summary.channels) + 1, -1, np.int8)
+        for cid, b in channels.items():
+            self._bus_of_channel[cid] = b
+        self._chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        self._wanted = set(channels)
+        self.frame_count = self.log.frame_count
+        self.bad = 0
+
+    def __iter__(self) -> Iterator[FrameColumns]:
+        with open(self.path, "rb") as f:
+            for index in self._chunks:
+                if index.message_index_offsets and not self._wanted & index.message_index_offsets.keys():
+                    continue
+                f.seek(index.chunk_start_offset)
+                records = _records(f.read(index.chunk_length), index.compression, self.path)
+                yield self._columns(np.frombuffer(records, np.uint8))
+
+    def batches(self, min_frames: int = 1 << 16) -> Iterator[FrameColumns]:
+        """Chunks joined into batches of at least `min_frames` (the last may be smaller): numpy's per-call cost
+        is paid per batch, memory stays at one batch."""
+        pending: list[FrameColumns] = []
+        count = 0
+        for cols in self:
+            pending.append(cols)
+            count += len(cols)
+            if count >= min_frames:
+                yield _join(pending)
+                pending, count = [], 0
+        if pending:
+            yield _join(pending)
+
+    def _columns(self, buf: np.ndarray) -> FrameColumns:
+        cap = max(len(buf) // 60, 1)   # a JSON frame is at least ~90 bytes with its record header
+        cols = FrameColumns(np.zeros(cap, np.int8), np.zeros(cap, np.int64), np.zeros(cap), np.zeros(cap, np.int64),
+                            np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, np.int16),
+                            np.zeros((cap, MAX_DATA), np.uint8))
+        n, bad = _scan(buf, self._bus_of_channel, cols.timestamp_s, cols.arbitration_id, cols.extended, cols.error,
+                       cols.remote, cols.dlc, cols.data, cols.bus, cols.log_time_ns)
+        self.bad += bad
+        return FrameColumns(*(getattr(cols, k)[:n] for k in FrameColumns.__dataclass_fields__))
+
+
+def _join(parts: list[FrameColumns]) -> FrameColumns:
+    if len(parts) == 1:
+        return parts[0]
+    return FrameColumns(*(np.concatenate([getattr(p, k) for p in parts]) for k in FrameColumns.__dataclass_fields__))
+
+
+def _records(chunk: bytes, compression: str, path: Path) -> bytes:
+    """The records inside a chunk record (opcode, length, chunk fields), decompressed."""
+    _, _, _, _, size, _ = _CHUNK_HEAD.unpack_from(chunk, 0)
+    p = _CHUNK_HEAD.size
+    (clen,) = struct.unpack_from("<I", chunk, p)
+    p += 4 + clen
+    (rlen,) = struct.unpack_from("<Q", chunk, p)
+    data = chunk[p + 8:p + 8 + rlen]
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    if compression == "":
+        return data
+    raise ValueError(f"{path}: chunk compression {compression!r} is not one MCAP defines")
