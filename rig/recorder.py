@@ -24,12 +24,13 @@ from pathlib import Path
 from typing import BinaryIO
 
 import can
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from cranehil.dbc.codec import Codec, MessageSpec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.runtime.node import Node
 
+from .mcap_batch_writer import BatchWriter
 from .mcap_frames import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json
 
 LOG_SCHEMA = {
@@ -89,7 +90,7 @@ class RecorderNode(Node):
         self.sim_time = sim_time
         self.path = output if isinstance(output, str | Path) else None
         self._stream = open(output, "wb") if self.path else output  # noqa: SIM115 - closed in close()
-        self.writer = Writer(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+        self.writer = BatchWriter(self._stream, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="cranehil")
         self._frame_schema = self.writer.register_schema(FRAME_SCHEMA_NAME, "jsonschema",
                                                          json.dumps(FRAME_SCHEMA).encode())
@@ -147,16 +148,26 @@ class RecorderNode(Node):
         self._write(self._log, time_ns, _json({"level": level, "name": self.name, "message": text}))
 
     def flush_batch(self) -> None:
+        """Write the frames received since the last step, raw and decoded, one add per log time."""
         batch, self._batch = self._batch, []
         batch.sort(key=lambda e: e[:4])
+        seq = self._seq
+        group: list[tuple[int, int, bytes]] = []
+        group_ns = None
         for time_ns, _, _, _, bus, msg in batch:
-            data = bytes(msg.data)
+            if time_ns != group_ns:
+                if group:
+                    self.writer.add_messages(group_ns, group)
+                group, group_ns = [], time_ns
             self.frames[bus] += 1
-            self._write(self._raw[bus], time_ns, frame_json(msg, time_ns / 1e9 if self.sim_time else msg.timestamp))
+            raw = self._raw[bus]
+            n = seq.get(raw, 0)
+            seq[raw] = n + 1
+            group.append((raw, n, frame_json(msg, time_ns / 1e9 if self.sim_time else msg.timestamp)))
             if msg.is_error_frame or msg.is_remote_frame:
                 continue
             try:
-                decoded = self.codecs[bus].decode(msg.arbitration_id, data, msg.is_extended_id)
+                decoded = self.codecs[bus].decode(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
             except ProtocolError as exc:
                 self.decode_errors += 1
                 key = (bus, msg.arbitration_id)
@@ -165,7 +176,11 @@ class RecorderNode(Node):
                     self._log_line(time_ns, "warning", f"{bus}: {exc}")
                 continue
             channel, serialize = self._decoded[(bus, decoded.name)]
-            self._write(channel, time_ns, serialize(decoded.source, decoded.values))
+            n = seq.get(channel, 0)
+            seq[channel] = n + 1
+            group.append((channel, n, serialize(decoded.source, decoded.values)))
+        if group:
+            self.writer.add_messages(group_ns, group)
 
     def close(self) -> None:
         if self._closed:
