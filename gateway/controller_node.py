@@ -36,7 +36,16 @@ from . import modes, redundancy
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
 from .gain_schedule import DampingSchedule, FrequencyFilter
-from .joint_loop import KI_PER_S2, KP_PER_S, STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, JointLoop
+from .joint_loop import (
+    KI_PER_S2,
+    KP_PER_S,
+    KP_PER_S_PER_HZ,
+    STATE_BLOCKED,
+    STATE_EXTEND,
+    STATE_RETRACT,
+    JointLoop,
+    position_gains,
+)
 from .manual import LeverRamp, lever_rate
 from .setpoint import VelocityRamp, ramp_time_s
 from .supervision import SensorPlausibility, valve_faulted
@@ -62,7 +71,8 @@ class ControllerNode(Node):
     period_s = 0.02
 
     def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 1.0,
-                 kp_per_s: float = KP_PER_S, ki_per_s2: float = KI_PER_S2):
+                 kp_per_s: float = KP_PER_S, ki_per_s2: float = KI_PER_S2,
+                 kp_per_s_per_hz: float = KP_PER_S_PER_HZ):
         super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
         self.crane = crane
         self.modes = modes.ModeMachine()
@@ -74,6 +84,7 @@ class ControllerNode(Node):
         self.ramp_time_s = 0.0
         self._cycle = 0
         self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
+        self.position_gains = (kp_per_s, ki_per_s2, kp_per_s_per_hz)   # scheduled on the natural frequency
         self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
         self.tool_ref: tuple[float, float] | None = None
         self.strategy = redundancy.ELBOW_EXTENSION
@@ -191,6 +202,9 @@ class ControllerNode(Node):
         if self._cycle % ESTIMATE_EVERY == 1 or not self.natural_frequency_hz:  # the filter is seconds slow
             f1 = estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"], q["extension"], load)[0]
             self.natural_frequency_hz = self.frequency.update(f1, ESTIMATE_EVERY * self.period_s)
+            kp, ki = position_gains(self.natural_frequency_hz, *self.position_gains)
+            for loop in self.loops.values():
+                loop.kp_per_s, loop.ki_per_s2 = kp, ki
         self.ramp_time_s = ramp_time_s(self.natural_frequency_hz)
         if self.modes.motion == MODE_MANUAL:
             self._manual(q, mode == MODE_MANUAL)

@@ -14,7 +14,23 @@ from dataclasses import dataclass
 from cranehil.model.crane import JointSpec
 
 STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT = 0, 1, 2
-KP_PER_S, KI_PER_S2 = 1.5, 0.3  # the controller's default position-loop gains
+KP_PER_S, KI_PER_S2 = 1.5, 0.3  # the controller's default position-loop gains, where the crane is stiff ...
+KP_PER_S_PER_HZ = 0.3           # ... and kp at most this times the lowest natural frequency (`cranehil stability`)
+
+
+def position_gains(natural_frequency_hz: float, kp_max: float = KP_PER_S, ki_max: float = KI_PER_S2,
+                   kp_per_hz: float = KP_PER_S_PER_HZ) -> tuple[float, float]:
+    """(kp 1/s, ki 1/s²) at the estimated lowest natural frequency (Hz).
+
+    The position loop on the cylinder-side angle of a bending beam takes
+    damping out of the lowest mode in proportion to kp (Münzer ch. 4's coupled
+    model, `tools/coupled_model.py`), so where the crane is soft (long, high,
+    loaded) both gains scale down with the frequency; `math.inf` keeps them fixed.
+    """
+    if natural_frequency_hz <= 0.0:
+        return kp_max, ki_max
+    scale = min(1.0, kp_per_hz * natural_frequency_hz / kp_max)
+    return kp_max * scale, ki_max * scale
 
 
 @dataclass

@@ -104,7 +104,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
     plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program)
-    controller = ControllerNode(crane, codecs, **(controller_options or {}))
+    controller = ControllerNode(crane, codecs, **{**scenario.controller, **(controller_options or {})})
     operator = OperatorNode(scenario, codecs)
     if not record:
         return [plant, *valves, controller, operator], operator, None

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from cranehil.runtime.config import Config, ConfigError
@@ -64,6 +64,7 @@ class Scenario:
     bounds: dict[str, float]
     text: str
     overrides: tuple[str, ...] = ()   # the --set assignments applied on top of `text`
+    controller: dict[str, float] = field(default_factory=dict)   # the controller's gains, where not its own
 
     @property
     def duration_s(self) -> float:
@@ -160,6 +161,19 @@ def _choice(cfg: Config, key: str, names: tuple[str, ...], default: str) -> int:
     return names.index(name)
 
 
+CONTROLLER_KEYS = ("kp_per_s", "ki_per_s2", "kp_per_s_per_hz", "max_accel_m_s2")
+
+
+def _controller(cfg: Config) -> dict[str, float]:
+    """The optional `[controller]` table: position-loop gains (1/s, 1/s², 1/(s·Hz); inf for fixed gains) and the
+    acceleration cap (m/s²)."""
+    if "controller" not in cfg:
+        return {}
+    table = cfg.section("controller")
+    table.check_known(set(CONTROLLER_KEYS))
+    return {k: table.number(k, minimum=0.0) for k in table.keys()}  # noqa: SIM118 - Config is not a dict
+
+
 def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
     path = resolve(name_or_path, SCENARIO_DIR, "scenario")
     return _scenario(Config.load(path), Path(path).read_text(), overrides)
@@ -178,7 +192,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None) -> Scenario:
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
                      "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
-                     "start", "path", "steps", "bounds"})
+                     "start", "path", "steps", "bounds", "controller"})
     start = cfg.section("start")
     steps = _steps(cfg)
     segments, rel = _segments(cfg.section("path"), steps)
@@ -205,4 +219,5 @@ def _scenario(base: Config, text: str, overrides: list[str] | None) -> Scenario:
         bounds={k: bounds_cfg.number(k) for k in bounds_cfg.keys()},  # noqa: SIM118 - Config is not a dict
         text=text,
         overrides=tuple(overrides or ()),
+        controller=_controller(cfg),
     )

@@ -21,7 +21,7 @@ modelled: the over-centre valves' pilot dynamics, the beams' structural
 damping and Coulomb friction (all add damping or are nonlinear). Errors are
 ratios true / estimated: `flow_error` (K_f/K̂_f) and `geometry_error`
 (K_g/K̂_g) per joint, and `frequency_error` (f̂/f) of the natural-frequency
-estimate that schedules the damping gains. State per joint: position-error
+estimate that schedules the damping gains and the position loop's gains. State per joint: position-error
 integral, Padé, spool flow and its rate (m³/s, m³/s²), inlet and outlet
 pressure (Pa), damping filter; then both link angles (rad) and rates (rad/s):
 18 states. Pressure-compensated valves only.
@@ -29,11 +29,13 @@ pressure (Pa), damping filter; then both link angles (rad) and rates (rad/s):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from cranehil.gateway.gain_schedule import DampingSchedule
+from cranehil.gateway.joint_loop import position_gains
 from cranehil.model.crane import BAR, CraneSpec
 from cranehil.model.structure import StructureSpec, chamber_volumes, estimate_hz
 from cranehil.runtime.config import Config
@@ -126,9 +128,13 @@ def operating_point(crane: CraneSpec, structure: StructureSpec, shoulder_rad: fl
 
 @dataclass(frozen=True)
 class Gains:
-    kp_per_s: float
+    kp_per_s: float                    # the position loop's gains where the crane is stiff
     ki_per_s2: float
     schedule: DampingSchedule | None   # None: damping units off (the factory default)
+    kp_per_s_per_hz: float = math.inf  # the controller's frequency rule (joint_loop.position_gains); inf: fixed
+
+    def position(self, natural_frequency_hz: float) -> tuple[float, float]:
+        return position_gains(natural_frequency_hz, self.kp_per_s, self.ki_per_s2, self.kp_per_s_per_hz)
 
 
 def damping_gains(gains: Gains, op: Operating, frequency_error: float) -> tuple[np.ndarray, np.ndarray]:
@@ -156,6 +162,7 @@ def system_matrix(op: Operating, valve: Valve, gains: Gains, flow_error: np.ndar
     """
     a, e = np.zeros((N_STATES, N_STATES)), np.eye(N_STATES)
     k_damp, tau = damping_gains(gains, op, frequency_error)
+    kp, ki = gains.position(op.natural_frequency_hz * frequency_error)
     w, z = valve.natural_frequency_rad_s, valve.damping_ratio
     torque = np.zeros((2, N_STATES))   # beam torque (N m) per joint, as a row over the states
     for i in range(2):
@@ -168,7 +175,7 @@ def system_matrix(op: Operating, valve: Valve, gains: Gains, flow_error: np.ndar
         signal = piston_p if i == 0 else op.strain_per_torque * torque[i]
         # controller: rate = kp·e + ki·∫e (reference 0, e = −θ_c), flow through the estimated K_g and area
         flow_per_rate = sign * k_g / geometry_error[i] * op.inlet_m2[i] * sign  # the area by direction
-        demand = flow_per_rate * (gains.ki_per_s2 * _unit(o + I_INT) - gains.kp_per_s * theta_c)
+        demand = flow_per_rate * (ki * _unit(o + I_INT) - kp * theta_c)
         demand = demand - k_damp[i] * op.flow_slope_m3s[i] * (signal - _unit(o + I_FILT))
         a[o + I_INT] = -theta_c
         a[o + I_FILT] = (signal - _unit(o + I_FILT)) / tau[i]

@@ -17,7 +17,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.gateway.gain_schedule import DampingSchedule
-from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S
+from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
 from cranehil.model.crane import load_crane
 from cranehil.rig.scenario import CRANE_DIR, resolve
 from cranehil.tools.coupled_model import Gains
@@ -36,6 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="relative error of the flow-gain, geometry and frequency estimates (default 0.2)")
     p.add_argument("--kp", type=float, default=KP_PER_S, help=f"position-loop gain, 1/s (default {KP_PER_S})")
     p.add_argument("--ki", type=float, default=KI_PER_S2, help=f"integral gain, 1/s² (default {KI_PER_S2})")
+    p.add_argument("--kp-per-hz", type=float, default=KP_PER_S_PER_HZ,
+                   help="kp at most this times the estimated lowest natural frequency, 1/(s·Hz), as the controller "
+                        f"schedules it (default {KP_PER_S_PER_HZ}; inf: fixed gains)")
     p.add_argument("--no-damping", action="store_true", help="damping units off (the valves' factory default)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write the Kharitonov roots of every point")
     p.add_argument("--json", action="store_true", help="print every point as JSON")
@@ -47,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
         raise SystemExit(f"cranehil stability: --estimation-error must be in [0, 1), not {args.estimation_error}")
     crane = load_crane(resolve(args.crane, CRANE_DIR, "crane"))
     schedule = None if args.no_damping else DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
-    gains = Gains(args.kp, args.ki, schedule)
+    gains = Gains(args.kp, args.ki, schedule, args.kp_per_hz)
     envelope = {key: getattr(args, key) for key in ENVELOPE}
     total = 2
     for values in envelope.values():

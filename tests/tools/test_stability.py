@@ -12,6 +12,7 @@ from cranehil import cli
 from cranehil.model.crane import load_crane
 from cranehil.rig.assembly import RunOptions, run_scenario
 from cranehil.rig.scenario import CRANE_DIR, resolve, scenario_from_text
+from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
 from cranehil.tools.coupled_model import Gains, Valve
 from cranehil.tools.stability import check_point, error_levels
 
@@ -44,21 +45,23 @@ def test_robust_points_are_stable_at_every_corner_and_the_box_grows_the_worst_co
     assert len(wide.worst_corner) == 5 and all(v != 1.0 for v in wide.worst_corner)
 
 
-def test_the_command_reports_the_unstable_corner_and_fails(crane, capsys):
-    assert cli.main(["stability", *SMALL]) == 1
+def test_the_command_reports_the_unstable_corner_of_fixed_gains_and_fails(capsys):
+    assert cli.main(["stability", *SMALL, "--kp-per-hz", "inf"]) == 1
     out = capsys.readouterr().out
     assert "shoulder 80°, elbow -20°, 7.0 m, 400 kg" in out
     assert "points with an unstable corner" in out
+    assert cli.main(["stability", *SMALL]) == 0   # the controller's rule: kp follows the natural frequency
+    assert "no corner of the error box is unstable" in capsys.readouterr().out
 
 
-def test_a_gentler_loop_passes_where_the_default_does_not(crane, capsys):
-    grid = ["--shoulder-deg=80", "--elbow-deg=-20", "--extension-m=7", "--load-kg=400"]
-    assert cli.main(["stability", *grid, "--json"]) == 1
-    default = json.loads(capsys.readouterr().out)
-    assert cli.main(["stability", *grid, "--json", "--kp", "0.5", "--ki", "0.1", "--estimation-error", "0.05"]) == 0
-    gentle = json.loads(capsys.readouterr().out)
-    assert len(default) == len(gentle) == 2
-    assert all(d["nominal_degree"] > 0 > g["corner_degree"] for d, g in zip(default, gentle, strict=True))
+def test_the_frequency_rule_passes_where_fixed_gains_do_not(capsys):
+    grid = ["--shoulder-deg=80", "--elbow-deg=-20", "--extension-m=7", "--load-kg=400", "--no-damping", "--json"]
+    assert cli.main(["stability", *grid, "--kp-per-hz", "inf"]) == 1
+    fixed = json.loads(capsys.readouterr().out)
+    assert cli.main(["stability", *grid]) == 0
+    scheduled = json.loads(capsys.readouterr().out)
+    assert len(fixed) == len(scheduled) == 2
+    assert all(f["nominal_degree"] > 0 > s["corner_degree"] for f, s in zip(fixed, scheduled, strict=True))
 
 
 def test_bad_input_is_named(capsys):
@@ -86,16 +89,18 @@ pause_s = 1.0
 legs_m = [[0.2, 0.0], [-0.2, 0.0]]
 [bounds]
 end_error_m = 1.0
+[controller]
+kp_per_s_per_hz = {per_hz}
 """
 
 
-def _elbow_swing(tmp_path, shoulder, elbow, extension, load):
+def _elbow_swing(tmp_path, shoulder, elbow, extension, load, per_hz):
     """Peak-to-peak elbow angle (rad) just after the short path and late in the hold, on the nonlinear rig."""
     a, b = math.radians(shoulder), math.radians(elbow)
     x, y = 3.2 * math.cos(a) + extension * math.cos(a + b), 3.2 * math.sin(a) + extension * math.sin(a + b)
-    scenario = scenario_from_text(HOLD.format(shoulder=shoulder, load=load, x=x, y=y), "hold.toml")
-    out = tmp_path / f"hold{shoulder}.mcap"
-    run_scenario(scenario, RunOptions(out=out))
+    text = HOLD.format(shoulder=shoulder, load=load, x=x, y=y, per_hz=per_hz)
+    out = tmp_path / f"hold{shoulder}-{per_hz}.mcap"
+    run_scenario(scenario_from_text(text, "hold.toml"), RunOptions(out=out))
     with open(out, "rb") as f:
         samples = [(m.log_time * 1e-9, json.loads(m.data)["ElbowAngle"])
                    for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantJoints"])]
@@ -104,12 +109,13 @@ def _elbow_swing(tmp_path, shoulder, elbow, extension, load):
 
 
 @pytest.mark.slow
-def test_the_rig_swings_where_the_model_predicts_instability_and_settles_where_it_does_not(tmp_path, crane):
-    gains = Gains(1.5, 0.3, None)
-    unstable, stable = _point(80, -20, 7.0, 400), _point(20, -65, 4.5, 200)
-    assert check_point(crane, gains, Valve.of(crane), unstable, True, 0.0).nominal_degree > 0.1
-    assert check_point(crane, gains, Valve.of(crane), stable, True, 0.0).nominal_degree < -0.1
-    early, late = _elbow_swing(tmp_path, 80, -20, 6.99, 400)   # the start solves to just inside 7 m
+def test_the_rig_swings_where_the_model_predicts_instability_and_settles_with_the_frequency_rule(tmp_path, crane):
+    """80°, -20°, 7 m, 400 kg: fixed gains ring up into a limit cycle; kp following the frequency settles."""
+    pose = _point(80, -20, 7.0, 400)
+    fixed, scheduled = Gains(KP_PER_S, KI_PER_S2, None), Gains(KP_PER_S, KI_PER_S2, None, KP_PER_S_PER_HZ)
+    assert check_point(crane, fixed, Valve.of(crane), pose, True, 0.0).nominal_degree > 0.1
+    assert check_point(crane, scheduled, Valve.of(crane), pose, True, 0.0).nominal_degree < -0.05
+    early, late = _elbow_swing(tmp_path, 80, -20, 6.99, 400, "inf")   # the start solves to just inside 7 m
     assert late > 2.5 * early and late > 0.2   # a limit cycle of ±10° on the elbow
-    early, late = _elbow_swing(tmp_path, 20, -65, 4.5, 200)
-    assert late < 0.005
+    early_rule, late_rule = _elbow_swing(tmp_path, 80, -20, 6.99, 400, KP_PER_S_PER_HZ)
+    assert late_rule < 0.05 * late and late_rule < 1.5 * early_rule   # what is left does not grow
