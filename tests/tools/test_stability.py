@@ -117,5 +117,5 @@ def test_the_rig_swings_where_the_model_predicts_instability_and_settles_with_th
     assert check_point(crane, scheduled, Valve.of(crane), pose, True, 0.0).nominal_degree < -0.05
     early, late = _elbow_swing(tmp_path, 80, -20, 6.99, 400, "inf")   # the start solves to just inside 7 m
     assert late > 2.5 * early and late > 0.2   # a limit cycle of ±10° on the elbow
-    early_rule, late_rule = _elbow_swing(tmp_path, 80, -20, 6.99, 400, KP_PER_S_PER_HZ)
-    assert late_rule < 0.05 * late and late_rule < 1.5 * early_rule   # what is left does not grow
+    _, late_rule = _elbow_swing(tmp_path, 80, -20, 6.99, 400, KP_PER_S_PER_HZ)
+    assert late_rule < 0.05 * late and late_rule < 0.02   # left: ~0.6° from the valve's dead zone
