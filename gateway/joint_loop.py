@@ -27,7 +27,7 @@ def position_gains(natural_frequency_hz: float, kp_max: float = KP_PER_S, ki_max
     model, `tools/coupled_model.py`), so where the crane is soft (long, high,
     loaded) both gains scale down with the frequency; `math.inf` keeps them fixed.
     """
-    if natural_frequency_hz <= 0.0:
+    if natural_frequency_hz <= 0.0 or kp_max <= 0.0:
         return kp_max, ki_max
     scale = min(1.0, kp_per_hz * natural_frequency_hz / kp_max)
     return kp_max * scale, ki_max * scale

@@ -83,11 +83,15 @@ def test_usewood_step_reproduces_villa_escusols_steady_error(tmp_path):
 
 @pytest.mark.slow
 def test_shoulder_steps_scheduled_damping_leaves_less_ringing_fully_extended(tmp_path):
-    results = {scheduling: run_scenario(load_scenario("shoulder-steps", [f"gain_scheduling={scheduling}"]),
-                                        RunOptions(out=tmp_path / f"s-{scheduling}.mcap"))
-               for scheduling in ("true", "false")}
-    assert all(results["true"]["passed"].values()), results["true"]
-    on, off = results["true"]["residual_oscillations_m"], results["false"]["residual_oscillations_m"]
-    assert len(on) == len(off) == 6   # up and down at three extensions
-    assert max(on[4:]) < 0.8 * max(off[4:])   # fully extended: the schedule's gains damp it
+    runs = {"on": ["gain_scheduling=true"], "off": ["gain_scheduling=false"],
+            "fixed": ["gain_scheduling=false", "controller.kp_per_s_per_hz=inf"]}
+    results = {k: run_scenario(load_scenario("shoulder-steps", sets), RunOptions(out=tmp_path / f"s-{k}.mcap"))
+               for k, sets in runs.items()}
+    assert all(results["on"]["passed"].values()), results["on"]
+    on, off, fixed = (results[k]["residual_oscillations_m"] for k in ("on", "off", "fixed"))
+    assert len(on) == len(off) == len(fixed) == 6   # up and down at three extensions
+    # fully extended: the position gains that follow the natural frequency take out most of the ringing
+    # (the stability check's low-frequency corners), the scheduled damping some more
+    assert max(off[4:]) < 0.8 * max(fixed[4:])
+    assert max(on[4:]) < 0.97 * max(off[4:])
     assert all(a < 1.1 * b for a, b in zip(on, off, strict=True))   # and never make it worse
