@@ -114,17 +114,17 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     return [plant, *valves, controller, operator, recorder], operator, recorder
 
 
-def run_nodes(nodes: list[Node], codecs: dict[str, Codec], duration_s: float, options: RunOptions,
+def run_nodes(nodes: list[Node], duration_s: float, options: RunOptions,
               until: Callable[[], bool] | None = None) -> RunStats:
-    """Run nodes in one process on the option's buses, lockstep behind a RigClock (or real time); close them."""
+    """Run nodes that all live in this process on the option's buses, tick by tick (or in real time); close them."""
     ports: dict[str, BusPort] = {}
     try:
         for role, spec in (("machine", options.machine_bus), ("rig", options.rig_bus)):
             ports[role] = BusPort(role, open_bus(parse_bus_spec(spec, f"cranehil-{role}")))
-        runner = LocalRunner(nodes, ports, TICK_S, clock_node=Node("RigClock", codecs))
+        runner = LocalRunner(nodes, ports, TICK_S)
         if options.realtime:
             return runner.run_realtime(duration_s, until)
-        return runner.run_lockstep(duration_s, until)
+        return runner.run_in_process(duration_s, until)
     finally:
         for node in nodes:
             node.close()
@@ -137,7 +137,7 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     out = options.out or default_out(scenario)
     nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
     assert recorder is not None
-    stats = run_nodes(nodes, codecs, scenario.duration_s, options,
+    stats = run_nodes(nodes, scenario.duration_s, options,
                       lambda: operator.done or recorder.error is not None)
     if recorder.error is not None:
         raise recorder.error

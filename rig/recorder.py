@@ -6,11 +6,14 @@ signals of each DBC message, with a JSON schema generated from the DBC, so
 Foxglove plots them directly; plant truth and controller internals are among
 them (PlantTool, ControllerStatus, ...); `/log` holds protocol errors. The DBC
 files and configs are attachments; versions, seed and git revision are
-metadata. Frames are logged at the time the recorder received them (in
-lockstep: the simulated time of the tick after the one they were sent in; its
-own frames at the tick it sent them) and, within a tick, in (bus, identifier,
-arrival) order, the order bus arbitration gives them; so a lockstep run gives
-the same file in any process layout. Chunked, zstd-compressed.
+metadata. The lockstep clock's frames (Tick, TickAck_*) are not recorded:
+they exist only where nodes run in other processes, and leaving them out
+makes a run record the same in any layout. Frames are logged at the time the
+recorder received them (in lockstep: the simulated time of the tick after the
+one they were sent in; its own frames at the tick it sent them) and, within a
+tick, in (bus, identifier, arrival) order, the order bus arbitration gives
+them; so a lockstep run gives the same file in any process layout. Chunked,
+zstd-compressed.
 """
 
 from __future__ import annotations
@@ -105,6 +108,8 @@ class RecorderNode(Node):
                 channel = self.writer.register_channel(f"/{bus}/{spec.name}", "json", sid)
                 self._decoded[(bus, spec.name)] = (channel, values_serializer(spec))
         self._seq: dict[int, int] = {}
+        self._clock_ids = {(bus, spec.frame_id) for bus, codec in codecs.items() for spec in codec.messages.values()
+                           if not spec.is_extended and (spec.name == "Tick" or spec.name.startswith("TickAck_"))}
         for a in attachments:
             self.writer.add_attachment(0, 0, a.name, a.media_type, a.data)
         self.writer.add_metadata("run", metadata)
@@ -118,6 +123,8 @@ class RecorderNode(Node):
         self.error: RecordingError | None = None
 
     def handle_frame(self, bus: str, msg: can.Message) -> None:
+        if not msg.is_extended_id and (bus, msg.arbitration_id) in self._clock_ids:
+            return
         self._arrival += 1
         self._batch.append((round(self.now * 1e9), BUS_ORDER.get(bus, 9), msg.arbitration_id, self._arrival, bus, msg))
 

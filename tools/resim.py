@@ -246,7 +246,7 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
             progress(100)
         return False
 
-    run_nodes(nodes, codecs, result.duration_s, RunOptions("virtual:cranehil-resim-machine",
+    run_nodes(nodes, result.duration_s, RunOptions("virtual:cranehil-resim-machine",
                                                            "virtual:cranehil-resim-rig"), tick)
     player.exhaust()   # the recording's tail after the last tick: its compared frames still count
     resim = [(t, m) for t, m in player.captured if compared(source(m))]

@@ -2,8 +2,11 @@
 
 Lockstep: a clock node (`RigClock`) is the master; every node is a participant
 and the master waits for all their acknowledgements each tick, so nodes in other
-processes on the same buses can take part. Real time: the nodes are ticked on
-a drift-free monotonic schedule while the bus ports are pumped in between.
+processes on the same buses can take part. In process: when every node is
+here, the runner itself hands each node the frames of the previous tick
+(counted at the start of the tick) and ticks it, the same cut as lockstep's
+without the clock's frames. Real time: the nodes are ticked on a drift-free
+monotonic schedule while the bus ports are pumped in between.
 """
 
 from __future__ import annotations
@@ -97,6 +100,29 @@ class LocalRunner:
         for p in parts:  # hand every node the frames of the last tick, as a separate process would get them
             p.run_tick(self.pump)
         return RunStats(master.tick, (master.tick - 1) * self.period_s, time.perf_counter() - t0)
+
+    def run_in_process(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
+        """Lockstep for nodes that all live in this process: each gets, at tick k, the frames of tick k-1."""
+        n_ticks = round(duration_s / self.period_s) + 1
+        t0 = time.perf_counter()
+        ticks = 0
+        for k in range(n_ticks):
+            now = k * self.period_s
+            self._pump_any(0.0)
+            due = [(node, [(bus, len(inbox)) for bus, inbox in node.inboxes.items()]) for node in self.nodes]
+            for node, counts in due:
+                node.now = now
+                for bus, count in counts:
+                    node.drain(bus, count)
+                node.tick(now)
+            ticks += 1
+            if until is not None and until():
+                break
+        self._pump_any(0.0)
+        for node in self.nodes:   # the frames of the last tick, as lockstep hands them over at the stop
+            for bus in node.inboxes:
+                node.drain(bus)
+        return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
         clock = RealTimeClock(self.period_s)

@@ -48,7 +48,7 @@ def _per_frame(path):
 def test_a_rig_recording_decodes_to_the_codecs_values_in_small_batches():
     reader, _, got = _columnar(FIXTURE, min_frames=1000)
     want, rejected = _per_frame(FIXTURE)
-    assert sum(1 for _ in reader.batches(1000)) > 5 and reader.bad == 0
+    assert sum(1 for _ in reader.batches(1000)) >= 4 and reader.bad == 0
     assert got.keys() == want.keys() and not rejected
     for key, rows in want.items():
         sources = np.concatenate([m.source for m in got[key]])

@@ -9,10 +9,10 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil import cli
+from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
 from cranehil.model.crane import load_crane
 from cranehil.rig.assembly import RunOptions, run_scenario
 from cranehil.rig.scenario import CRANE_DIR, resolve, scenario_from_text
-from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
 from cranehil.tools.coupled_model import Gains, Valve
 from cranehil.tools.stability import check_point, error_levels
 
