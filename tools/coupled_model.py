@@ -21,10 +21,10 @@ modelled: the over-centre valves' pilot dynamics, the beams' structural
 damping and Coulomb friction (all add damping or are nonlinear). Errors are
 ratios true / estimated: `flow_error` (K_f/K̂_f) and `geometry_error`
 (K_g/K̂_g) per joint, and `frequency_error` (f̂/f) of the natural-frequency
-estimate that schedules the damping gains and the position loop's gains. State per joint: position-error
-integral, Padé, spool flow and its rate (m³/s, m³/s²), inlet and outlet
-pressure (Pa), damping filter; then both link angles (rad) and rates (rad/s):
-18 states. Pressure-compensated valves only.
+estimate that schedules the damping gains and the position loop's gains.
+State per joint: position-error integral, Padé, spool flow and its rate
+(m³/s, m³/s²), inlet and outlet pressure (Pa), damping filter; then both link
+angles (rad) and rates (rad/s): 18 states. Pressure-compensated valves only.
 """
 
 from __future__ import annotations
@@ -174,7 +174,7 @@ def system_matrix(op: Operating, valve: Valve, gains: Gains, flow_error: np.ndar
         piston_p = _unit(o + I_P_IN) if op.inlet_is_piston else _unit(o + I_P_OUT)
         signal = piston_p if i == 0 else op.strain_per_torque * torque[i]
         # controller: rate = kp·e + ki·∫e (reference 0, e = −θ_c), flow through the estimated K_g and area
-        flow_per_rate = sign * k_g / geometry_error[i] * op.inlet_m2[i] * sign  # the area by direction
+        flow_per_rate = k_g / geometry_error[i] * op.inlet_m2[i]   # through the area the flow enters by
         demand = flow_per_rate * (ki * _unit(o + I_INT) - kp * theta_c)
         demand = demand - k_damp[i] * op.flow_slope_m3s[i] * (signal - _unit(o + I_FILT))
         a[o + I_INT] = -theta_c

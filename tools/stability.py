@@ -3,7 +3,8 @@
 At each configuration and load of a grid over the envelope, in each direction
 of motion, the closed loop of `coupled_model` is built over a 3-level grid of
 the estimation errors (flow gain and geometry term per joint, and the
-natural-frequency estimate that schedules the damping), each within
+natural-frequency estimate that schedules the damping and the position
+loop's gains), each within
 [1/(1+e), 1/(1−e)] for an estimation error e (20 %: 0.83-1.25, as in the
 thesis). Its characteristic polynomial's coefficients (monic) give an
 interval polynomial whose four Kharitonov polynomials are checked: their
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cranehil.model.crane import CraneSpec
-from cranehil.model.structure import load_structure
+from cranehil.model.structure import StructureSpec, load_structure
 
 from .coupled_model import Gains, Valve, operating_point, system_matrix
 from .kharitonov import coefficients_from_roots, kharitonov_polynomials, roots_of, stability_degree
@@ -64,7 +65,7 @@ def error_levels(estimation_error: float) -> tuple[float, float, float]:
 
 
 def check_point(crane: CraneSpec, gains: Gains, valve: Valve, point: dict[str, float], raising: bool,
-                estimation_error: float, structure=None) -> Checked:
+                estimation_error: float, structure: StructureSpec | None = None) -> Checked:
     """Nominal, corner and Kharitonov stability degrees at one configuration and direction."""
     structure = structure or load_structure(crane)
     op = operating_point(crane, structure, math.radians(point["shoulder_deg"]), math.radians(point["elbow_deg"]),
