@@ -25,6 +25,7 @@ bus, and its wall-clock time stamps are started at the first tick.
 from __future__ import annotations
 
 import inspect
+import itertools
 import math
 from collections import defaultdict
 from collections.abc import Callable, Iterator
@@ -38,10 +39,10 @@ from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import load_crane
 from cranehil.rig.assembly import TICK_S, RunOptions, build_nodes, run_nodes
-from cranehil.rig.scenario import CRANE_DIR, resolve
+from cranehil.rig.scenario import CRANE_DIR, Scenario, resolve
 from cranehil.runtime.node import Node
 
-from .log_frames import FrameFilter, LogError, LogFrames, recorded_attachments, recorded_scenario
+from .log_frames import FrameFilter, LogFrames, recorded_attachments, recorded_scenario
 
 OPERATOR_NODES = ("Operator", "ServiceTool")
 MODES = ("plant", "sensors")
@@ -197,40 +198,19 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
     offset_s = log.start_ns / 1e9 - TICK_S if log.start_ns > 86400e9 else 0.0
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     machine = codecs["machine"]
-    addresses = machine.node_addresses
-    controller_sa = addresses["Controller"]
     scenario = recorded_scenario(path)
     result = ResimResult(mode, (log.end_ns - log.start_ns) / 1e9)
     if scenario is not None:
         crane_file = recorded_attachments(path).get(scenario.crane_path.name)
         if crane_file is not None and crane_file != scenario.crane_path.read_bytes():
             result.notes.append(f"the crane file {scenario.crane_path} has changed since the recording")
-    if mode == "plant":
-        if scenario is None:
-            raise ResimError(f"{path}: no scenario attached, so no plant to rebuild; use the sensors mode")
-        played = {addresses[n] for n in OPERATOR_NODES}
-        nodes, _, _ = build_nodes(scenario, codecs, Path("unused.mcap"), record=False, controller_options=options)
-        nodes = [n for n in nodes if n.name != "Operator"]
-
-        def compared(sa: int | None) -> bool:
-            return sa not in played
-    else:
-        played = None
-        spec = scenario.crane_path if scenario is not None else resolve(crane or "hmf680", CRANE_DIR, "crane")
-        nodes = [ControllerNode(load_crane(spec), codecs, **(options or {}))]
-
-        def compared(sa: int | None) -> bool:
-            return sa == controller_sa
-
-    def source(msg: can.Message) -> int | None:
-        return msg.arbitration_id & 0xFF if msg.is_extended_id else None
-
+    nodes, played, compared = _nodes(mode, path, scenario, codecs, options or {}, crane)
     recorded: list[Stamped] = []
 
     def playback() -> Iterator[can.Message]:
         for msg in log:
             msg.timestamp -= offset_s
-            sa = source(msg)
+            sa = _source(msg)
             if compared(sa):
                 recorded.append((msg.timestamp, msg))
             elif played is None or sa in played:
@@ -238,18 +218,17 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
 
     player = FramePlayer(codecs, playback())
     nodes.append(player)
-    ticks = [0]
+    counter = itertools.count(1)
 
     def tick() -> bool:
-        ticks[0] += 1
-        if progress and ticks[0] % 100 == 0:
+        if progress and next(counter) % 100 == 0:
             progress(100)
         return False
 
-    run_nodes(nodes, result.duration_s, RunOptions("virtual:cranehil-resim-machine",
-                                                           "virtual:cranehil-resim-rig"), tick)
+    buses = RunOptions("virtual:cranehil-resim-machine", "virtual:cranehil-resim-rig")
+    run_nodes(nodes, result.duration_s, buses, tick)
     player.exhaust()   # the recording's tail after the last tick: its compared frames still count
-    resim = [(t, m) for t, m in player.captured if compared(source(m))]
+    resim = [(t, m) for t, m in player.captured if compared(_source(m))]
     # the recorder takes the last tick's frames at the stop, stamped with that tick: it mixes two ticks
     end = log.end_ns / 1e9 - offset_s - TICK_S / 2
     result.signals, result.counts = diff_frames([f for f in recorded if f[0] < end], [f for f in resim if f[0] < end],
@@ -257,4 +236,23 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
     return result
 
 
-__all__ = ["LogError", "ResimError", "ResimResult", "controller_options", "diff_frames", "resimulate"]
+
+def _source(msg: can.Message) -> int | None:
+    return msg.arbitration_id & 0xFF if msg.is_extended_id else None
+
+
+def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[str, Codec],
+           options: dict[str, float], crane: str | None,
+           ) -> tuple[list[Node], set[int] | None, Callable[[int | None], bool]]:
+    """The nodes a mode runs, the senders whose frames are played (None: all not compared), and which are
+    compared."""
+    addresses = codecs["machine"].node_addresses
+    if mode == "plant":
+        if scenario is None:
+            raise ResimError(f"{path}: no scenario attached, so no plant to rebuild; use the sensors mode")
+        played = {addresses[n] for n in OPERATOR_NODES}
+        nodes, _, _ = build_nodes(scenario, codecs, Path("unused.mcap"), record=False, controller_options=options)
+        return [n for n in nodes if n.name != "Operator"], played, lambda sa: sa not in played
+    spec = scenario.crane_path if scenario is not None else resolve(crane or "hmf680", CRANE_DIR, "crane")
+    controller = addresses["Controller"]
+    return [ControllerNode(load_crane(spec), codecs, **options)], None, lambda sa: sa == controller
