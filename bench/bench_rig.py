@@ -57,7 +57,7 @@ def long_run_memory() -> None:
     legs = "[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]"
     scenario = load_scenario("line", [f"path.legs_m={legs}", "path.pause_s=1.0", "path.speed_m_s=0.1"])
     samples = []
-    real_run = assembly.LocalRunner.run_lockstep
+    real_run = assembly.LocalRunner.run_in_process
 
     def sampled(self, duration_s, until=None):
         t0 = time.perf_counter()
@@ -68,12 +68,12 @@ def long_run_memory() -> None:
             return until() if until else False
         return real_run(self, duration_s, check)
 
-    assembly.LocalRunner.run_lockstep = sampled
+    assembly.LocalRunner.run_in_process = sampled
     try:
         with tempfile.TemporaryDirectory() as tmp:
             result = assembly.run_scenario(scenario, assembly.RunOptions(out=Path(tmp) / "long.mcap"))
     finally:
-        assembly.LocalRunner.run_lockstep = real_run
+        assembly.LocalRunner.run_in_process = real_run
     early = samples[min(3, len(samples) - 1)]
     print(f"long run, {result['sim_time_s']:.0f} s simulated: resident memory {early:.0f} MB after 3 s wall, "
           f"{samples[-1]:.0f} MB at the end, peak {max(samples):.0f} MB (growth {samples[-1] - early:+.0f} MB)")

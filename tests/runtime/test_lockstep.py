@@ -45,3 +45,15 @@ def test_silent_participant_is_named():
                          remote_participants=("Recorder",), ack_timeout_s=0.2)
     with pytest.raises(LockstepTimeout, match=r"no acknowledgement of tick 0 from Recorder within 0.2 s"):
         runner.run_lockstep(1.0)
+
+
+def test_a_run_in_one_process_hands_frames_over_as_lockstep_does():
+    seen = {}
+    for mode in ("lockstep", "in_process"):
+        plant, ctrl = Plant(), Controller()
+        clock = Node("RigClock", CODECS) if mode == "lockstep" else None
+        runner = LocalRunner([ctrl, plant], private_ports(), 0.01, clock_node=clock)
+        stats = runner.run_lockstep(0.5) if mode == "lockstep" else runner.run_in_process(0.5)
+        assert stats.ticks == 51 and stats.sim_time_s == pytest.approx(0.5)
+        seen[mode] = [(round(now, 6), d.values["ShoulderAngle"]) for now, d in ctrl.timed]
+    assert seen["in_process"] == seen["lockstep"] and len(seen["lockstep"]) == 26
