@@ -9,6 +9,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.tools.analysis import analyze
+from cranehil.tools.log_frames import LogFrames
 from cranehil.tools.report import write_report
 
 
@@ -21,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    with tqdm(unit="frame", unit_scale=True, leave=False, disable=args.json) as bar:
+    total = LogFrames(args.log).frame_count
+    with tqdm(total=total, unit="frame", unit_scale=True, leave=False, disable=args.json) as bar:
         result = analyze(args.log, bar.update)
     out = args.out or args.log.with_name(f"{args.log.stem}-report")
     files = write_report(result, out, f"{args.log.name}" + (f" ({result.scenario})" if result.scenario else ""))

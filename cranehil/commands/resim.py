@@ -15,7 +15,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cranehil.tools.log_frames import LogError
+from cranehil.rig.assembly import TICK_S
+from cranehil.tools.log_frames import LogError, LogFrames
 from cranehil.tools.resim import MODES, ResimError, controller_options, resimulate
 
 
@@ -53,7 +54,9 @@ def _tolerances(items: list[str]) -> dict[str, float]:
 def main(args: argparse.Namespace) -> int:
     try:
         options = controller_options(args.controller)
-        with tqdm(unit="tick", disable=args.json, leave=False) as bar:
+        log = LogFrames(args.log)
+        with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick", disable=args.json,
+                  leave=False) as bar:
             result = resimulate(args.log, args.mode, options, _tolerances(args.tolerance), args.steps, args.crane,
                                 progress=bar.update)
     except (ResimError, LogError) as exc:
