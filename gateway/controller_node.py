@@ -28,14 +28,15 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
-from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.model.structure import chamber_volumes, estimate_hz, load_structure
+from cranehil.model.valve_dynamics import load_valve_dynamics
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
 from . import modes, redundancy
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
-from .gain_schedule import DampingSchedule, FrequencyFilter
+from .gain_schedule import DampingSchedule, FrequencyFilter, pressure_loop_cap
 from .joint_loop import (
     KI_PER_S2,
     KP_PER_S,
@@ -98,6 +99,11 @@ class ControllerNode(Node):
         structure = load_structure(crane)
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
+        shoulder = crane.joint("shoulder")
+        self._shoulder_slope = {d: shoulder.flow.slope((1 if d == 0 else -1) * 0.5 * shoulder.rated_flow_m3s)
+                                for d in (0, 1)}   # by damping direction: 0 extend (raising), 1 retract
+        self._valve_bandwidth_rad_s = load_valve_dynamics(crane).natural_frequency_rad_s
+        self._shoulder_angle = 0.0
         self.frequency = FrequencyFilter()
         self.natural_frequency_hz = 0.0
         self._damping_turn = {"shoulder": 0, "elbow": 0}
@@ -196,6 +202,7 @@ class ControllerNode(Node):
             self._block_all()
             return
         q = self._measured()
+        self._shoulder_angle = q["shoulder"]
         settings = self._settings.values
         load = settings["LoadMass"] if settings is not None else 0.0
         self._cycle += 1
@@ -291,7 +298,10 @@ class ControllerNode(Node):
             direction = self._damping_turn[joint] = 1 - self._damping_turn[joint]
             f = self.natural_frequency_hz
             if joint == "shoulder":  # extending the shoulder cylinder raises, retracting lowers
-                gain, tau = self.schedule.shoulder(f, raising=direction == 0)
+                piston_m3 = chamber_volumes(self.crane, self.structure, "shoulder", self._shoulder_angle)[0]
+                cap = pressure_loop_cap(self._valve_bandwidth_rad_s, self._shoulder_slope[direction],
+                                        piston_m3 / self.structure.bulk_modulus_pa)
+                gain, tau = self.schedule.shoulder(f, raising=direction == 0, cap=cap)
             else:
                 gain, tau = self.schedule.elbow_gains(f)
             return {"Direction": direction, "DampGain": gain, "DampTau": tau}

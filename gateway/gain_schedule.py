@@ -10,7 +10,13 @@ strain-bridge volts) becomes spool fraction per µm/m through the valve's ±2.5 
 command span and the strain channel's 4 V per 6000 µm/m. The natural
 frequency that drives the schedule is low-pass filtered with a time constant
 of at least five periods of the slowest mode, so the scheduler stays well
-below the structure's dynamics.
+below the structure's dynamics. The shoulder's gain is also capped so that
+its pressure-feedback loop (gain × the flow characteristic's slope / the
+piston side's oil compliance V/β) stays below a tenth of the spool's
+bandwidth even with the flow gain 25 % above its estimate: with the cylinder
+nearly retracted the piston side holds little oil, and the table's gains
+there make the loop ring at the spool's frequency (found by `cranehil
+stability`).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ SHOULDER_LOWERING = ((3.59, 0.05, 0.0417e-10), (2.40, 0.08, 0.1042e-10), (1.60, 
                      (1.09, 0.12, 0.1458e-10))
 ELBOW = ((2.73, 0.1, 0.05), (2.00, 0.2, 0.1), (1.27, 0.3, 0.3), (0.95, 0.5, 0.5))
 VALVE_COMMAND_SPAN_V = 2.5
+PRESSURE_LOOP_SHARE = 0.08  # of the spool's bandwidth: 0.1 with a 25 % flow-gain error
 STRAIN_V_PER_UM_M = 4.0 / 6000.0
 
 
@@ -54,15 +61,21 @@ class DampingSchedule:
         self.elbow = Fit.of(ELBOW)
         self.shoulder_rated_flow_m3s = shoulder_rated_flow_m3s
 
-    def shoulder(self, f_hz: float, raising: bool) -> tuple[float, float]:
-        """(gain in spool fraction per Pa, tau s) for the shoulder valve."""
+    def shoulder(self, f_hz: float, raising: bool, cap: float = math.inf) -> tuple[float, float]:
+        """(gain in spool fraction per Pa, at most `cap`; tau s) for the shoulder valve."""
         tau, k = (self.shoulder_raising if raising else self.shoulder_lowering)(f_hz)
-        return k / self.shoulder_rated_flow_m3s, tau
+        return min(k / self.shoulder_rated_flow_m3s, cap), tau
 
     def elbow_gains(self, f_hz: float) -> tuple[float, float]:
         """(gain in spool fraction per µm/m, tau s) for the elbow valve, both directions."""
         tau, k = self.elbow(f_hz)
         return k * STRAIN_V_PER_UM_M / VALVE_COMMAND_SPAN_V, tau
+
+
+def pressure_loop_cap(valve_bandwidth_rad_s: float, flow_slope_m3s: float, piston_compliance_m3_pa: float) -> float:
+    """The largest pressure-feedback gain (spool fraction per Pa) whose loop K·f'/C (1/s) stays at
+    PRESSURE_LOOP_SHARE of the spool's bandwidth (rad/s); f' in m³/s per unit stroke, C in m³/Pa."""
+    return PRESSURE_LOOP_SHARE * valve_bandwidth_rad_s * piston_compliance_m3_pa / flow_slope_m3s
 
 
 class FrequencyFilter:

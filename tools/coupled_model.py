@@ -34,10 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cranehil.gateway.gain_schedule import DampingSchedule
+from cranehil.gateway.gain_schedule import DampingSchedule, pressure_loop_cap
 from cranehil.gateway.joint_loop import position_gains
-from cranehil.model.crane import BAR, CraneSpec
+from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import StructureSpec, chamber_volumes, estimate_hz
+from cranehil.model.valve_dynamics import ValveDynamics
 from cranehil.runtime.config import Config
 
 JOINTS = ("shoulder", "elbow")
@@ -46,20 +47,6 @@ I_INT, I_PADE, I_SPOOL, I_SPOOL_D, I_P_IN, I_P_OUT, I_FILT = range(N_PER_JOINT)
 LINK, RATE = 2 * N_PER_JOINT, 2 * N_PER_JOINT + 2
 N_STATES = 2 * N_PER_JOINT + 4
 OPERATING_FLOW = 0.5   # of the rated flow
-
-
-@dataclass(frozen=True)
-class Valve:
-    delay_s: float
-    natural_frequency_rad_s: float
-    damping_ratio: float
-    meter_out_dp_pa: float
-
-    @classmethod
-    def of(cls, crane: CraneSpec) -> Valve:
-        v = Config.load(crane.source).section("valve_dynamics")
-        return cls(v.number("delay_ms", minimum=0.0) * 1e-3, v.number("natural_frequency_rad_s", minimum=1.0),
-                   v.number("damping_ratio", minimum=0.05), v.number("meter_out_dp_bar", minimum=0.1) * BAR)
 
 
 @dataclass(frozen=True)
@@ -102,10 +89,7 @@ def operating_point(crane: CraneSpec, structure: StructureSpec, shoulder_rad: fl
     viscous = Config.load(crane.source).section("hydraulics").number("viscous_n_per_m_s", minimum=0.0)
     sign = 1.0 if raising else -1.0
     flows = np.array([OPERATING_FLOW * s.rated_flow_m3s for s in specs])
-    slopes = []
-    for s, q in zip(specs, flows, strict=True):
-        u = s.flow.spool(sign * q)
-        slopes.append((s.flow.flow(u + 1e-3) - s.flow.flow(u - 1e-3)) / 2e-3)
+    slopes = [s.flow.slope(sign * q) for s, q in zip(specs, flows, strict=True)]
 
     def gravity(a: float, b: float) -> np.ndarray:
         return np.array(structure.gravity_torques(crane.l1_m, extension_m, a, b, load_kg))
@@ -137,12 +121,16 @@ class Gains:
         return position_gains(natural_frequency_hz, self.kp_per_s, self.ki_per_s2, self.kp_per_s_per_hz)
 
 
-def damping_gains(gains: Gains, op: Operating, frequency_error: float) -> tuple[np.ndarray, np.ndarray]:
-    """(K in spool fraction per unit of the signal, τ s) per joint, scheduled from the estimated frequency."""
+def damping_gains(gains: Gains, op: Operating, valve: ValveDynamics, frequency_error: float,
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(K in spool fraction per unit of the signal, τ s) per joint, scheduled from the estimated frequency, the
+    shoulder's capped by its pressure loop as the controller caps it."""
     if gains.schedule is None:
         return np.zeros(2), np.full(2, 0.1)
     f = op.natural_frequency_hz * frequency_error
-    k_m, tau_m = gains.schedule.shoulder(f, raising=op.direction > 0)
+    piston = op.inlet_compliance_m3_pa[0] if op.inlet_is_piston else op.outlet_compliance_m3_pa[0]
+    cap = pressure_loop_cap(valve.natural_frequency_rad_s, op.flow_slope_m3s[0], piston)
+    k_m, tau_m = gains.schedule.shoulder(f, raising=op.direction > 0, cap=cap)
     k_e, tau_e = gains.schedule.elbow_gains(f)
     return np.array([k_m, k_e]), np.array([tau_m, tau_e])
 
@@ -153,7 +141,7 @@ def _unit(index: int) -> np.ndarray:
     return row
 
 
-def system_matrix(op: Operating, valve: Valve, gains: Gains, flow_error: np.ndarray, geometry_error: np.ndarray,
+def system_matrix(op: Operating, valve: ValveDynamics, gains: Gains, flow_error: np.ndarray, geometry_error: np.ndarray,
                   frequency_error: float) -> np.ndarray:
     """The closed loop's state matrix (18×18) at one choice of the estimation errors.
 
@@ -161,7 +149,7 @@ def system_matrix(op: Operating, valve: Valve, gains: Gains, flow_error: np.ndar
     the cylinder force, so the chamber pressures' rates appear on both sides.
     """
     a, e = np.zeros((N_STATES, N_STATES)), np.eye(N_STATES)
-    k_damp, tau = damping_gains(gains, op, frequency_error)
+    k_damp, tau = damping_gains(gains, op, valve, frequency_error)
     kp, ki = gains.position(op.natural_frequency_hz * frequency_error)
     w, z = valve.natural_frequency_rad_s, valve.damping_ratio
     torque = np.zeros((2, N_STATES))   # beam torque (N m) per joint, as a row over the states

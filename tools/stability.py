@@ -26,8 +26,9 @@ import numpy as np
 
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import StructureSpec, load_structure
+from cranehil.model.valve_dynamics import ValveDynamics, load_valve_dynamics
 
-from .coupled_model import Gains, Valve, operating_point, system_matrix
+from .coupled_model import Gains, operating_point, system_matrix
 from .kharitonov import coefficients_from_roots, kharitonov_polynomials, roots_of, stability_degree
 
 ENVELOPE = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
@@ -64,7 +65,7 @@ def error_levels(estimation_error: float) -> tuple[float, float, float]:
     return 1.0 / (1.0 + estimation_error), 1.0, 1.0 / (1.0 - estimation_error)
 
 
-def check_point(crane: CraneSpec, gains: Gains, valve: Valve, point: dict[str, float], raising: bool,
+def check_point(crane: CraneSpec, gains: Gains, valve: ValveDynamics, point: dict[str, float], raising: bool,
                 estimation_error: float, structure: StructureSpec | None = None) -> Checked:
     """Nominal, corner and Kharitonov stability degrees at one configuration and direction."""
     structure = structure or load_structure(crane)
@@ -92,7 +93,7 @@ def check_envelope(crane: CraneSpec, gains: Gains, envelope: dict[str, Iterable[
                    progress: Callable[[int], object] | None = None) -> list[Checked]:
     """Every grid point of the envelope, raising and lowering."""
     envelope = envelope or ENVELOPE
-    structure, valve = load_structure(crane), Valve.of(crane)
+    structure, valve = load_structure(crane), load_valve_dynamics(crane)
     keys = list(ENVELOPE)
     rows = []
     for values in itertools.product(*(envelope[k] for k in keys)):

@@ -60,6 +60,11 @@ class FlowCharacteristic:
         """Signed flow (m³/s, + extend) for a signed spool position (fraction of stroke)."""
         return self.extend.flow(spool) if spool >= 0 else -self.retract.flow(-spool)
 
+    def slope(self, flow_m3s: float) -> float:
+        """dQ/du (m³/s per unit of spool stroke) where the valve gives the signed flow `flow_m3s`."""
+        u, h = self.spool(flow_m3s), 1e-3
+        return (self.flow(u + h) - self.flow(u - h)) / (2 * h)
+
     def spool(self, flow_m3s: float) -> float:
         """Signed spool position for a signed flow; 0 for zero flow."""
         if flow_m3s > 0:

@@ -12,6 +12,7 @@ import numpy as np
 
 from cranehil.model.crane import BAR, JOINTS, CraneSpec
 from cranehil.model.structure import StructureSpec, load_structure
+from cranehil.model.valve_dynamics import load_valve_dynamics
 from cranehil.runtime.config import Config, ConfigError
 
 from . import dynamics as D
@@ -82,9 +83,10 @@ def load_physics(crane: CraneSpec) -> PlantPhysics:
     sc[D.MARGIN] = supply.number("ls_margin_bar", minimum=0.0) * BAR
     sc[D.P_TANK] = supply.number("tank_bar", minimum=0.0) * BAR
     sc[D.DP_COMP] = valve.number("compensator_dp_bar", minimum=0.1) * BAR
-    sc[D.DP_MO] = valve.number("meter_out_dp_bar", minimum=0.1) * BAR
-    sc[D.WN] = valve.number("natural_frequency_rad_s", minimum=1.0)
-    sc[D.ZETA_V] = valve.number("damping_ratio", minimum=0.05)
+    dynamics = load_valve_dynamics(crane)
+    sc[D.DP_MO] = dynamics.meter_out_dp_pa
+    sc[D.WN] = dynamics.natural_frequency_rad_s
+    sc[D.ZETA_V] = dynamics.damping_ratio
     sc[D.RATE] = valve.number("rate_limit_per_s", minimum=0.1)
     oc_joints = set(oc.get("joints", list))
     if not oc_joints <= set(JOINTS):
@@ -130,7 +132,7 @@ def load_physics(crane: CraneSpec) -> PlantPhysics:
         wire_noise_m=sens.number("wire_noise_m", minimum=0.0),
         wire_base_m=sens.number("wire_base_m", minimum=1.0),
     )
-    return PlantPhysics(sc, geo, hyd, flow, lim, valve.number("delay_ms", minimum=0.0) * 1e-3,
+    return PlantPhysics(sc, geo, hyd, flow, lim, dynamics.delay_s,
                         hyd_cfg.number("hose_resistance_bar_per_lpm", minimum=0.0) * BAR / (1e-3 / 60.0),
                         sensors, structure, rope_ea)
 

@@ -33,15 +33,16 @@ NEVER = 1e9
 class Sensors(Node):
     """Publishes a fixed pose from the sensor addresses until `stop_s`; the elbow reads `jump` from `jump_s`."""
 
-    def __init__(self, stop_s: float = NEVER, jump_s: float = NEVER, jump: float = 0.0):
+    def __init__(self, stop_s: float = NEVER, jump_s: float = NEVER, jump: float = 0.0, pose: dict | None = None):
         super().__init__("Plant", CODECS)
+        pose = pose or POSE
         addr = CODECS["machine"].node_addresses
         for msg, src in (("SlewAngle", "SlewSensor"), ("ShoulderAngle", "ShoulderSensor"),
                          ("ElbowAngle", "ElbowSensor"), ("ExtensionLength", "LengthSensor")):
             def produce(now, m=msg):
                 if now >= stop_s:
                     return None
-                value = POSE[m] + (jump if m == "ElbowAngle" and now >= jump_s else 0.0)
+                value = pose[m] + (jump if m == "ElbowAngle" and now >= jump_s else 0.0)
                 return {m: value, "SensorStatus": 0}
             self.every("machine", msg, produce, source=addr[src])
 

@@ -6,13 +6,16 @@ import pytest
 
 from cranehil.gateway.gain_schedule import (
     ELBOW,
+    PRESSURE_LOOP_SHARE,
     SHOULDER_LOWERING,
     SHOULDER_RAISING,
     DampingSchedule,
     Fit,
     FrequencyFilter,
+    pressure_loop_cap,
 )
-from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.model.structure import chamber_volumes, estimate_hz, load_structure
+from cranehil.model.valve_dynamics import load_valve_dynamics
 
 from .test_controller_node import (
     CODECS,
@@ -68,13 +71,47 @@ class Settings(Node):
         self.subscribe("machine", f"ValveDamping_{shoulder}", handler=lambda d, now: self.damping.append(d.values))
 
 
-def test_controller_sends_the_scheduled_shoulder_damping_for_the_estimated_frequency():
+def _run(pose=None):
     from cranehil.gateway.controller_node import ControllerNode
 
     ctrl = ControllerNode(CRANE, CODECS)
     settings = Settings()
-    LocalRunner([Sensors(), Valves(), Operator(coordinated_until(NEVER)), settings, ctrl], private_ports(), 0.01,
-                clock_node=Node("RigClock", CODECS)).run_lockstep(3.0)
+    LocalRunner([Sensors(pose=pose), Valves(), Operator(coordinated_until(NEVER)), settings, ctrl], private_ports(),
+                0.01).run_in_process(3.0)
+    return ctrl, settings
+
+
+def _shoulder_cap(angle: float, raising: bool) -> float:
+    s, spec = load_structure(CRANE), CRANE.joint("shoulder")
+    slope = spec.flow.slope((1 if raising else -1) * 0.5 * spec.rated_flow_m3s)
+    return pressure_loop_cap(load_valve_dynamics(CRANE).natural_frequency_rad_s, slope,
+                             chamber_volumes(CRANE, s, "shoulder", angle)[0] / s.bulk_modulus_pa)
+
+
+def test_the_shoulder_gain_is_capped_only_where_the_piston_side_holds_little_oil():
+    schedule = DampingSchedule(CRANE.joint("shoulder").rated_flow_m3s)
+    table_max = schedule.shoulder(1.0, raising=True)[0]
+    retracted, mid = _shoulder_cap(math.radians(-10), True), _shoulder_cap(math.radians(40), True)
+    assert retracted < table_max < mid
+    assert schedule.shoulder(1.0, True, cap=retracted)[0] == retracted
+    # the loop K·f'/C at the cap is PRESSURE_LOOP_SHARE of the spool's bandwidth
+    spec = CRANE.joint("shoulder")
+    c = chamber_volumes(CRANE, load_structure(CRANE), "shoulder", math.radians(-10))[0] / \
+        load_structure(CRANE).bulk_modulus_pa
+    assert retracted * spec.flow.slope(0.5 * spec.rated_flow_m3s) / c == pytest.approx(
+        PRESSURE_LOOP_SHARE * load_valve_dynamics(CRANE).natural_frequency_rad_s)
+
+
+def test_folded_down_the_controller_sends_the_capped_shoulder_gain():
+    pose = {"SlewAngle": 0.0, "ShoulderAngle": math.radians(-10), "ElbowAngle": math.radians(-150),
+            "ExtensionLength": 7.0}
+    _, settings = _run(pose)
+    raising = [d for d in settings.damping if d["Direction"] == 0][-1]
+    assert raising["DampGain"] == pytest.approx(_shoulder_cap(pose["ShoulderAngle"], True), rel=0.01)
+
+
+def test_controller_sends_the_scheduled_shoulder_damping_for_the_estimated_frequency():
+    ctrl, settings = _run()
     f = estimate_hz(CRANE, load_structure(CRANE), POSE["ShoulderAngle"], POSE["ElbowAngle"],
                     POSE["ExtensionLength"], 200.0)[0]
     assert ctrl.natural_frequency_hz == pytest.approx(f, rel=0.01)

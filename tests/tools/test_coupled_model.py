@@ -9,8 +9,9 @@ import pytest
 
 from cranehil.model.crane import load_crane
 from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.model.valve_dynamics import load_valve_dynamics
 from cranehil.rig.scenario import CRANE_DIR, resolve
-from cranehil.tools.coupled_model import Gains, Valve, operating_point, system_matrix
+from cranehil.tools.coupled_model import Gains, operating_point, system_matrix
 
 ONES = np.ones(2)
 
@@ -26,7 +27,8 @@ def _op(crane, shoulder_deg, elbow_deg, extension_m, load_kg, raising=True):
 
 
 def _degree(crane, op, kp=1.5, ki=0.3):
-    return np.linalg.eigvals(system_matrix(op, Valve.of(crane), Gains(kp, ki, None), ONES, ONES, 1.0)).real.max()
+    a = system_matrix(op, load_valve_dynamics(crane), Gains(kp, ki, None), ONES, ONES, 1.0)
+    return np.linalg.eigvals(a).real.max()
 
 
 @pytest.mark.parametrize("pose", [(20, -65, 4.5, 200), (80, -20, 7.0, 400), (-10, -150, 2.0, 0)])
@@ -34,7 +36,7 @@ def test_blocked_valves_give_the_estimates_two_frequencies(crane, pose):
     """Valves shut, no friction, no gravity stiffness: what is left is Münzer §2.5's spring-mass system."""
     op = dataclasses.replace(_op(crane, *pose), operating_flow_m3s=np.zeros(2), friction_n_m_s_rad=np.zeros(2),
                              gravity_stiffness_n_m_rad=np.zeros((2, 2)))
-    eig = np.linalg.eigvals(system_matrix(op, Valve.of(crane), Gains(0.0, 0.0, None), ONES, ONES, 1.0))
+    eig = np.linalg.eigvals(system_matrix(op, load_valve_dynamics(crane), Gains(0.0, 0.0, None), ONES, ONES, 1.0))
     structural = sorted({round(abs(w.imag) / (2 * math.pi), 6) for w in eig if abs(w.real) < 1e-6 and w.imag})
     f1, f2 = estimate_hz(crane, load_structure(crane), math.radians(pose[0]), math.radians(pose[1]), *pose[2:])
     assert structural == pytest.approx([f1, f2], rel=1e-6)
@@ -50,7 +52,7 @@ def test_a_stiffer_position_loop_destabilises_the_lowest_mode(crane):
 
 def test_flow_error_scales_the_loop_gain_like_the_gain_itself(crane):
     """K_f/K̂_f = 1.25 at kp is the loop with 1.25·kp (the damping units off)."""
-    op, valve = _op(crane, 50, -65, 4.5, 200), Valve.of(crane)
+    op, valve = _op(crane, 50, -65, 4.5, 200), load_valve_dynamics(crane)
     high = system_matrix(op, valve, Gains(1.5, 0.3, None), np.full(2, 1.25), ONES, 1.0)
     scaled = system_matrix(op, valve, Gains(1.875, 0.375, None), ONES, ONES, 1.0)
     assert np.allclose(np.sort_complex(np.linalg.eigvals(high)), np.sort_complex(np.linalg.eigvals(scaled)))
