@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mcap.reader import make_reader
 from numba import njit
 
 from .log_frames import FrameFilter, LogFrames
@@ -204,8 +205,6 @@ class FrameReader:
         self.log = LogFrames(path, FrameFilter(buses=buses))   # checks the file and finds the frame channels
         self.path = self.log.path
         with open(self.path, "rb") as f:
-            from mcap.reader import make_reader
-
             summary = make_reader(f).get_summary()
         wanted = {t for t, b in self.log.topics.items() if buses is None or b in buses}
         self.buses = sorted({self.log.topics[t] for t in wanted})
