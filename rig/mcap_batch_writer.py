@@ -48,16 +48,17 @@ class BatchWriter(Writer):
             offset += 31 + len(data)
             counts[channel] += 1
         chunk.record_writer.write(b"".join(parts))
-        if chunk.num_messages == 0:
-            chunk.message_start_time = chunk.message_end_time = log_time_ns
-        else:
-            chunk.message_start_time = min(chunk.message_start_time, log_time_ns)
-            chunk.message_end_time = max(chunk.message_end_time, log_time_ns)
+        _widen(chunk, chunk.num_messages == 0, log_time_ns)
         chunk.num_messages += len(messages)
-        if stats.message_count == 0:
-            stats.message_start_time = stats.message_end_time = log_time_ns
-        else:
-            stats.message_start_time = min(stats.message_start_time, log_time_ns)
-            stats.message_end_time = max(stats.message_end_time, log_time_ns)
+        _widen(stats, stats.message_count == 0, log_time_ns)
         stats.message_count += len(messages)
         self._Writer__maybe_finalize_chunk()
+
+
+def _widen(span, empty: bool, log_time_ns: int) -> None:
+    """Stretch a chunk's or the statistics' message start and end times over `log_time_ns`."""
+    if empty:
+        span.message_start_time = span.message_end_time = log_time_ns
+    else:
+        span.message_start_time = min(span.message_start_time, log_time_ns)
+        span.message_end_time = max(span.message_end_time, log_time_ns)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 from tqdm import tqdm
@@ -20,12 +21,23 @@ def floats(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
 
 
+def add_grid_options(p: argparse.ArgumentParser, grid: dict[str, tuple[float, ...]]) -> None:
+    """One `--shoulder-deg 20,50`-style option per grid axis, defaulting to the grid's values."""
+    for key, values in grid.items():
+        p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=floats, default=values,
+                       help=f"grid values (default {','.join(str(v) for v in values)})")
+
+
+def grid_of(args: argparse.Namespace, grid: dict[str, tuple[float, ...]]) -> tuple[dict[str, tuple[float, ...]], int]:
+    """The grid the options ask for, and its number of points."""
+    chosen = {key: getattr(args, key) for key in grid}
+    return chosen, math.prod(len(values) for values in chosen.values())
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("identify", help="natural frequency from impulse tests over a grid, against the estimate")
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
-    for key, values in GRID.items():
-        p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=floats, default=values,
-                       help=f"grid values (default {','.join(str(v) for v in values)})")
+    add_grid_options(p, GRID)
     p.add_argument("--seconds", type=float, default=10.0, help="strain record after each impulse")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
@@ -34,10 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     crane = load_crane(resolve(args.crane, CRANE_DIR, "crane"))
-    grid = {key: getattr(args, key) for key in GRID}
-    total = 1
-    for values in grid.values():
-        total *= len(values)
+    grid, total = grid_of(args, GRID)
     with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar:
         rows = identify(crane, grid, args.seconds, progress=bar.update)
     if args.json:

@@ -23,15 +23,13 @@ from cranehil.rig.scenario import CRANE_DIR, resolve
 from cranehil.tools.coupled_model import Gains
 from cranehil.tools.stability import ENVELOPE, Checked, check_envelope
 
-from .identify import floats
+from .identify import add_grid_options, grid_of
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("stability", help="robust stability of the coupled joint loops over the envelope (Kharitonov)")
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
-    for key, values in ENVELOPE.items():
-        p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=floats, default=values,
-                       help=f"grid values (default {','.join(str(v) for v in values)})")
+    add_grid_options(p, ENVELOPE)
     p.add_argument("--estimation-error", type=float, default=0.2,
                    help="relative error of the flow-gain, geometry and frequency estimates (default 0.2)")
     p.add_argument("--kp", type=float, default=KP_PER_S, help=f"position-loop gain, 1/s (default {KP_PER_S})")
@@ -51,11 +49,8 @@ def main(args: argparse.Namespace) -> int:
     crane = load_crane(resolve(args.crane, CRANE_DIR, "crane"))
     schedule = None if args.no_damping else DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
     gains = Gains(args.kp, args.ki, schedule, args.kp_per_hz)
-    envelope = {key: getattr(args, key) for key in ENVELOPE}
-    total = 2
-    for values in envelope.values():
-        total *= len(values)
-    with tqdm(total=total, unit="point", disable=args.json, leave=False) as bar:
+    envelope, points = grid_of(args, ENVELOPE)
+    with tqdm(total=2 * points, unit="point", disable=args.json, leave=False) as bar:
         try:
             rows = check_envelope(crane, gains, envelope, args.estimation_error, progress=bar.update)
         except ValueError as exc:
