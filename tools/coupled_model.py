@@ -39,7 +39,6 @@ from cranehil.gateway.joint_loop import position_gains
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import StructureSpec, chamber_volumes, estimate_hz
 from cranehil.model.valve_dynamics import ValveDynamics
-from cranehil.runtime.config import Config
 
 JOINTS = ("shoulder", "elbow")
 N_PER_JOINT = 7
@@ -86,7 +85,6 @@ def operating_point(crane: CraneSpec, structure: StructureSpec, shoulder_rad: fl
     inlet, outlet = (piston, annulus) if raising else (annulus, piston)
     v_in, v_out = (volumes[:, 0], volumes[:, 1]) if raising else (volumes[:, 1], volumes[:, 0])
     k_g = np.array([s.geometry.gain(a) for s, a in zip(specs, angles, strict=True)])
-    viscous = Config.load(crane.source).section("hydraulics").number("viscous_n_per_m_s", minimum=0.0)
     sign = 1.0 if raising else -1.0
     flows = np.array([OPERATING_FLOW * s.rated_flow_m3s for s in specs])
     slopes = [s.flow.slope(sign * q) for s, q in zip(specs, flows, strict=True)]
@@ -103,7 +101,7 @@ def operating_point(crane: CraneSpec, structure: StructureSpec, shoulder_rad: fl
         outlet_compliance_m3_pa=v_out / structure.bulk_modulus_pa, operating_flow_m3s=flows,
         beam_stiffness_n_m_rad=np.array([structure.shoulder_stiffness_n_m_per_rad,
                                          structure.extension_stiffness(extension_m)]),
-        flow_slope_m3s=np.array(slopes), friction_n_m_s_rad=viscous * k_g**2,
+        flow_slope_m3s=np.array(slopes), friction_n_m_s_rad=structure.viscous_n_per_m_s * k_g**2,
         strain_per_torque=structure.strain_per_torque_um_m_per_n_m,
         mass_kg_m2=structure.mass_matrix(crane.l1_m, extension_m, elbow_rad, load_kg),
         gravity_stiffness_n_m_rad=g_stiff,

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 from numba import njit
 
 from .log_frames import FrameFilter, LogFrames
@@ -204,8 +203,7 @@ class FrameReader:
     def __init__(self, path: str | Path, buses: set[str] | None = None):
         self.log = LogFrames(path, FrameFilter(buses=buses))   # checks the file and finds the frame channels
         self.path = self.log.path
-        with open(self.path, "rb") as f:
-            summary = make_reader(f).get_summary()
+        summary = self.log.summary
         wanted = {t for t, b in self.log.topics.items() if buses is None or b in buses}
         self.buses = sorted({self.log.topics[t] for t in wanted})
         channels = {cid: self.buses.index(self.log.topics[ch.topic]) for cid, ch in summary.channels.items()

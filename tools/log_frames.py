@@ -62,6 +62,7 @@ class LogFrames:
                                "`cranehil recover` makes it whole") from None
         if summary is None:
             raise LogError(f"{self.path}: no summary, the recording was cut short (run `cranehil recover` first)")
+        self.summary = summary
         self.topics = {ch.topic: ch.topic.strip("/").split("/")[0] for ch in summary.channels.values()
                        if ch.topic.endswith("/frames") and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME}
         if not self.topics:

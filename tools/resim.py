@@ -190,10 +190,11 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
     """Re-run the recording at `path` with the current code; `mode` is "plant" or "sensors"."""
     if mode not in MODES:
         raise ResimError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
-    buses = set(LogFrames(path).topics.values())
+    log = LogFrames(path)
+    buses = set(log.topics.values())
     if "machine" not in buses and len(buses) != 1:
         raise ResimError(f"{path}: no machine bus, and more than one bus to choose from ({', '.join(sorted(buses))})")
-    log = LogFrames(path, FrameFilter(buses={"machine"} if "machine" in buses else buses))
+    log.selection = FrameFilter(buses={"machine"} if "machine" in buses else buses)
     # a log from the rig carries wall-clock time stamps: the re-simulation starts them at its first tick
     offset_s = log.start_ns / 1e9 - TICK_S if log.start_ns > 86400e9 else 0.0
     codecs = {"machine": machine_codec(), "rig": rig_codec()}

@@ -42,7 +42,7 @@ class SignalColumns:
     codec: Codec
     rejected: Counter[str] = field(default_factory=Counter)
     unknown: int = 0
-    _by_key: dict[tuple[bool, int], MessageSpec] = field(default_factory=dict)
+    _by_key: dict[tuple[bool, int], MessageSpec] = field(default_factory=dict, init=False)
 
     def __post_init__(self) -> None:
         self._by_key = {(s.is_extended, s.key): s for s in self.codec.messages.values()}

@@ -29,7 +29,7 @@ from cranehil.model.structure import StructureSpec, load_structure
 from cranehil.model.valve_dynamics import ValveDynamics, load_valve_dynamics
 
 from .coupled_model import Gains, operating_point, system_matrix
-from .kharitonov import coefficients_from_roots, kharitonov_polynomials, roots_of, stability_degree
+from .kharitonov import coefficients_from_roots, kharitonov_polynomials, roots_of
 
 ENVELOPE = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
             "load_kg": (0, 200, 400)}   # Münzer §4.3.2: -10..80°, -20..-150°, 2..7 m, 0..400 kg
@@ -78,14 +78,14 @@ def check_point(crane: CraneSpec, gains: Gains, valve: ValveDynamics, point: dic
     roots = np.linalg.eigvals(mats)
     degrees = roots.real.max(axis=1)
     coeffs = coefficients_from_roots(roots)
-    polys = kharitonov_polynomials(coeffs.min(axis=0), coeffs.max(axis=0)).values()
+    k_roots = np.concatenate([roots_of(p) for p in kharitonov_polynomials(coeffs.min(axis=0),
+                                                                          coeffs.max(axis=0)).values()])
     corners = [k for k, e in enumerate(samples) if all(v != 1.0 for v in e)] or [0]
     worst = max(corners, key=lambda k: degrees[k])
     return Checked(point["shoulder_deg"], point["elbow_deg"], point["extension_m"], point["load_kg"], raising,
                    nominal_degree=float(degrees[samples.index((1.0,) * N_ERRORS)]),
                    corner_degree=float(degrees[worst]), worst_corner=tuple(samples[worst]),
-                   kharitonov_degree=max(stability_degree(p) for p in polys),
-                   kharitonov_roots=np.concatenate([roots_of(p) for p in polys]))
+                   kharitonov_degree=float(k_roots.real.max()), kharitonov_roots=k_roots)
 
 
 def check_envelope(crane: CraneSpec, gains: Gains, envelope: dict[str, Iterable[float]] | None = None,

@@ -32,6 +32,7 @@ class StructureSpec:
     shoulder_com_fraction: float = 0.5      # centre of mass along the beam, as a fraction of its length
     extension_com_fraction: float = 0.5
     tool_mass_kg: float = 0.0               # grapple, hook or harvester head at the tool centre, before any load
+    viscous_n_per_m_s: float = 0.0          # cylinder friction, per cylinder speed
 
     def mass_matrix(self, l1_m: float, l2_m: float, beta: float, load_kg: float) -> np.ndarray:
         """Mass matrix of (α, β) with the tool and `load_kg` at the tip (kg m²)."""
@@ -74,6 +75,7 @@ def load_structure(crane: CraneSpec) -> StructureSpec:
         shoulder_com_fraction=mech.number("shoulder_com_fraction", 0.5, minimum=0.05, maximum=1.0),
         extension_com_fraction=mech.number("extension_com_fraction", 0.5, minimum=0.05, maximum=1.0),
         tool_mass_kg=mech.number("tool_mass_kg", 0.0, minimum=0.0),
+        viscous_n_per_m_s=hyd.number("viscous_n_per_m_s", minimum=0.0),
     )
 
 

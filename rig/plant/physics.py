@@ -75,7 +75,7 @@ def load_physics(crane: CraneSpec) -> PlantPhysics:
     sc[D.ZETA_S] = mech.number("structural_damping_ratio", minimum=0.0, maximum=1.0)
     sc[D.K_STOP] = mech.number("endstop_stiffness_n_m_per_rad", minimum=1.0)
     sc[D.BULK] = structure.bulk_modulus_pa
-    sc[D.VISC] = hyd_cfg.number("viscous_n_per_m_s", minimum=0.0)
+    sc[D.VISC] = structure.viscous_n_per_m_s
     sc[D.CUSHION_L] = hyd_cfg.number("cushion_length_m", 0.0, minimum=0.0)
     sc[D.CUSHION_MIN] = hyd_cfg.number("cushion_residual_opening", 0.1, minimum=0.01, maximum=1.0)
     sc[D.Q_PUMP] = 0.0 if crane.supply_pressure_pa > 0 else crane.pump_flow_m3s
