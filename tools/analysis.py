@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 
 from cranehil.dbc.busload import frame_bits
-from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.rig.path_metrics import PathError
 from cranehil.rig.scenario import Scenario
 
@@ -86,10 +85,10 @@ def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> 
         _, last = np.unique(arr[::-1, 0], return_index=True)   # one sample per time stamp, the last one
         arr = arr[len(arr) - 1 - last]
         out.series[topic] = {"t": arr[:, 0], **{s: arr[:, i + 1] for i, s in enumerate(SERIES[topic])}}
-    rates = {"machine": machine_codec().bitrate, "rig": rig_codec().bitrate}
+    codecs = reader.log.codecs   # a bus the DBCs do not name (a can_logger file's) counts at the machine bus's rate
     for bus, per_s in bits.items():
         seconds = np.flatnonzero(per_s)
-        out.bus_load[bus] = (seconds, per_s[seconds] / rates.get(bus, 250_000))
+        out.bus_load[bus] = (seconds, per_s[seconds] / codecs.get(bus, codecs["machine"]).bitrate)
     if "/rig/PlantTool" not in out.series:
         raise LogError(f"{path}: no /rig/PlantTool channel: not a rig recording with the plant's truth")
     _metrics(out, recorded_scenario(path))
