@@ -34,7 +34,8 @@ def _frames() -> list[can.Message]:
 
 
 def _recorder(frames: list[can.Message], out: Path) -> float:
-    rec = RecorderNode({"machine": machine_codec(), "rig": rig_codec()}, out, attachments=[], metadata={})
+    rec = RecorderNode({"machine": machine_codec(), "rig": rig_codec()}, out, attachments=[], metadata={},
+                       background=False)  # on one core: the node and its writing in this process
     t0 = time.perf_counter()
     tick = frames[0].timestamp
     for msg in frames:

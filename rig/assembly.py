@@ -34,7 +34,8 @@ from cranehil.runtime.runner import LocalRunner, RunStats
 
 from .operator_node import OperatorNode
 from .plant_node import PlantNode
-from .recorder import Attachment, RecorderNode
+from .recorder import RecorderNode
+from .recording import Attachment
 from .scenario import Scenario
 
 TICK_S = 0.01

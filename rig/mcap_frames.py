@@ -30,10 +30,15 @@ _TEMPLATE = '{"timestamp":%r,"id":%d,"extended":%s,"dlc":%d,"data":"%s","error":
 _BOOL = {False: "false", True: "true"}
 
 
+def frame_fields_json(arbitration_id: int, extended: bool, dlc: int, data: bytes, error: bool, remote: bool,
+                      timestamp: float) -> bytes:
+    return (_TEMPLATE % (float(timestamp), arbitration_id, _BOOL[bool(extended)], dlc, data.hex(),
+                         _BOOL[bool(error)], _BOOL[bool(remote)])).encode()
+
+
 def frame_json(msg: can.Message, timestamp: float) -> bytes:
-    return (_TEMPLATE % (float(timestamp), msg.arbitration_id, _BOOL[bool(msg.is_extended_id)], msg.dlc,
-                         bytes(msg.data).hex(), _BOOL[bool(msg.is_error_frame)],
-                         _BOOL[bool(msg.is_remote_frame)])).encode()
+    return frame_fields_json(msg.arbitration_id, msg.is_extended_id, msg.dlc, bytes(msg.data), msg.is_error_frame,
+                             msg.is_remote_frame, timestamp)
 
 
 def frame_message(payload: bytes, channel: str | None = None) -> can.Message:

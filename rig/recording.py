@@ -1,0 +1,200 @@
+"""One run's MCAP file: the recorder's frame entries in, raw and decoded channels out.
+
+Channels: `/<bus>/frames` holds the raw frames (id, extended flag, DLC, data,
+error/remote flags, bus timestamp); `/<bus>/<Message>` holds the decoded
+signals of each DBC message, with a JSON schema generated from the DBC, so
+Foxglove plots them directly; plant truth and controller internals are among
+them (PlantTool, ControllerStatus, ...); `/log` holds protocol errors. The DBC
+files and configs are attachments; versions, seed and git revision are
+metadata. Entries are plain tuples (`Entry`), so they cross to a writer
+process cheaply; each batch is written in (log time, bus, identifier, arrival)
+order, the order bus arbitration gives a tick's frames. Chunked,
+zstd-compressed. A write error (a full disk) stops the recording with a
+`RecordingError` held on `error`; what was written before is kept.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import operator
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import BinaryIO
+
+from mcap.writer import CompressionType
+
+from cranehil.dbc.codec import Codec, MessageSpec
+from cranehil.dbc.errors import ProtocolError
+
+from .mcap_batch_writer import BatchWriter
+from .mcap_frames import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_fields_json
+
+LOG_SCHEMA = {
+    "title": "cranehil.Log",
+    "type": "object",
+    "properties": {"level": {"type": "string"}, "name": {"type": "string"}, "message": {"type": "string"}},
+}
+BUS_ORDER = {"machine": 0, "rig": 1}
+CHUNK_SIZE_B = 256 * 1024
+
+#: (log time ns, bus order, identifier, arrival number, bus, extended, remote, error, DLC, data, bus timestamp s)
+Entry = tuple[int, int, int, int, str, bool, bool, bool, int, bytes, float]
+
+
+def _json(payload: dict) -> bytes:
+    return json.dumps(payload, separators=(",", ":")).encode()
+
+
+def values_serializer(spec: MessageSpec) -> Callable[[int | None, dict[str, float]], bytes]:
+    """JSON for a decoded message; a fixed template unless the signals present depend on a multiplexer."""
+    if spec.multiplexer is not None:
+        return lambda source, values: _json({"source": source, **values})
+    names = [s.name for s in spec.signals]
+    template = '{"source":%s,' + ",".join(f'"{n}":%r' for n in names) + "}"
+    pick = operator.itemgetter(*names)
+    if len(names) == 1:
+        return lambda source, values: (template % ("null" if source is None else source, pick(values))).encode()
+    return lambda source, values: (template % ("null" if source is None else source, *pick(values))).encode()
+
+
+def message_schema(bus: str, spec: MessageSpec) -> dict:
+    props: dict = {"source": {"type": ["integer", "null"], "description": "sender's J1939 source address"}}
+    for s in spec.signals:
+        desc = s.comment + (f" [{s.unit}]" if s.unit else "")
+        if s.choices:
+            desc += " (" + ", ".join(f"{k} {v}" for k, v in sorted(s.choices.items())) + ")"
+        props[s.name] = {"type": "number", "description": desc}
+    return {"title": f"cranehil.{bus}.{spec.name}", "type": "object", "properties": props}
+
+
+@dataclass(frozen=True)
+class Attachment:
+    name: str
+    media_type: str
+    data: bytes
+
+
+class RecordingError(RuntimeError):
+    """The recording had to stop (a full disk, a write error); what was written before is kept."""
+
+
+class Recording:
+    def __init__(self, codecs: dict[str, Codec], stream: BinaryIO, *, name: str, attachments: list[Attachment],
+                 metadata: dict[str, str], sim_time: bool = True, close_stream: bool = True):
+        """Starts the file on `stream` (closed at the end when `close_stream`); `name` is what errors call it.
+        With `sim_time` the raw frames' timestamps are their log times (simulated), else their bus timestamps."""
+        self.codecs = codecs
+        self.name = name
+        self.sim_time = sim_time
+        self._stream = stream
+        self._close_stream = close_stream
+        self.error: RecordingError | None = None
+        self.frames = {bus: 0 for bus in codecs}
+        self.decode_errors = 0
+        self._unknown_logged: set[tuple[str, int]] = set()
+        self._seq: dict[int, int] = {}
+        self._closed = False
+        self.writer = BatchWriter(stream, chunk_size=CHUNK_SIZE_B, compression=CompressionType.ZSTD)
+        try:
+            self._start(attachments, metadata)
+        except OSError as exc:
+            self._stopped(exc, "could not start the file")
+
+    def _start(self, attachments: list[Attachment], metadata: dict[str, str]) -> None:
+        w = self.writer
+        w.start(profile="", library="cranehil")
+        frame_schema = w.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
+        self._raw = {bus: w.register_channel(f"/{bus}/frames", "json", frame_schema) for bus in self.codecs}
+        log_schema = w.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
+        self._log = w.register_channel("/log", "json", log_schema)
+        self._decoded: dict[tuple[str, str], tuple[int, Callable]] = {}
+        for bus, codec in self.codecs.items():
+            for spec in codec.messages.values():
+                sid = w.register_schema(f"cranehil.{bus}.{spec.name}", "jsonschema",
+                                        json.dumps(message_schema(bus, spec)).encode())
+                channel = w.register_channel(f"/{bus}/{spec.name}", "json", sid)
+                self._decoded[(bus, spec.name)] = (channel, values_serializer(spec))
+        for a in attachments:
+            w.add_attachment(0, 0, a.name, a.media_type, a.data)
+        w.add_metadata("run", metadata)
+
+    def _stopped(self, exc: OSError, what: str) -> None:
+        self.error = RecordingError(f"{self.name}: {what}: {exc.strerror or exc}; what was written before is kept "
+                                    f"(`cranehil recover` makes the file whole)")
+
+    def write(self, entries: list[Entry], now_s: float) -> None:
+        """Write a batch of entries (received up to `now_s`), raw and decoded; dropped once the recording stopped."""
+        if self.error is not None:
+            return
+        try:
+            self._write(entries)
+        except OSError as exc:
+            self._stopped(exc, f"recording stopped at t = {now_s:.2f} s")
+
+    def flush(self, now_s: float) -> None:
+        """Finish the open chunk, so that a killed recorder loses nothing before it."""
+        if self.error is not None:
+            return
+        try:
+            self.writer.flush()
+        except OSError as exc:
+            self._stopped(exc, f"recording stopped at t = {now_s:.2f} s")
+
+    def poll(self) -> RecordingError | None:
+        """Why the recording stopped, or None."""
+        return self.error
+
+    def _write(self, entries: list[Entry]) -> None:
+        entries.sort(key=lambda e: e[:4])
+        seq = self._seq
+        group: list[tuple[int, int, bytes]] = []
+        group_ns = None
+        for time_ns, _, arb_id, _, bus, ext, remote, error, dlc, data, timestamp in entries:
+            if time_ns != group_ns:
+                if group:
+                    self.writer.add_messages(group_ns, group)
+                group, group_ns = [], time_ns
+            self.frames[bus] += 1
+            raw = self._raw[bus]
+            n = seq.get(raw, 0)
+            seq[raw] = n + 1
+            group.append((raw, n, frame_fields_json(arb_id, ext, dlc, data, error, remote,
+                                                    time_ns / 1e9 if self.sim_time else timestamp)))
+            if error or remote:
+                continue
+            try:
+                decoded = self.codecs[bus].decode(arb_id, data, ext)
+            except ProtocolError as exc:
+                self.decode_errors += 1
+                if (bus, arb_id) not in self._unknown_logged:
+                    self._unknown_logged.add((bus, arb_id))
+                    group.append(self._log_line(f"{bus}: {exc}"))
+                continue
+            channel, serialize = self._decoded[(bus, decoded.name)]
+            n = seq.get(channel, 0)
+            seq[channel] = n + 1
+            group.append((channel, n, serialize(decoded.source, decoded.values)))
+        if group:
+            self.writer.add_messages(group_ns, group)
+
+    def _log_line(self, text: str) -> tuple[int, int, bytes]:
+        n = self._seq.get(self._log, 0)
+        self._seq[self._log] = n + 1
+        return self._log, n, _json({"level": "warning", "name": "Recorder", "message": text})
+
+    def close(self) -> None:
+        """Finish the file (summary, indexes) unless the recording stopped; close the stream."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self.error is None:
+                self.writer.finish()
+        except OSError as exc:
+            self.error = RecordingError(f"{self.name}: could not finish the file: {exc.strerror or exc}; "
+                                        f"`cranehil recover` makes it whole")
+        finally:
+            if self._close_stream:
+                with contextlib.suppress(OSError):  # what could be written is on disk; self.error says the rest
+                    self._stream.close()

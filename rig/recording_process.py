@@ -1,0 +1,138 @@
+"""A `Recording` written by a forked writer process, off the nodes' tick.
+
+Encoding, decoding and compressing every frame twice costs the recorder more
+than any other node; a forked child does it on another core while the nodes
+run. The node's entries go down a pipe in batches of about a thousand (a full pipe makes it
+wait: the writer can fall behind by a pipe's worth, never more); the child
+writes them to the `Recording` it builds from the parent's open file and
+reports a stopped recording (a full disk) back, which `error` picks up. The
+file is the same as one written in the process. The child ignores SIGINT and
+SIGTERM: the parent's close finishes the file, and if the parent dies (even by
+SIGKILL) the pipe's end-of-file makes the child finish it with every entry sent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import signal
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+
+from .recording import Entry, Recording, RecordingError
+
+CLOSE_TIMEOUT_S = 120.0
+SEND_EVERY_ENTRIES = 1024  # a few tenths of a simulated second of the rig's traffic per pipe write
+
+
+def can_fork() -> bool:
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+def _serve(make: Callable[[], Recording], inbox: Connection, inbox_tx: Connection, outbox: Connection) -> None:
+    """The child: apply the parent's calls to the recording until close (or the parent's end of the pipe)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    inbox_tx.close()  # the parent's end: once the parent is gone, recv() sees end-of-file
+    recording = make()
+    reported = False
+    while True:
+        try:
+            op, args = inbox.recv()
+        except EOFError:
+            op, args = "close", ()
+        if op == "close":
+            recording.close()
+            outbox.send(("closed", recording.error))
+            return
+        getattr(recording, op)(*args)
+        if recording.error is not None and not reported:
+            outbox.send(("error", recording.error))
+            reported = True
+
+
+class RecordingProcess:
+    def __init__(self, make: Callable[[], Recording], name: str):
+        """Forks the writer, which calls `make()` to start the file; `name` is what errors call the recording."""
+        self.name = name
+        self.error: RecordingError | None = None
+        self._finished = False
+        self._pending: list[Entry] = []
+        self._pending_s = 0.0
+        ctx = multiprocessing.get_context("fork")
+        inbox, self._tx = ctx.Pipe(duplex=False)
+        self._rx, outbox = ctx.Pipe(duplex=False)
+        self._child = ctx.Process(target=_serve, args=(make, inbox, self._tx, outbox), name="cranehil-recording",
+                                  daemon=False)
+        self._child.start()
+        inbox.close()
+        outbox.close()
+        self._closed = False
+
+    def _call(self, op: str, *args) -> None:
+        if self.error is not None:
+            return
+        self._poll()
+        try:
+            self._tx.send((op, args))
+        except OSError:
+            self._died()
+
+    def _poll(self) -> None:
+        while self.error is None and self._rx.poll():
+            try:
+                _, self.error = self._rx.recv()
+            except EOFError:
+                self._died()
+
+    def _died(self) -> None:
+        self._child.join(5.0)
+        self.error = RecordingError(f"{self.name}: the writer process died (exit status {self._child.exitcode}); "
+                                    f"what was written before is kept (`cranehil recover` makes the file whole)")
+
+    def write(self, entries: list[Entry], now_s: float) -> None:
+        self._pending.extend(entries)
+        self._pending_s = now_s
+        if len(self._pending) >= SEND_EVERY_ENTRIES:
+            self._send_pending()
+
+    def _send_pending(self) -> None:
+        if self._pending:
+            self._call("write", self._pending, self._pending_s)
+            self._pending = []
+
+    def flush(self, now_s: float) -> None:
+        self._send_pending()
+        self._call("flush", now_s)
+
+    def poll(self) -> RecordingError | None:
+        """The writer's error, if it has reported one by now."""
+        if self.error is None and not self._closed:
+            self._poll()
+        return self.error
+
+    def close(self) -> None:
+        """Finish the file: the writer takes every entry sent, writes the summary and exits."""
+        if self._closed:
+            return
+        self._closed = True
+        self._send_pending()
+        with contextlib.suppress(OSError):  # it is gone already; below finds out how
+            self._tx.send(("close", ()))
+        self._tx.close()
+        while self._rx.poll(CLOSE_TIMEOUT_S):
+            try:
+                kind, error = self._rx.recv()
+            except EOFError:
+                break
+            self.error = self.error or error
+            if kind == "closed":
+                self._finished = True
+                break
+        self._child.join(CLOSE_TIMEOUT_S)
+        if not self._finished and self.error is None:
+            if self._child.is_alive():
+                self._child.kill()
+                self._child.join()
+            self._died()
+        self._rx.close()

@@ -1,0 +1,98 @@
+"""The writer process: the same file as writing in the process, a dying writer reported, the parent's death
+survived with a whole file."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import can
+import pytest
+from mcap.reader import make_reader
+
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.recorder import RecorderNode
+
+
+def _frames(codecs, n_ticks):
+    """A few ticks of traffic on both buses, one frame the DBC does not know among them."""
+    for k in range(n_ticks):
+        now = k * 0.01
+        angle = {"ShoulderAngle": 0.001 * k, "Counter": k % 16, "SensorStatus": 0}
+        yield now, "machine", codecs["machine"].encode_frame("ShoulderAngle", angle, source=0x51)
+        yield now, "rig", codecs["rig"].encode_frame("PlantTool", {"ToolX": 1.0 + 0.01 * k, "ToolY": 2.0})
+        if k == 3:
+            yield now, "machine", can.Message(arbitration_id=0x7AB, is_extended_id=False, data=b"\x01")
+
+
+def _record(path, background, n_ticks=300):
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    rec = RecorderNode(codecs, path, attachments=[], metadata={"seed": "1"}, background=background)
+    for now, bus, msg in _frames(codecs, n_ticks):
+        if now > rec.now:
+            rec.step(rec.now)
+        rec.now = now
+        rec.handle_frame(bus, msg)
+    rec.close()
+    return rec
+
+
+def test_the_writer_process_writes_the_same_bytes_as_this_process(tmp_path):
+    inline = _record(tmp_path / "inline.mcap", background=False)
+    forked = _record(tmp_path / "forked.mcap", background=True)
+    assert inline.error is None and forked.error is None
+    assert (tmp_path / "inline.mcap").read_bytes() == (tmp_path / "forked.mcap").read_bytes()
+    with open(tmp_path / "forked.mcap", "rb") as f:
+        counts = make_reader(f).get_summary().statistics.channel_message_counts
+    assert sum(counts.values()) == 2 * 600 + 1 + 1   # raw + decoded, the unknown frame raw and one log line
+
+
+def test_a_writer_that_dies_is_reported_and_the_recording_stops(tmp_path):
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    rec = RecorderNode(codecs, tmp_path / "dead.mcap", attachments=[], metadata={})
+    child = rec._recording._child
+    os.kill(child.pid, signal.SIGKILL)
+    child.join(10)
+    rec.handle_frame("rig", codecs["rig"].encode_frame("PlantTool", {"ToolX": 1.0, "ToolY": 2.0}))
+    rec.step(1.0)   # the hand-over finds the pipe broken
+    rec.close()
+    assert rec.error is not None
+    assert "writer process died" in str(rec.error) and "dead.mcap" in str(rec.error)
+    assert f"exit status {-signal.SIGKILL}" in str(rec.error)
+
+
+CHILD = r"""
+import sys, time
+from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.recorder import RecorderNode
+codecs = {"machine": machine_codec(), "rig": rig_codec()}
+rec = RecorderNode(codecs, sys.argv[1], attachments=[], metadata={})
+for k in range(200):
+    rec.now = k * 0.01
+    rec.handle_frame("rig", codecs["rig"].encode_frame("PlantTool", {"ToolX": 1.0, "ToolY": 2.0}))
+    rec.step(rec.now)
+rec._recording.flush(rec.now)
+print("written", flush=True)
+time.sleep(60)
+"""
+
+
+@pytest.mark.slow
+def test_a_killed_parent_leaves_a_whole_file_with_every_frame_handed_over(tmp_path):
+    out = tmp_path / "orphan.mcap"
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(out)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "written"
+    proc.kill()
+    proc.wait(10)
+    deadline = time.monotonic() + 30
+    summary = None
+    while summary is None and time.monotonic() < deadline:   # the orphaned writer sees end-of-file and finishes
+        time.sleep(0.1)
+        with open(out, "rb") as f:
+            try:
+                summary = make_reader(f).get_summary()
+            except Exception:  # not finished yet: the summary is written last
+                summary = None
+    assert summary is not None
+    assert sum(summary.statistics.channel_message_counts.values()) == 2 * 200
