@@ -83,9 +83,11 @@ def elbow_extension(j: np.ndarray, q: np.ndarray, v: np.ndarray, limits: Limits)
     """Shoulder locked; inside a joint's limit margin, moving towards the limit, the minimum-norm solution with
     limit avoidance (the shoulder helps) is blended in, fully at the limit. Both solve J·q̇ = v, so the blend does
     too, and the hand-over is smooth instead of switching back and forth at the margin's edge."""
-    helped = projected(j, v, limit_gradient(q, limits, 15.0), -0.05)
+    def helped() -> np.ndarray:
+        return projected(j, v, limit_gradient(q, limits, 15.0), -0.05)
+
     if q[2] < MIN_EXTENSION_M:
-        return helped
+        return helped()
     rates = np.concatenate([[0.0], np.linalg.solve(j[:, 1:], v)])
     depth = 0.0
     for i in (1, 2):
@@ -94,7 +96,7 @@ def elbow_extension(j: np.ndarray, q: np.ndarray, v: np.ndarray, limits: Limits)
         elif rates[i] > 0:
             depth = max(depth, (q[i] - limits.hi[i] + limits.margin[i]) / limits.margin[i])
     w = min(max(depth, 0.0), 1.0)
-    return rates if w == 0.0 else (1.0 - w) * rates + w * helped
+    return rates if w == 0.0 else (1.0 - w) * rates + w * helped()
 
 
 def manual_shoulder(j: np.ndarray, v: np.ndarray, shoulder_rate: float) -> np.ndarray:

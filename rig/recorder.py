@@ -64,8 +64,11 @@ class RecorderNode(Node):
         """Why the recording stopped (a full disk, a write error), or None while it is going."""
         return self._recording.poll()
 
+    def hears(self, bus: str, is_extended: bool, arbitration_id: int) -> bool:
+        return is_extended or (bus, arbitration_id) not in self._clock_ids
+
     def handle_frame(self, bus: str, msg: can.Message) -> None:
-        if not msg.is_extended_id and (bus, msg.arbitration_id) in self._clock_ids:
+        if not self.hears(bus, msg.is_extended_id, msg.arbitration_id):
             return
         self._arrival += 1
         self.frames[bus] += 1

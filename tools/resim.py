@@ -85,6 +85,9 @@ class FramePlayer(Node):
         self.lead_s = lead_s
         self.captured: list[tuple[float, can.Message]] = []
 
+    def hears(self, bus: str, is_extended: bool, arbitration_id: int) -> bool:
+        return bus == "machine"
+
     def handle_frame(self, bus: str, msg: can.Message) -> None:
         if bus == "machine":
             self.captured.append((self.now, msg))

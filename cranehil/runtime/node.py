@@ -36,6 +36,14 @@ DEFAULT_STALE_CYCLES = 3.0
 _EPS = 1e-9
 
 
+def _next_due(due: float, period_s: float, now: float) -> float:
+    """The first time after `now` on the grid `due` + k·period (k ≥ 1): late ticks skip what they missed."""
+    due += period_s
+    if now + _EPS >= due:
+        due += period_s * (math.floor((now - due) / period_s + _EPS) + 1)
+    return due
+
+
 @dataclass
 class Subscription:
     bus: str
@@ -83,6 +91,7 @@ class Node:
         self._by_name: dict[tuple[str, str], Subscription] = {}
         self._cyclic: list[Cyclic] = []
         self._counters: dict[tuple[str, str], int] = {}
+        self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int]] = {}
         self.sent: Counter[str] = Counter()
         self.errors: Counter[tuple[str, str]] = Counter()
         self.now = 0.0
@@ -94,7 +103,7 @@ class Node:
         for bus, port in ports.items():
             if bus in self.codecs:
                 self.ports[bus] = port
-                self.inboxes[bus] = port.attach()
+                self.inboxes[bus] = port.attach(lambda ext, arb, bus=bus: self.hears(bus, ext, arb))
 
     def subscribe(self, bus: str, name: str, *, stale_after_s: float | None = None,
                   handler: Handler | None = None, check_sequence: bool = False) -> Subscription:
@@ -122,25 +131,31 @@ class Node:
 
     def send(self, bus: str, name: str, values: dict[str, float], *, source: int | None = None,
              destination: int | None = None) -> bool:
-        codec = self.codecs[bus]
-        spec = codec.message(name)
+        tx = self._tx.get((bus, name, source, destination))
+        if tx is None:
+            tx = self._transmission(bus, name, source, destination)
+        spec, arb = tx
         if spec.has_counter and "Counter" not in values:
             key = (bus, name)
             counter = self._counters.get(key, -1) + 1 & 0xF
             self._counters[key] = counter
             values = {**values, "Counter": counter}
         try:
-            data = codec.encode(name, values)
+            data = spec.encoder(values)
         except ProtocolError as exc:
             self._count_error(bus, exc, name)
             return False
-        if spec.is_extended:
-            src = source if source is not None else self.source_address
-            arb = codec.arbitration_id(spec, src, destination)
-        else:
-            arb = spec.frame_id
         return self.send_frame(bus, can.Message(timestamp=self.now, arbitration_id=arb,
                                                 is_extended_id=spec.is_extended, data=data))
+
+    def _transmission(self, bus: str, name: str, source: int | None,
+                      destination: int | None) -> tuple[MessageSpec, int]:
+        """The message and its identifier (this node's or the given source address), worked out once."""
+        codec = self.codecs[bus]
+        spec = codec.message(name)
+        src = source if source is not None else self.source_address
+        tx = self._tx[(bus, name, source, destination)] = (spec, codec.arbitration_id(spec, src, destination))
+        return tx
 
     def send_frame(self, bus: str, msg: can.Message) -> bool:
         """Send a frame as it is (counted for lockstep like every other frame of this node)."""
@@ -152,6 +167,11 @@ class Node:
         """Called with every frame this node sends (the recorder logs its own)."""
 
     # -- receive ------------------------------------------------------------------
+
+    def hears(self, bus: str, is_extended: bool, arbitration_id: int) -> bool:
+        """Whether a frame can matter to this node (ports route by it in process): a subscribed message."""
+        key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id
+        return (is_extended, key) in self._subs[bus]
 
     def handle_frame(self, bus: str, msg: can.Message) -> None:
         """Decode one received frame into its subscription; count anything wrong with it."""
@@ -219,13 +239,13 @@ class Node:
             self.start(now)
         if now + _EPS >= self._next_step:
             self.step(now)
-            self._next_step += self.period_s * max(1, math.floor((now - self._next_step) / self.period_s + _EPS) + 1)
+            self._next_step = _next_due(self._next_step, self.period_s, now)
         for c in self._cyclic:
             if now + _EPS >= c.next_due:
                 values = c.producer(now)
                 if values is not None:
                     self.send(c.bus, c.spec.name, values, source=c.source)
-                c.next_due += c.period_s * max(1, math.floor((now - c.next_due) / c.period_s + _EPS) + 1)
+                c.next_due = _next_due(c.next_due, c.period_s, now)
 
     def close(self) -> None:
         """Release what the node holds (files, hardware); called once at the end of a run."""

@@ -4,17 +4,24 @@ Every process opens each bus (machine, rig) once. Frames a local node sends go
 to the python-can bus, for other processes and real devices, and straight into
 the inboxes of the other local nodes; frames from the bus are fanned out to all
 local inboxes. A CAN controller never hears its own frames, so the sender's
-inbox is skipped, as python-can's `receive_own_messages=False` does.
+inbox is skipped, as python-can's `receive_own_messages=False` does. When every
+node of a run is in this process (no lockstep counts to keep), the runner turns
+on routing: a frame goes only to the inboxes whose node hears it (what it
+subscribes to), the routes cached per identifier.
 """
 
 from __future__ import annotations
 
 import logging
 from collections import deque
+from collections.abc import Callable
 
 import can
 
 log = logging.getLogger(__name__)
+
+Hears = Callable[[bool, int], bool]   # hears(is_extended, arbitration_id): does the frame matter to a node
+MAX_ROUTES = 4096   # identifiers remembered; a bus full of random identifiers only clears the cache more often
 
 
 class BusPort:
@@ -22,17 +29,41 @@ class BusPort:
         self.role = role
         self.bus = bus
         self.inboxes: list[deque[can.Message]] = []
+        self._hears: list[Hears | None] = []
+        self._routes: dict[tuple[int, bool], tuple[deque[can.Message], ...]] | None = None
         self.tx_errors = 0
         self.frames_sent = 0
 
-    def attach(self) -> deque[can.Message]:
+    def attach(self, hears: Hears | None = None) -> deque[can.Message]:
+        """A new inbox; with routing on it gets only the frames `hears` accepts (all of them without it)."""
         inbox: deque[can.Message] = deque()
         self.inboxes.append(inbox)
+        self._hears.append(hears)
+        if self._routes is not None:
+            self._routes.clear()
         return inbox
+
+    def set_routing(self, on: bool) -> None:
+        """Deliver each frame only to the inboxes that hear it (on), or to every inbox (off: lockstep's counts)."""
+        self._routes = {} if on else None
+
+    def _targets(self, msg: can.Message) -> tuple[deque[can.Message], ...] | list[deque[can.Message]]:
+        routes = self._routes
+        if routes is None:
+            return self.inboxes
+        key = (msg.arbitration_id, msg.is_extended_id)
+        targets = routes.get(key)
+        if targets is None:
+            if len(routes) >= MAX_ROUTES:
+                routes.clear()
+            targets = routes[key] = tuple(
+                inbox for inbox, hears in zip(self.inboxes, self._hears, strict=True)
+                if hears is None or hears(msg.is_extended_id, msg.arbitration_id))
+        return targets
 
     def send(self, msg: can.Message, origin: deque[can.Message] | None = None) -> bool:
         """Send a frame; False (and counted) when the interface refused it."""
-        for inbox in self.inboxes:
+        for inbox in self._targets(msg):
             if inbox is not origin:
                 inbox.append(msg)
         try:
@@ -50,7 +81,7 @@ class BusPort:
         msg = self.bus.recv(timeout)
         while msg is not None:
             if not msg.is_error_frame:
-                for inbox in self.inboxes:
+                for inbox in self._targets(msg):
                     inbox.append(msg)
                 moved += 1
             msg = self.bus.recv(0.0)

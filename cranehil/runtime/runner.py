@@ -11,8 +11,9 @@ monotonic schedule while the bus ports are pumped in between.
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from .clock import RealTimeClock
@@ -103,7 +104,21 @@ class LocalRunner:
 
     def run_in_process(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
         """Lockstep for nodes that all live in this process: each gets, at tick k, the frames of tick k-1."""
-        n_ticks = round(duration_s / self.period_s) + 1
+        with self._routed():
+            return self._ticks_in_process(round(duration_s / self.period_s) + 1, until)
+
+    @contextlib.contextmanager
+    def _routed(self) -> Iterator[None]:
+        """Without lockstep nobody counts frames: each goes only where it is heard."""
+        for port in self.ports.values():
+            port.set_routing(True)
+        try:
+            yield
+        finally:
+            for port in self.ports.values():
+                port.set_routing(False)
+
+    def _ticks_in_process(self, n_ticks: int, until: Callable[[], bool] | None) -> RunStats:
         t0 = time.perf_counter()
         ticks = 0
         for k in range(n_ticks):
@@ -125,6 +140,10 @@ class LocalRunner:
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
+        with self._routed():
+            return self._ticks_realtime(duration_s, until)
+
+    def _ticks_realtime(self, duration_s: float, until: Callable[[], bool] | None) -> RunStats:
         clock = RealTimeClock(self.period_s)
         t0 = time.perf_counter()
         now, ticks = 0.0, 0
