@@ -1,8 +1,11 @@
 """Simulated seconds per wall second of the in-process rectangle run (lockstep, recording to MCAP).
 
-The baseline in the same run is the same scenario with the recorder left out,
-so the ratio shows what recording costs. Then the memory of a 10-minute
-simulated run as it goes, and the real-time mode's cycle lateness.
+Three runs of the same scenario, after a short warm-up (numba's cache loaded):
+recording with the writer process (the default), recording in this process,
+and the baseline without a recorder; each gives the run loop's rate (the
+ticks alone) and the whole call's (building the nodes, opening and finishing
+the file). Then the memory of a 10-minute simulated run as it goes, and the
+real-time mode's cycle lateness.
 """
 
 import os
@@ -11,38 +14,48 @@ import time
 from pathlib import Path
 
 from cranehil.rig import assembly
+from cranehil.rig.recorder import RecorderNode
 from cranehil.rig.scenario import load_scenario
 
 
-def _run(out: Path, record: bool) -> tuple[float, float, int]:
+def _run(out: Path, recorder: str) -> tuple[float, float, float, int]:
+    """(simulated s, run-loop wall s, whole-call wall s, frames) with recorder "process", "inline" or "none"."""
     scenario = load_scenario("rectangle")
-    real_build = assembly.build_nodes
+    real_build, real_recorder = assembly.build_nodes, assembly.RecorderNode
 
     def build_without_recorder(*args, **kwargs):
-        nodes, operator, recorder = real_build(*args, **kwargs)
-        recorder.close()
-        return [n for n in nodes if n is not recorder], operator, recorder
+        nodes, operator, rec = real_build(*args, **kwargs)
+        rec.close()
+        return [n for n in nodes if n is not rec], operator, rec
 
-    if not record:
+    if recorder == "none":
         assembly.build_nodes = build_without_recorder
+    elif recorder == "inline":
+        assembly.RecorderNode = lambda *args, **kwargs: RecorderNode(*args, background=False, **kwargs)
     try:
         t = time.perf_counter()
         result = assembly.run_scenario(scenario, assembly.RunOptions(out=out))
-        wall = time.perf_counter() - t
+        whole = time.perf_counter() - t
     finally:
-        assembly.build_nodes = real_build
-    return result["sim_time_s"], wall, result["frames"]["machine"] + result["frames"]["rig"]
+        assembly.build_nodes, assembly.RecorderNode = real_build, real_recorder
+    return result["sim_time_s"], result["wall_time_s"], whole, result["frames"]["machine"] + result["frames"]["rig"]
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        sim, wall, frames = _run(Path(tmp) / "rec.mcap", record=True)
-        sim0, wall0, _ = _run(Path(tmp) / "none.mcap", record=False)
-        size = (Path(tmp) / "rec.mcap").stat().st_size
-    print(f"rectangle, in process, recording: {sim:.1f} s simulated in {wall:.2f} s = {sim / wall:5.1f}x real time "
-          f"({frames} frames, {frames / wall:,.0f} frames/s, MCAP {size / 1e6:.1f} MB)")
-    print(f"baseline without the recorder:    {sim0:.1f} s simulated in {wall0:.2f} s = {sim0 / wall0:5.1f}x real time")
-    print(f"ratio recording / baseline speed: {(sim / wall) / (sim0 / wall0):.2f}")
+        assembly.run_scenario(load_scenario("rectangle", ["path.legs_m=[[0.05, 0.0]]", "path.pause_s=0"]),
+                              assembly.RunOptions(out=Path(tmp) / "warm-up.mcap"))
+        runs = {kind: _run(Path(tmp) / f"{kind}.mcap", kind) for kind in ("process", "inline", "none")}
+        size = (Path(tmp) / "process.mcap").stat().st_size
+    base_sim, base_loop, _, _ = runs["none"]
+    labels = {"process": "recording, writer process", "inline": "recording in this process",
+              "none": "baseline, no recorder"}
+    for kind, (sim, loop, whole, frames) in runs.items():
+        print(f"rectangle in process, {labels[kind]:26s} {sim:.1f} s simulated: run loop {loop:.2f} s = "
+              f"{sim / loop:5.1f}x real time, whole call {whole:.2f} s = {sim / whole:5.1f}x; "
+              f"speed / baseline {(sim / loop) / (base_sim / base_loop):.2f}"
+              + (f" ({frames} frames, {frames / loop:,.0f} frames/s, MCAP {size / 1e6:.1f} MB)"
+                 if kind == "process" else ""))
     long_run_memory()
     realtime_jitter()
 

@@ -245,11 +245,13 @@ class Codec:
         self._routes[arbitration_id if is_extended else ~arbitration_id] = route
         return route
 
-    def decode(self, arbitration_id: int, data: bytes, is_extended: bool) -> Decoded:
+    def route(self, arbitration_id: int, is_extended: bool) -> tuple[MessageSpec, int | None, int | None]:
+        """The message of an identifier, with its sender and destination address; `UnknownFrameError` if none."""
         route = self._routes.get(arbitration_id if is_extended else ~arbitration_id)
-        if route is None:
-            route = self._route(arbitration_id, is_extended)
-        spec, source, destination = route
+        return route if route is not None else self._route(arbitration_id, is_extended)
+
+    def decode(self, arbitration_id: int, data: bytes, is_extended: bool) -> Decoded:
+        spec, source, destination = self.route(arbitration_id, is_extended)
         return Decoded(spec.name, spec.decoder(data), source, destination)
 
     def decode_message(self, msg: can.Message) -> Decoded:

@@ -88,7 +88,9 @@ def elbow_extension(j: np.ndarray, q: np.ndarray, v: np.ndarray, limits: Limits)
 
     if q[2] < MIN_EXTENSION_M:
         return helped()
-    rates = np.concatenate([[0.0], np.linalg.solve(j[:, 1:], v)])
+    (_, a, b), (_, c, d) = j   # elbow and extension columns: det = -L2, regular above MIN_EXTENSION_M
+    det = a * d - b * c
+    rates = np.array([0.0, (d * v[0] - b * v[1]) / det, (a * v[1] - c * v[0]) / det])
     depth = 0.0
     for i in (1, 2):
         if rates[i] < 0:

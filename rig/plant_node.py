@@ -117,7 +117,7 @@ class PlantNode(Node):
             else:
                 force = analog.PRESSURE.to_volts(self.pressure_sensor.measure(self.plant.pressures(joint)[0],
                                                                               self.rng))
-            return {"SpoolPosition": self.plant.spools()[joint],
+            return {"SpoolPosition": self.plant.spool(joint),
                     "AnalogInput1": position_scale.to_volts(self._position(joint)), "AnalogInput2": force}
         return produce
 
@@ -147,7 +147,6 @@ class PlantNode(Node):
                 "ActuatorWork": min(max(self.plant.actuator_energy_j, -2147483648.0), 2147483647.0)}
 
     def _deflection(self, now: float) -> dict[str, float]:
-        links, joints = self.plant.links(), self.plant.joint_sensors()
         return {"ElbowDeflection": self.plant.deflection(),
-                "ShoulderDeflection": links["shoulder"] - joints["shoulder"],
+                "ShoulderDeflection": self.plant.shoulder_deflection(),
                 "ElbowTorque": min(max(self.plant.elbow_torque(), -1e6), 1e6)}

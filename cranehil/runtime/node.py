@@ -65,6 +65,9 @@ class Subscription:
         return self.age(now) > self.stale_after_s + _EPS
 
 
+_Rx = tuple[Subscription, MessageSpec, "int | None", "int | None"]
+
+
 @dataclass
 class Cyclic:
     bus: str
@@ -89,8 +92,11 @@ class Node:
         self.inboxes: dict[str, deque[can.Message]] = {}
         self._subs: dict[str, dict[tuple[bool, int], Subscription]] = {bus: {} for bus in codecs}
         self._by_name: dict[tuple[str, str], Subscription] = {}
+        # per identifier of a subscribed message: at most messages x 256 source addresses x destinations
+        self._rx: dict[str, dict[tuple[int, bool], _Rx]] = {bus: {} for bus in codecs}
         self._cyclic: list[Cyclic] = []
         self._counters: dict[tuple[str, str], int] = {}
+        self._hooks_sent = type(self).on_sent is not Node.on_sent
         self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int]] = {}
         self.sent: Counter[str] = Counter()
         self.errors: Counter[tuple[str, str]] = Counter()
@@ -112,6 +118,7 @@ class Node:
             stale_after_s = DEFAULT_STALE_CYCLES * spec.cycle_time_s if spec.cycle_time_s else math.inf
         sub = Subscription(bus, name, stale_after_s, handler, check_sequence and spec.has_counter)
         self._subs[bus][(spec.is_extended, spec.key)] = sub
+        self._rx[bus].clear()
         self._by_name[(bus, name)] = sub
         return sub
 
@@ -160,7 +167,8 @@ class Node:
     def send_frame(self, bus: str, msg: can.Message) -> bool:
         """Send a frame as it is (counted for lockstep like every other frame of this node)."""
         self.sent[bus] += 1
-        self.on_sent(bus, msg)
+        if self._hooks_sent:
+            self.on_sent(bus, msg)
         return self.ports[bus].send(msg, self.inboxes[bus])
 
     def on_sent(self, bus: str, msg: can.Message) -> None:
@@ -177,29 +185,40 @@ class Node:
         """Decode one received frame into its subscription; count anything wrong with it."""
         if msg.is_error_frame or msg.is_remote_frame:
             return
-        ext = msg.is_extended_id
-        key = j1939.pgn_of(msg.arbitration_id) if ext else msg.arbitration_id
-        sub = self._subs[bus].get((ext, key))
-        if sub is None:
-            return
+        rx = self._rx[bus].get((msg.arbitration_id, msg.is_extended_id))
+        if rx is None:
+            rx = self._receiving(bus, msg.arbitration_id, msg.is_extended_id)
+            if rx is None:
+                return
+        sub, spec, source, destination = rx
         try:
-            decoded = self.codecs[bus].decode(msg.arbitration_id, bytes(msg.data), ext)
+            values = spec.decoder(msg.data)
             if sub.check_sequence:
-                checker = sub.sequences.get(decoded.source)
+                checker = sub.sequences.get(source)
                 if checker is None:
-                    checker = sub.sequences[decoded.source] = SequenceChecker(sub.name)
-                checker.check(int(decoded.values["Counter"]))
+                    checker = sub.sequences[source] = SequenceChecker(sub.name)
+                checker.check(int(values["Counter"]))
         except ProtocolError as exc:
             sub.rejected += 1
             self._count_error(bus, exc, sub.name)
             self.on_rejected(sub, exc, msg)
             return
-        sub.values = decoded.values
-        sub.source = decoded.source
+        sub.values = values
+        sub.source = source
         sub.rx_time = self.now
         sub.count += 1
         if sub.handler is not None:
-            sub.handler(decoded, self.now)
+            sub.handler(Decoded(spec.name, values, source, destination), self.now)
+
+    def _receiving(self, bus: str, arbitration_id: int, is_extended: bool) -> _Rx | None:
+        """The subscription and message of a subscribed identifier (remembered), None for any other."""
+        key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id
+        sub = self._subs[bus].get((is_extended, key))
+        if sub is None:
+            return None
+        spec, source, destination = self.codecs[bus].route(arbitration_id, is_extended)
+        rx = self._rx[bus][(arbitration_id, is_extended)] = (sub, spec, source, destination)
+        return rx
 
     def drain(self, bus: str, limit: int | None = None) -> int:
         """Handle up to `limit` frames waiting in the inbox (all of them when None)."""

@@ -21,6 +21,7 @@ from cranehil.model.crane import JOINTS, CraneSpec
 from . import dynamics as D
 from .physics import G, PlantPhysics, load_physics, set_payload
 
+_INDEX = {j: i for i, j in enumerate(JOINTS)}
 STANDBY_PRESSURE_PA = 15e5  # the unloaded chamber starts with a little pressure, as a closed-centre valve leaves it
 
 
@@ -106,11 +107,6 @@ class CranePlant:
         return {"slew": float(self.x[D.SLEW]), "shoulder": float(self.aux[D.AUX_THETA_C_SHOULDER]),
                 "elbow": float(self.aux[D.AUX_THETA_C_ELBOW]), "extension": float(self.x[D.EXT])}
 
-    def links(self) -> dict[str, float]:
-        """The beams' real angles (deflection included) and the extension."""
-        return {"slew": float(self.x[D.SLEW]), "shoulder": float(self.x[D.ALPHA]), "elbow": float(self.x[D.BETA]),
-                "extension": float(self.x[D.EXT])}
-
     def _tip(self, x: np.ndarray) -> tuple[float, float]:
         a, b, l2 = x[D.ALPHA], x[D.BETA], x[D.EXT]
         l1 = self.crane.l1_m
@@ -138,17 +134,22 @@ class CranePlant:
         """Elbow deflection angle θ_d = link angle − joint angle (rad)."""
         return float(self.x[D.BETA] - self.aux[D.AUX_THETA_C_ELBOW])
 
+    def shoulder_deflection(self) -> float:
+        """Shoulder deflection angle = link angle − joint angle (rad): the base beam's spring."""
+        return float(self.x[D.ALPHA] - self.aux[D.AUX_THETA_C_SHOULDER])
+
     def pressures(self, joint: str) -> tuple[float, float]:
         """(piston side, rod side) pressure of a joint's cylinder (Pa)."""
-        j = JOINTS.index(joint)
+        j = _INDEX[joint]
         return float(self.x[D.PRESSURE + 2 * j]), float(self.x[D.PRESSURE + 2 * j + 1])
 
     def valve_flow(self, joint: str) -> float:
         """Flow the pump delivers into the joint's valve section (m³/s, + extend)."""
-        return float(self.aux[D.AUX_FLOW0 + JOINTS.index(joint)])
+        return float(self.aux[D.AUX_FLOW0 + _INDEX[joint]])
 
-    def spools(self) -> dict[str, float]:
-        return {j: float(self.x[D.SPOOL + i]) for i, j in enumerate(JOINTS)}
+    def spool(self, joint: str) -> float:
+        """The joint's spool position (-1..1 of full stroke)."""
+        return float(self.x[D.SPOOL + _INDEX[joint]])
 
     @property
     def pump_pressure(self) -> float:
