@@ -8,7 +8,7 @@ the file). Then the memory of a 10-minute simulated run as it goes, and the
 real-time mode's cycle lateness.
 """
 
-import os
+import multiprocessing
 import tempfile
 import time
 from pathlib import Path
@@ -60,24 +60,33 @@ def main() -> None:
     realtime_jitter()
 
 
-def _rss_mb() -> float:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+def _memory_mb(pid: int | str = "self") -> tuple[float, float]:
+    """(resident, proportional) memory of a process, MB: a forked child shares most of its pages."""
+    fields = {}
+    with open(f"/proc/{pid}/smaps_rollup") as f:
+        for line in f:
+            name, _, rest = line.partition(":")
+            if name in ("Rss", "Pss"):
+                fields[name] = int(rest.split()[0]) / 1e3
+    return fields["Rss"], fields["Pss"]
 
 
 def long_run_memory() -> None:
-    """A 10-minute simulated run (a line back and forth, recorded): resident memory sampled as it goes."""
+    """A 10-minute simulated run (a line back and forth, recorded): resident memory of the run's process and of
+    the recorder's writer process, sampled as it goes."""
     legs = "[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]"
     scenario = load_scenario("line", [f"path.legs_m={legs}", "path.pause_s=1.0", "path.speed_m_s=0.1"])
-    samples = []
+    samples: list[tuple[float, float, float]] = []   # (rss, rss of the writer, pss of both)
     real_run = assembly.LocalRunner.run_in_process
 
     def sampled(self, duration_s, until=None):
         t0 = time.perf_counter()
+        writer = next(p.pid for p in multiprocessing.active_children() if p.name == "cranehil-recording")
 
         def check():
             if time.perf_counter() - t0 > len(samples):   # once a wall second
-                samples.append(_rss_mb())
+                (rss, pss), (w_rss, w_pss) = _memory_mb(), _memory_mb(writer)
+                samples.append((rss, w_rss, pss + w_pss))
             return until() if until else False
         return real_run(self, duration_s, check)
 
@@ -88,8 +97,11 @@ def long_run_memory() -> None:
     finally:
         assembly.LocalRunner.run_in_process = real_run
     early = samples[min(3, len(samples) - 1)]
-    print(f"long run, {result['sim_time_s']:.0f} s simulated: resident memory {early:.0f} MB after 3 s wall, "
-          f"{samples[-1]:.0f} MB at the end, peak {max(samples):.0f} MB (growth {samples[-1] - early:+.0f} MB)")
+    for i, what in enumerate(("the run's process, resident", "the writer process, resident",
+                              "both, proportional (shared pages split)")):
+        series = [s[i] for s in samples]
+        print(f"long run, {result['sim_time_s']:.0f} s simulated, {what}: {early[i]:.0f} MB after 3 s wall, "
+              f"{series[-1]:.0f} MB at the end, peak {max(series):.0f} MB (growth {series[-1] - early[i]:+.0f} MB)")
 
 
 def realtime_jitter() -> None:
