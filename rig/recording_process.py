@@ -8,13 +8,15 @@ writes them to the `Recording` it builds from the parent's open file and
 reports a stopped recording (a full disk) back, which `error` picks up. The
 file is the same as one written in the process. The child ignores SIGINT and
 SIGTERM: the parent's close finishes the file, and if the parent dies (even by
-SIGKILL) the pipe's end-of-file makes the child finish it with every entry sent.
+SIGKILL, or in the middle of a send) the pipe's end-of-file makes the child
+finish it with every entry it received whole.
 """
 
 from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import select
 import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
@@ -39,15 +41,17 @@ def _serve(make: Callable[[], Recording], inbox: Connection, inbox_tx: Connectio
     while True:
         try:
             op, args = inbox.recv()
-        except EOFError:
+        except Exception:  # end of file, or a message cut short by a parent that died mid-send
             op, args = "close", ()
         if op == "close":
             recording.close()
-            outbox.send(("closed", recording.error))
+            with contextlib.suppress(OSError):   # nobody to tell when the parent is gone
+                outbox.send(("closed", recording.error))
             return
         getattr(recording, op)(*args)
         if recording.error is not None and not reported:
-            outbox.send(("error", recording.error))
+            with contextlib.suppress(OSError):
+                outbox.send(("error", recording.error))
             reported = True
 
 
@@ -62,6 +66,8 @@ class RecordingProcess:
         ctx = multiprocessing.get_context("fork")
         inbox, self._tx = ctx.Pipe(duplex=False)
         self._rx, outbox = ctx.Pipe(duplex=False)
+        self._readable = select.poll()   # one poll object: Connection.poll builds a selector per call
+        self._readable.register(self._rx.fileno(), select.POLLIN)
         self._child = ctx.Process(target=_serve, args=(make, inbox, self._tx, outbox), name="cranehil-recording",
                                   daemon=False)
         self._child.start()
@@ -79,7 +85,7 @@ class RecordingProcess:
             self._died()
 
     def _poll(self) -> None:
-        while self.error is None and self._rx.poll():
+        while self.error is None and self._readable.poll(0):
             try:
                 _, self.error = self._rx.recv()
             except EOFError:

@@ -96,3 +96,20 @@ def test_a_killed_parent_leaves_a_whole_file_with_every_frame_handed_over(tmp_pa
                 summary = None
     assert summary is not None
     assert sum(summary.statistics.channel_message_counts.values()) == 2 * 200
+
+
+def test_a_message_cut_short_ends_the_recording_with_what_came_whole(tmp_path):
+    """A parent interrupted in the middle of a send leaves a truncated message: the writer finishes the file."""
+    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    rec = RecorderNode(codecs, tmp_path / "cut.mcap", attachments=[], metadata={})
+    for k in range(10):
+        rec.now = k * 0.01
+        rec.handle_frame("rig", codecs["rig"].encode_frame("PlantTool", {"ToolX": 1.0, "ToolY": 2.0}))
+        rec.step(rec.now)
+    rec._recording.flush(rec.now)
+    tx = rec._recording._tx
+    os.write(tx.fileno(), (1000).to_bytes(4, "big") + b"\x80\x05 part of a pickle")   # a length, then too little
+    rec.close()
+    assert rec.error is None
+    with open(tmp_path / "cut.mcap", "rb") as f:
+        assert sum(make_reader(f).get_summary().statistics.channel_message_counts.values()) == 2 * 10
