@@ -2,10 +2,10 @@
 
 Encoding, decoding and compressing every frame twice costs the recorder more
 than any other node; a forked child does it on another core while the nodes
-run. The node's entries go down a pipe in batches of about a thousand (a full pipe makes it
-wait: the writer can fall behind by a pipe's worth, never more); the child
-writes them to the `Recording` it builds from the parent's open file and
-reports a stopped recording (a full disk) back, which `error` picks up. The
+run. The node's entries go down a pipe in batches of about a thousand (a full
+pipe makes the node wait: the writer falls behind by a pipe's worth at most);
+the child writes them to the `Recording` it builds on the parent's open file
+and reports a stopped recording (a full disk) back, which `poll` picks up. The
 file is the same as one written in the process. The child ignores SIGINT and
 SIGTERM: the parent's close finishes the file, and if the parent dies (even by
 SIGKILL, or in the middle of a send) the pipe's end-of-file makes the child
