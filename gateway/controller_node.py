@@ -253,9 +253,9 @@ class ControllerNode(Node):
             solved = redundancy.two_link(self.crane.l1_m, qv, np.array([vx, vy]))
         else:
             thumb = op["ShoulderThumbwheel"] / 100.0 * MAX_SHOULDER_RATE if op is not None else 0.0
-            uses_gains = self.strategy in (redundancy.MIN_NORM_ACTUATOR, redundancy.MIN_FORCE)
+            gains = self._gains(qv) if self.strategy in redundancy.USES_CYLINDER_GAINS else None
             solved = redundancy.resolve(self.strategy, self.crane.l1_m, qv, np.array([vx, vy]), self.limits,
-                                        shoulder_rate=thumb, gains=self._gains(qv) if uses_gains else None,
+                                        shoulder_rate=thumb, gains=gains,
                                         forces=lambda x: self._static_forces(x, load), force_max=FORCE_SCALE_N)
         rates = {"shoulder": float(solved[0]), "elbow": float(solved[1]), "extension": float(solved[2]),
                  "slew": self.slew_rate}

@@ -35,6 +35,7 @@ import numpy as np
 from cranehil.model.kinematics import jacobian
 
 ELBOW_EXTENSION, MANUAL_SHOULDER, MIN_NORM_JOINT, MIN_NORM_ACTUATOR, MIN_FORCE = range(5)
+USES_CYLINDER_GAINS = (MIN_NORM_ACTUATOR,)   # the strategies that need `resolve`'s gains
 SINGULAR_SIGMA = 0.05  # below this smallest singular value the pseudo-inverse is damped
 MIN_EXTENSION_M = 0.5  # the elbow-extension pair is singular at zero extension (det = −L2)
 MAX_NULL_RATE = 0.1    # the self-motion that avoids limits never exceeds this (rad/s or m/s, as a vector)
@@ -145,8 +146,8 @@ def resolve(strategy: int, l1_m: float, q: np.ndarray, v: np.ndarray, limits: Li
         return manual_shoulder(j, v, shoulder_rate)
     if strategy == MIN_NORM_JOINT:
         return projected(j, v, limit_gradient(q, limits, 15.0), -5e-4)
-    gains = np.ones(3) if gains is None else gains
     if strategy == MIN_NORM_ACTUATOR:
+        gains = np.ones(3) if gains is None else gains
         return actuator_space(j, gains, v, limit_gradient(q, limits, 10.0) / gains, -0.005)
     if strategy == MIN_FORCE:
         if forces is None:

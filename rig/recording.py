@@ -90,8 +90,6 @@ class Recording:
         self._stream = stream
         self._close_stream = close_stream
         self.error: RecordingError | None = None
-        self.frames = {bus: 0 for bus in codecs}
-        self.decode_errors = 0
         self._unknown_logged: set[tuple[str, int]] = set()
         self._seq: dict[int, int] = {}
         self._closed = False
@@ -155,7 +153,6 @@ class Recording:
                 if group:
                     self.writer.add_messages(group_ns, group)
                 group, group_ns = [], time_ns
-            self.frames[bus] += 1
             raw = self._raw[bus]
             n = seq.get(raw, 0)
             seq[raw] = n + 1
@@ -166,7 +163,6 @@ class Recording:
             try:
                 decoded = self.codecs[bus].decode(arb_id, data, ext)
             except ProtocolError as exc:
-                self.decode_errors += 1
                 if (bus, arb_id) not in self._unknown_logged:
                     self._unknown_logged.add((bus, arb_id))
                     group.append(self._log_line(f"{bus}: {exc}"))

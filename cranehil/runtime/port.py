@@ -63,11 +63,7 @@ class BusPort:
 
     def send(self, msg: can.Message, origin: deque[can.Message] | None = None) -> bool:
         """Send a frame; False (and counted) when the interface refused it."""
-        routes = self._routes
-        targets = self.inboxes if routes is None else routes.get((msg.arbitration_id, msg.is_extended_id))
-        if targets is None:
-            targets = self._targets(msg)
-        for inbox in targets:
+        for inbox in self._targets(msg):
             if inbox is not origin:
                 inbox.append(msg)
         try:
