@@ -21,9 +21,9 @@ import numpy as np
 
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.errors import ProtocolError
-from cranehil.tools.frame_columns import FrameReader
-from cranehil.tools.log_frames import LogFrames
-from cranehil.tools.signal_columns import SignalColumns
+from cranehil.rig.recording.frame_columns import FrameReader
+from cranehil.rig.recording.log_reader import LogFrames
+from cranehil.rig.recording.signal_columns import SignalColumns
 
 from .bench_recorder import recorded_rectangle
 

@@ -8,9 +8,8 @@ The whole rig's figure is `python -m bench rig`.
 
 import time
 
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.rig.plant.crane_plant import CranePlant
-from cranehil.rig.scenario import CRANE_DIR
 
 SIM_S = 60.0
 POSE = {"slew": 0.0, "shoulder": 0.4, "elbow": -0.9, "extension": 4.0}

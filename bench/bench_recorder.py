@@ -14,9 +14,9 @@ from pathlib import Path
 import can
 
 from cranehil.dbc.codec import machine_codec, rig_codec
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.recorder import RecorderNode
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 
 @contextlib.contextmanager

@@ -13,7 +13,7 @@ import time
 
 import can
 
-from cranehil.tools.log_frames import FrameFilter, LogFrames
+from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.tools.replay import replay
 
 from .bench_recorder import recorded_rectangle

@@ -13,9 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from cranehil.rig import assembly
-from cranehil.rig.recorder import RecorderNode
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.rig.system import assembly
 
 
 def _run(out: Path, recorder: str) -> tuple[float, float, float, int]:

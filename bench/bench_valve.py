@@ -13,8 +13,7 @@ import can
 
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
-from cranehil.model.crane import load_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort

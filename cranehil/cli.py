@@ -8,7 +8,7 @@ import signal
 import sys
 
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.recording import RecordingError
+from cranehil.rig.recording.mcap_layout import RecordingError
 from cranehil.runtime.busspec import BusSpecError
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.lockstep import LockstepTimeout

@@ -1,10 +1,10 @@
-"""The rig: the plant that stands in for the crane, the scenario operator, the MCAP recorder, and running them.
+"""The rig: everything that stands in for the crane and its operator, records the run, and wires it together.
 
-Data path: the operator (`operator_node`) drives the controller over the
-machine bus; valves send spool references over the rig bus to the plant
-(`plant_node`, physics in `plant/`), whose sensors go back on both buses;
-`recorder` writes everything to MCAP (the file's layout in `recording`,
-written off the nodes' tick by `recording_process`); `assembly` wires a scenario's nodes and
-runs them in one process, `node_process` and `supervisor` one per process
-(`cranehil up`).
+The folders follow the data's path: `operator` (scenarios, the operator node
+that plays them to the controller over the machine bus, path metrics) →
+the controller (`gateway/`) → the valves (`firmware_sim/`) → `plant` (the
+crane's compiled physics, its node and its sensors, back on both buses);
+`recording` listens to both buses and writes MCAP (and is how `tools/` reads a
+recording back); `system` wires a scenario's nodes onto the buses, in one
+process or one per node (`cranehil up`).
 """

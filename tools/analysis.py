@@ -26,12 +26,13 @@ from pathlib import Path
 import numpy as np
 
 from cranehil.dbc.busload import frame_bits
-from cranehil.rig.path_metrics import PathError
-from cranehil.rig.scenario import Scenario
+from cranehil.rig.operator.path_metrics import PathError
+from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.recording.frame_columns import FrameReader
+from cranehil.rig.recording.log_reader import LogError
+from cranehil.rig.recording.signal_columns import SignalColumns
 
-from .frame_columns import FrameReader
-from .log_frames import LogError, recorded_scenario
-from .signal_columns import SignalColumns
+from .recorded_run import recorded_scenario
 
 SERIES = {"/rig/PlantTool": ("ToolX", "ToolY"), "/machine/ControllerReference": ("ToolRefX", "ToolRefY",
                                                                                  "ToolVelRefX", "ToolVelRefY"),

@@ -18,8 +18,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 START_M = (5.0, -0.5)
 SPEED_M_S = 0.2

@@ -15,8 +15,7 @@ from pathlib import Path
 import can
 
 from cranehil.dbc.errors import ProtocolError
-
-from .log_frames import LogError, LogFrames
+from cranehil.rig.recording.log_reader import LogError, LogFrames
 
 FORMATS = {".blf": can.BLFWriter, ".asc": can.ASCWriter, ".log": can.CanutilsLogWriter}
 

@@ -37,12 +37,14 @@ import can
 from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
-from cranehil.model.crane import load_crane
-from cranehil.rig.assembly import TICK_S, RunOptions, build_nodes, run_nodes
-from cranehil.rig.scenario import CRANE_DIR, Scenario, resolve
+from cranehil.model.crane import crane_file, load_crane
+from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.recording.log_reader import FrameFilter, LogFrames, recorded_attachments
+from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
+from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 
-from .log_frames import FrameFilter, LogFrames, recorded_attachments, recorded_scenario
+from .recorded_run import recorded_scenario
 
 OPERATOR_NODES = ("Operator", "ServiceTool")
 MODES = ("plant", "sensors")
@@ -257,6 +259,6 @@ def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[
         played = {addresses[n] for n in OPERATOR_NODES}
         nodes, _, _ = build_nodes(scenario, codecs, Path("unused.mcap"), record=False, controller_options=options)
         return [n for n in nodes if n.name != "Operator"], played, lambda sa: sa not in played
-    spec = scenario.crane_path if scenario is not None else resolve(crane or "hmf680", CRANE_DIR, "crane")
+    spec = scenario.crane_path if scenario is not None else crane_file(crane or "hmf680")
     controller = addresses["Controller"]
     return [ControllerNode(load_crane(spec), codecs, **options)], None, lambda sa: sa == controller

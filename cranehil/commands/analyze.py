@@ -8,8 +8,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.tools.analysis import analyze
-from cranehil.tools.log_frames import LogFrames
 from cranehil.tools.report import write_report
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.tools.export import export
-from cranehil.tools.log_frames import FrameFilter, LogFrames
 
 
 def add_filters(p: argparse.ArgumentParser) -> None:

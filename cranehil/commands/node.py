@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cranehil.rig.node_process import NODE_NAMES, serve_node
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.node_process import NODE_NAMES, serve_node
 
 
 def register(sub: argparse._SubParsersAction) -> None:

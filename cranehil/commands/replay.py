@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
-from cranehil.tools.log_frames import LogFrames
 from cranehil.tools.replay import replay
 
 from .export import add_filters, selection

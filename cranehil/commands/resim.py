@@ -15,8 +15,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cranehil.rig.assembly import TICK_S
-from cranehil.tools.log_frames import LogError, LogFrames
+from cranehil.rig.recording.log_reader import LogError, LogFrames
+from cranehil.runtime.clock import TICK_S
 from cranehil.tools.resim import MODES, ResimError, controller_options, resimulate
 
 

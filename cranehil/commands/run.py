@@ -6,8 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import bundled_scenarios, load_scenario
+from cranehil.rig.operator.scenario import bundled_scenarios, load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -20,11 +20,12 @@ import time
 from pathlib import Path
 
 from cranehil.dbc.codec import machine_codec, rig_codec
-from cranehil.rig.assembly import TICK_S, default_out
-from cranehil.rig.node_process import NODE_NAMES
-from cranehil.rig.scenario import load_scenario
-from cranehil.rig.supervisor import NodeDied, Supervisor
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import default_out
+from cranehil.rig.system.node_process import NODE_NAMES
+from cranehil.rig.system.supervisor import NodeDied, Supervisor
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.lockstep import LockstepTimeout
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort

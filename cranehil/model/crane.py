@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from cranehil.runtime.config import Config, ConfigError
+from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 from .cylinder import CylinderAreas, CylinderGeometry
 from .flow_characteristic import DirectionCurve, FlowCharacteristic
@@ -25,6 +25,7 @@ from .flow_characteristic import DirectionCurve, FlowCharacteristic
 JOINTS = ("slew", "shoulder", "elbow", "extension")
 LPM = 1e-3 / 60.0  # m³/s per L/min
 BAR = 1e5  # Pa per bar
+CRANE_DIR = Path(__file__).resolve().parent / "cranes"   # the bundled nominal data sheets
 
 
 @dataclass(frozen=True)
@@ -144,3 +145,8 @@ def load_crane(path: str | Path) -> CraneSpec:
         relief_pa=pump.number("relief_bar", minimum=1.0) * BAR,
         supply_pressure_pa=supply_pa,
     )
+
+
+def crane_file(name_or_path: str) -> Path:
+    """A bundled crane set by name (`hmf680`) or a crane file by path."""
+    return resolve_named(name_or_path, CRANE_DIR, "crane")

@@ -11,6 +11,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+TICK_S = 0.01   # the rig's cycle and lockstep tick, s: every node's period
+
 
 class RealTimeClock:
     def __init__(self, period_s: float, monotonic: Callable[[], float] = time.monotonic):

@@ -86,3 +86,15 @@ class Config:
         unknown = sorted(set(self.data) - known)
         if unknown:
             raise ConfigError(f"{self._where()} unknown key(s): {', '.join(unknown)}")
+
+
+def resolve_named(name_or_path: str, folder: Path, what: str) -> Path:
+    """A bundled file of `folder` named without `.toml`, or a path as it is; `what` names the kind in errors."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    candidate = folder / f"{name_or_path}.toml"
+    if not candidate.exists():
+        known = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
+        raise ConfigError(f"no bundled {what} named {name_or_path!r} (bundled: {known})")
+    return candidate

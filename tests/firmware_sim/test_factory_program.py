@@ -4,8 +4,7 @@ import pytest
 
 from cranehil.firmware_sim.deadband import DeadbandCompensator
 from cranehil.firmware_sim.factory_program import STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, FactoryProgram
-from cranehil.model.crane import load_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.model.crane import CRANE_DIR, load_crane
 
 JOINT = load_crane(CRANE_DIR / "hmf680.toml").joint("shoulder")
 

@@ -5,8 +5,7 @@ import pytest
 
 from cranehil.dbc import dm1
 from cranehil.firmware_sim.valve_node import MODE_FAILSAFE, MODE_OPERATIONAL, ValveNode, ValveSettings
-from cranehil.model.crane import load_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from tests.runtime.helpers import CODECS, private_ports

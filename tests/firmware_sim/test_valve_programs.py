@@ -6,7 +6,7 @@ import pytest
 
 from cranehil.dbc import dm1
 from cranehil.firmware_sim.valve_node import MODE_FAULT, ValveNode, ValveSettings
-from cranehil.rig.plant_node import PlantNode
+from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from tests.runtime.helpers import CODECS, private_ports

@@ -1,8 +1,7 @@
 """A valve with a service client on a private bus, run in lockstep: the wiring the valve tests share."""
 
 from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
-from cranehil.model.crane import load_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.service_client import ServiceClient

@@ -18,9 +18,8 @@ from cranehil.gateway.controller_node import (
     ControllerNode,
 )
 from cranehil.gateway.setpoint import ramp_time_s
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz, load_structure
-from cranehil.rig.scenario import CRANE_DIR
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from tests.runtime.helpers import CODECS, private_ports

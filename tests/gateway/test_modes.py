@@ -5,8 +5,7 @@ import pytest
 from cranehil.gateway import modes
 from cranehil.gateway.manual import LeverRamp, lever_rate
 from cranehil.gateway.supervision import SensorPlausibility, valve_faulted
-from cranehil.model.crane import load_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.model.crane import CRANE_DIR, load_crane
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 

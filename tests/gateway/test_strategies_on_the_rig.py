@@ -5,8 +5,8 @@ import json
 import pytest
 from mcap.reader import make_reader
 
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import STRATEGIES, load_scenario
+from cranehil.rig.operator.scenario import STRATEGIES, load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 SHORT = ["path.legs_m=[[0.4, 0.0], [0.0, 0.3]]", "path.pause_s=1.0", "settle_s=1.0"]
 

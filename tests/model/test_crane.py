@@ -4,10 +4,9 @@ import math
 
 import pytest
 
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.cylinder import CylinderGeometry
 from cranehil.rig.plant.physics import load_physics
-from cranehil.rig.scenario import CRANE_DIR
 from cranehil.runtime.config import ConfigError
 
 HMF = (CRANE_DIR / "hmf680.toml").read_text()

@@ -2,8 +2,7 @@
 
 import pytest
 
-from cranehil.model.crane import load_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.config import Config, ConfigError
 
 

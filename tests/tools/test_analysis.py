@@ -7,10 +7,10 @@ import can
 import pytest
 
 from cranehil.cli import main
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.log_reader import LogError
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.analysis import analyze
-from cranehil.tools.log_frames import LogError
 
 SHORT = ["path.legs_m=[[0.3, 0.0], [0.0, 0.2]]", "path.pause_s=0.5", "lead_in_s=0.5", "settle_s=0.5",
          "load_kg=400", "deflection_compensation=true"]

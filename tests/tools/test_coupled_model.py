@@ -7,10 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import crane_file, load_crane
 from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.model.valve_dynamics import load_valve_dynamics
-from cranehil.rig.scenario import CRANE_DIR, resolve
 from cranehil.tools.coupled_model import Gains, operating_point, system_matrix
 
 ONES = np.ones(2)
@@ -18,7 +17,7 @@ ONES = np.ones(2)
 
 @pytest.fixture(scope="module")
 def crane():
-    return load_crane(resolve("hmf680", CRANE_DIR, "crane"))
+    return load_crane(crane_file("hmf680"))
 
 
 def _op(crane, shoulder_deg, elbow_deg, extension_m, load_kg, raising=True):
@@ -59,6 +58,6 @@ def test_flow_error_scales_the_loop_gain_like_the_gain_itself(crane):
 
 
 def test_orifice_valves_are_refused_by_name():
-    usewood = load_crane(resolve("usewood", CRANE_DIR, "crane"))
+    usewood = load_crane(crane_file("usewood"))
     with pytest.raises(ValueError, match=r"usewood.*pressure-compensated"):
         operating_point(usewood, load_structure(usewood), 0.3, -1.0, 2.0, 0.0, True)

@@ -7,10 +7,10 @@ import can
 import pytest
 
 from cranehil.cli import main
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.log_reader import FrameFilter, LogError, LogFrames
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.export import export
-from cranehil.tools.log_frames import FrameFilter, LogError, LogFrames
 
 SHORT = ["path.legs_m=[[0.1, 0.0]]", "path.pause_s=0", "lead_in_s=0.3", "settle_s=0.2"]
 

@@ -10,10 +10,10 @@ import pytest
 from cranehil.cli import main
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.firmware_sim.parameters import FLOW_KEYS
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.flow_characteristic import DirectionCurve
-from cranehil.rig.assembly import TICK_S, emulated_crane
-from cranehil.rig.scenario import CRANE_DIR
+from cranehil.rig.system.assembly import emulated_crane
+from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.flow_calibration import FlowCalibration

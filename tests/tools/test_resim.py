@@ -9,9 +9,9 @@ import pytest
 
 from cranehil import cli
 from cranehil.dbc.codec import machine_codec
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
-from cranehil.tools.log_frames import LogError
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.log_reader import LogError
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.resim import ResimError, controller_options, diff_frames, resimulate
 
 FIXTURES = sorted((Path(__file__).parent / "fixtures").glob("*.mcap"))

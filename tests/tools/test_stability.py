@@ -10,10 +10,10 @@ from mcap.reader import make_reader
 
 from cranehil import cli
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import crane_file, load_crane
 from cranehil.model.valve_dynamics import load_valve_dynamics
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import CRANE_DIR, resolve, scenario_from_text
+from cranehil.rig.operator.scenario import scenario_from_text
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.coupled_model import Gains
 from cranehil.tools.stability import check_point, error_levels
 
@@ -22,7 +22,7 @@ SMALL = ["--shoulder-deg=20,80", "--elbow-deg=-20,-65", "--extension-m=4.5,7", "
 
 @pytest.fixture(scope="module")
 def crane():
-    return load_crane(resolve("hmf680", CRANE_DIR, "crane"))
+    return load_crane(crane_file("hmf680"))
 
 
 def test_error_levels_are_the_thesis_ratios():

@@ -19,8 +19,8 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
 pytestmark = [pytest.mark.vcan,
@@ -118,8 +118,7 @@ def test_candump_log_decodes_with_our_dbc(tmp_path):
 def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
     from cranehil.dbc.codec import machine_codec, rig_codec
     from cranehil.firmware_sim.valve_node import MODE_OPERATIONAL, ValveNode, ValveSettings
-    from cranehil.model.crane import load_crane
-    from cranehil.rig.scenario import CRANE_DIR
+    from cranehil.model.crane import CRANE_DIR, load_crane
 
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     valve = ValveNode(load_crane(CRANE_DIR / "hmf680.toml").joint("shoulder"), ValveSettings(1, 0x81), codecs)

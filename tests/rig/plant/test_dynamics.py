@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from cranehil.firmware_sim.damping import DampingGains, DampingUnit
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz, load_structure
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
-from cranehil.rig.scenario import CRANE_DIR
 from cranehil.tools.identify import impulse_response_hz
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
@@ -95,7 +94,7 @@ def test_energy_bookkeeping():
 
 def test_same_seed_same_sensors_and_offsets_applied():
     from cranehil.dbc.codec import machine_codec, rig_codec
-    from cranehil.rig.plant_node import PlantNode
+    from cranehil.rig.plant.plant_node import PlantNode
 
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     pose = {"slew": 0.0, "shoulder": 0.4, "elbow": -0.8, "extension": 4.0}

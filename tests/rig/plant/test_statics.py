@@ -5,11 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import load_structure
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
-from cranehil.rig.scenario import CRANE_DIR
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 POSE = {"slew": 0.0, "shoulder": 0.35, "elbow": -0.55}

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from cranehil.gateway.position_pi import PositionPI
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.kinematics import forward, inverse_two_link
 from cranehil.rig.plant.crane_plant import CranePlant
-from cranehil.rig.scenario import CRANE_DIR
 
 CRANE = load_crane(CRANE_DIR / "usewood.toml")
 L3 = CRANE.joint("extension").minimum

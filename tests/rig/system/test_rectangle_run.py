@@ -10,9 +10,10 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil.dbc.codec import machine_codec, rig_codec
-from cranehil.rig.assembly import TICK_S, RunOptions, build_nodes, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, build_nodes, run_scenario
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, serve_lockstep

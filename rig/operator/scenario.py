@@ -19,10 +19,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cranehil.runtime.config import Config, ConfigError
+from cranehil.model.crane import crane_file
+from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-CRANE_DIR = Path(__file__).resolve().parent / "cranes"
 
 
 @dataclass(frozen=True)
@@ -73,17 +73,6 @@ class Scenario:
 
 def bundled_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
-
-
-def resolve(name_or_path: str, folder: Path, what: str) -> Path:
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        return path
-    candidate = folder / f"{name_or_path}.toml"
-    if not candidate.exists():
-        known = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
-        raise ConfigError(f"no bundled {what} named {name_or_path!r} (bundled: {known})")
-    return candidate
 
 
 def _apply_override(data: dict, assignment: str) -> None:
@@ -175,7 +164,7 @@ def _controller(cfg: Config) -> dict[str, float]:
 
 
 def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
-    path = resolve(name_or_path, SCENARIO_DIR, "scenario")
+    path = resolve_named(name_or_path, SCENARIO_DIR, "scenario")
     return _scenario(Config.load(path), Path(path).read_text(), overrides)
 
 
@@ -201,7 +190,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None) -> Scenario:
     return Scenario(
         name=cfg.get("name", str),
         source=str(path),
-        crane_path=resolve(cfg.get("crane", str), CRANE_DIR, "crane"),
+        crane_path=crane_file(cfg.get("crane", str)),
         seed=int(cfg.number("seed", minimum=0)),
         shoulder_rad=math.radians(cfg.number("shoulder_deg")),
         start_xy=(x0, y0),

@@ -13,12 +13,12 @@ from mcap.writer import CompressionType, Writer
 from cranehil.dbc.checksum import message_checksum
 from cranehil.dbc.codec import machine_codec
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.mcap_frames import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json
-from cranehil.tools.frame_columns import FrameReader
-from cranehil.tools.log_frames import LogError, LogFrames
-from cranehil.tools.signal_columns import SignalColumns
+from cranehil.rig.recording.frame_columns import FrameReader
+from cranehil.rig.recording.frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json
+from cranehil.rig.recording.log_reader import LogError, LogFrames
+from cranehil.rig.recording.signal_columns import SignalColumns
 
-FIXTURE = Path(__file__).parent / "fixtures" / "line-short.mcap"
+FIXTURE = Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap"
 
 
 def _columnar(path, min_frames=1 << 16):

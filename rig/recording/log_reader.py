@@ -9,7 +9,6 @@ named: not there, not MCAP, cut short (then `cranehil recover` first).
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,8 +19,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.mcap_frames import FRAME_SCHEMA_NAME, frame_message
-from cranehil.rig.scenario import Scenario, scenario_from_text
+from cranehil.rig.recording.frame_json import FRAME_SCHEMA_NAME, frame_message
 
 
 class LogError(ValueError):
@@ -94,18 +92,3 @@ def recorded_attachments(path: str | Path) -> dict[str, bytes]:
     """The files a recording carries (DBCs, crane, scenario), by name."""
     with open(path, "rb") as f:
         return {a.name: a.data for a in make_reader(f).iter_attachments()}
-
-
-def recorded_scenario(path: str | Path) -> Scenario | None:
-    """The scenario a rig run recorded (its attached TOML with the run's --set overrides), if it did."""
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        overrides: list[str] = []
-        for record in reader.iter_metadata():
-            if record.name == "run" and "overrides" in record.metadata:
-                overrides = json.loads(record.metadata["overrides"])
-        for attachment in reader.iter_attachments():
-            if attachment.name.startswith("scenario-") and attachment.name.endswith(".toml"):
-                return scenario_from_text(attachment.data.decode(), f"{attachment.name} (attached to {path})",
-                                          overrides)
-    return None

@@ -21,7 +21,7 @@ import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
-from .recording import Entry, Recording, RecordingError
+from .mcap_layout import Entry, Recording, RecordingError
 
 CLOSE_TIMEOUT_S = 120.0
 SEND_EVERY_ENTRIES = 1024  # a few tenths of a simulated second of the rig's traffic per pipe write

@@ -19,7 +19,7 @@ from can.io.generic import BinaryIOMessageWriter, MessageReader
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from .mcap_frames import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json, frame_message
+from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json, frame_message
 
 
 class McapCanWriter(BinaryIOMessageWriter):

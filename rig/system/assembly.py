@@ -27,18 +27,16 @@ from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, Valv
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import JOINTS, CraneSpec, load_crane
 from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
+from cranehil.rig.operator.operator_node import OperatorNode
+from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.plant.plant_node import PlantNode
+from cranehil.rig.recording.mcap_layout import Attachment
+from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, RunStats
-
-from .operator_node import OperatorNode
-from .plant_node import PlantNode
-from .recorder import RecorderNode
-from .recording import Attachment
-from .scenario import Scenario
-
-TICK_S = 0.01
 
 
 @dataclass

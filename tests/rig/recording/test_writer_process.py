@@ -12,7 +12,7 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil.dbc.codec import machine_codec, rig_codec
-from cranehil.rig.recorder import RecorderNode
+from cranehil.rig.recording.recorder import RecorderNode
 
 
 def _frames(codecs, n_ticks):
@@ -65,7 +65,7 @@ def test_a_writer_that_dies_is_reported_and_the_recording_stops(tmp_path):
 CHILD = r"""
 import sys, time
 from cranehil.dbc.codec import machine_codec, rig_codec
-from cranehil.rig.recorder import RecorderNode
+from cranehil.rig.recording.recorder import RecorderNode
 codecs = {"machine": machine_codec(), "rig": rig_codec()}
 rec = RecorderNode(codecs, sys.argv[1], attachments=[], metadata={})
 for k in range(200):

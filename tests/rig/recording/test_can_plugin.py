@@ -5,8 +5,8 @@ import sys
 
 import can
 
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 FRAMES = [
     can.Message(timestamp=0.001, arbitration_id=0x0CFE3120, data=bytes(range(8)), channel="machine"),

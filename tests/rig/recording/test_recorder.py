@@ -8,10 +8,10 @@ from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import machine_codec, rig_codec
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
-from .test_rectangle_run import SHORT
+from tests.rig.system.test_rectangle_run import SHORT
 
 
 def _norm(values):

@@ -27,8 +27,8 @@ from mcap.writer import CompressionType
 from cranehil.dbc.codec import Codec, MessageSpec
 from cranehil.dbc.errors import ProtocolError
 
-from .mcap_batch_writer import BatchWriter
-from .mcap_frames import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_fields_json
+from .batch_writer import BatchWriter
+from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_fields_json
 
 LOG_SCHEMA = {
     "title": "cranehil.Log",

@@ -9,7 +9,7 @@ from mcap.records import Chunk, MessageIndex
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from cranehil.rig.mcap_batch_writer import BatchWriter
+from cranehil.rig.recording.batch_writer import BatchWriter
 
 
 def _messages(n=3000):

@@ -21,8 +21,8 @@ from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
 
-from .plant.crane_plant import CranePlant
-from .plant.physics import wire_lengths
+from .crane_plant import CranePlant
+from .physics import wire_lengths
 from .sensors import SensorModel
 
 SPOOL_REF_STALE_S = 0.05

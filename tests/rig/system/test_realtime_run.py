@@ -2,8 +2,8 @@
 
 import pytest
 
-from cranehil.rig.assembly import RunOptions, run_scenario
-from cranehil.rig.scenario import load_scenario
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 
 @pytest.mark.slow

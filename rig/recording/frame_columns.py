@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .log_frames import FrameFilter, LogFrames
+from .log_reader import FrameFilter, LogFrames
 
 MAX_DATA = 64   # CAN FD's largest payload
 OP_MESSAGE = 0x05

@@ -9,7 +9,7 @@ import pytest
 
 from cranehil.cli import main
 from cranehil.commands.up import emulated_nodes
-from cranehil.rig.supervisor import NodeDied, Supervisor
+from cranehil.rig.system.supervisor import NodeDied, Supervisor
 
 CHILD = r'''
 import signal, sys, time, json

@@ -24,8 +24,8 @@ import can
 from cranehil.dbc.codec import Codec
 from cranehil.runtime.node import Node
 
-from .recording import BUS_ORDER, Attachment, Entry, Recording, RecordingError
-from .recording_process import RecordingProcess, can_fork
+from .mcap_layout import BUS_ORDER, Attachment, Entry, Recording, RecordingError
+from .writer_process import RecordingProcess, can_fork
 
 FLUSH_EVERY_S = 1.0  # finish a chunk at least this often, so a killed recorder loses at most about a second
 

@@ -16,13 +16,14 @@ import sys
 from pathlib import Path
 
 from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.rig.operator.operator_node import OperatorNode
+from cranehil.rig.operator.scenario import Scenario
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
-from .assembly import TICK_S, build_nodes
-from .operator_node import OperatorNode
-from .scenario import Scenario
+from .assembly import build_nodes
 
 NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Operator", "Recorder")
 
