@@ -28,8 +28,7 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
-from cranehil.model.structure import chamber_volumes, estimate_hz, load_structure
-from cranehil.model.valve_dynamics import load_valve_dynamics
+from cranehil.model.structure import chamber_volumes, estimate_hz
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node
 
@@ -96,13 +95,13 @@ class ControllerNode(Node):
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
         self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False}
-        structure = load_structure(crane)
+        structure = crane.structure
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
         shoulder = crane.joint("shoulder")
         self._shoulder_slope = {d: shoulder.flow.slope((1 if d == 0 else -1) * 0.5 * shoulder.rated_flow_m3s)
                                 for d in (0, 1)}   # by damping direction: 0 extend (raising), 1 retract
-        self._valve_bandwidth_rad_s = load_valve_dynamics(crane).natural_frequency_rad_s
+        self._valve_bandwidth_rad_s = crane.valve_dynamics.natural_frequency_rad_s
         self._shoulder_angle = 0.0
         self.frequency = FrequencyFilter()
         self.natural_frequency_hz = 0.0

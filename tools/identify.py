@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cranehil.model.crane import CraneSpec
-from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.model.structure import estimate_hz
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
 
@@ -68,7 +68,7 @@ def impulse_response_hz(plant: CranePlant, seconds: float = 10.0) -> float:
 def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: float = 10.0,
              progress: Callable[[], None] | None = None) -> list[Identified]:
     grid = grid or GRID
-    structure = load_structure(crane)
+    structure = crane.structure
     rows = []
     for a, b, l2, load in itertools.product(grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"],
                                             grid["load_kg"]):

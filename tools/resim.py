@@ -37,9 +37,9 @@ import can
 from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
-from cranehil.model.crane import crane_file, load_crane
+from cranehil.model.crane import load_crane
 from cranehil.rig.operator.scenario import Scenario
-from cranehil.rig.recording.log_reader import FrameFilter, LogFrames, recorded_attachments
+from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
@@ -134,7 +134,6 @@ class ResimResult:
     duration_s: float
     signals: list[SignalDiff] = field(default_factory=list)
     counts: list[FrameCount] = field(default_factory=list)   # only the messages whose counts differ
-    notes: list[str] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -206,10 +205,6 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
     machine = codecs["machine"]
     scenario = recorded_scenario(path)
     result = ResimResult(mode, (log.end_ns - log.start_ns) / 1e9)
-    if scenario is not None:
-        crane_file = recorded_attachments(path).get(scenario.crane_path.name)
-        if crane_file is not None and crane_file != scenario.crane_path.read_bytes():
-            result.notes.append(f"the crane file {scenario.crane_path} has changed since the recording")
     nodes, played, compared = _nodes(mode, path, scenario, codecs, options or {}, crane)
     recorded: list[Stamped] = []
 
@@ -259,6 +254,6 @@ def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[
         played = {addresses[n] for n in OPERATOR_NODES}
         nodes, _, _ = build_nodes(scenario, codecs, Path("unused.mcap"), record=False, controller_options=options)
         return [n for n in nodes if n.name != "Operator"], played, lambda sa: sa not in played
-    spec = scenario.crane_path if scenario is not None else crane_file(crane or "hmf680")
+    spec = scenario.crane if scenario is not None else load_crane(crane or "hmf680")
     controller = addresses["Controller"]
-    return [ControllerNode(load_crane(spec), codecs, **options)], None, lambda sa: sa == controller
+    return [ControllerNode(spec, codecs, **options)], None, lambda sa: sa == controller

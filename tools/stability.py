@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cranehil.model.crane import CraneSpec
-from cranehil.model.structure import StructureSpec, load_structure
-from cranehil.model.valve_dynamics import ValveDynamics, load_valve_dynamics
+from cranehil.model.structure import StructureSpec
+from cranehil.model.valve_dynamics import ValveDynamics
 
 from .coupled_model import Gains, operating_point, system_matrix
 from .kharitonov import coefficients_from_roots, kharitonov_polynomials, roots_of
@@ -68,7 +68,7 @@ def error_levels(estimation_error: float) -> tuple[float, float, float]:
 def check_point(crane: CraneSpec, gains: Gains, valve: ValveDynamics, point: dict[str, float], raising: bool,
                 estimation_error: float, structure: StructureSpec | None = None) -> Checked:
     """Nominal, corner and Kharitonov stability degrees at one configuration and direction."""
-    structure = structure or load_structure(crane)
+    structure = structure or crane.structure
     op = operating_point(crane, structure, math.radians(point["shoulder_deg"]), math.radians(point["elbow_deg"]),
                          point["extension_m"], point["load_kg"], raising)
     levels = error_levels(estimation_error)
@@ -93,7 +93,7 @@ def check_envelope(crane: CraneSpec, gains: Gains, envelope: dict[str, Iterable[
                    progress: Callable[[int], object] | None = None) -> list[Checked]:
     """Every grid point of the envelope, raising and lowering."""
     envelope = envelope or ENVELOPE
-    structure, valve = load_structure(crane), load_valve_dynamics(crane)
+    structure, valve = crane.structure, crane.valve_dynamics
     keys = list(ENVELOPE)
     rows = []
     for values in itertools.product(*(envelope[k] for k in keys)):

@@ -15,7 +15,7 @@ import math
 
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.firmware_sim.parameters import FLOW_KEYS
-from cranehil.model.crane import JOINTS, crane_file, load_crane
+from cranehil.model.crane import JOINTS, load_crane
 from cranehil.rig.system.assembly import emulated_crane
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
@@ -43,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    crane = load_crane(crane_file(args.crane))
+    crane = load_crane(args.crane)
     codecs = {"machine": machine_codec(), "rig": rig_codec()}
     tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
     if args.bus is None:

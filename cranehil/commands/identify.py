@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cranehil.model.crane import crane_file, load_crane
+from cranehil.model.crane import load_crane
 from cranehil.tools.identify import GRID, identify
 
 
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    crane = load_crane(crane_file(args.crane))
+    crane = load_crane(args.crane)
     grid, total = grid_of(args, GRID)
     with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar:
         rows = identify(crane, grid, args.seconds, progress=bar.update)

@@ -64,12 +64,10 @@ def main(args: argparse.Namespace) -> int:
     exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))
     if args.json:
         print(json.dumps({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,
-                          "notes": result.notes, "counts": [c.__dict__ for c in result.counts],
+                          "counts": [c.__dict__ for c in result.counts],
                           "signals": [{**d.__dict__, "exceeded": d.exceeded} for d in
                                       (result.signals if args.all else exceeded)]}))
         return 0 if result.passed else 1
-    for note in result.notes:
-        print(f"note: {note}")
     shown = result.signals if args.all else exceeded
     if shown:
         print(f"{'message':28s} {'sender':>6s} {'signal':24s} {'frames':>6s} {'max |Δ|':>10s} {'tolerance':>10s} "

@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from cranehil.gateway.gain_schedule import DampingSchedule
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
-from cranehil.model.crane import crane_file, load_crane
+from cranehil.model.crane import load_crane
 from cranehil.tools.coupled_model import Gains
 from cranehil.tools.stability import ENVELOPE, Checked, check_envelope
 
@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     if not 0.0 <= args.estimation_error < 1.0:
         raise SystemExit(f"cranehil stability: --estimation-error must be in [0, 1), not {args.estimation_error}")
-    crane = load_crane(crane_file(args.crane))
+    crane = load_crane(args.crane)
     schedule = None if args.no_damping else DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
     gains = Gains(args.kp, args.ki, schedule, args.kp_per_hz)
     envelope, points = grid_of(args, ENVELOPE)

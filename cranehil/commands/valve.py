@@ -13,7 +13,7 @@ from pathlib import Path
 
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
-from cranehil.model.crane import JOINTS, crane_file, load_crane
+from cranehil.model.crane import JOINTS, load_crane
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.port import BusPort
@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    crane = load_crane(crane_file(args.crane))
+    crane = load_crane(args.crane)
     joint = crane.joint(args.name)
     number = joint.valve_number if args.number is None else args.number
     if not 0 <= number <= 15:

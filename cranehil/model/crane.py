@@ -1,4 +1,7 @@
-"""A crane parameter set (the TOML under `rig/cranes/`) as typed, validated values in SI units.
+"""A crane parameter set (the nominal data sheet, a TOML under `cranes/` or any file) as typed, validated values
+in SI units, loaded once: from a path or a bundled name (`load_crane`) or from text (`crane_from_text`, a
+recording's attachment). The spec carries the structure and the valve dynamics it implies and the file's
+tables (for the plant's own), so no reader goes back to the file.
 
 Angles are given in degrees and flows in L/min in the file (the edge) and held
 in radians and m³/s here. A missing or malformed key fails with the file and the
@@ -21,10 +24,11 @@ from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 from .cylinder import CylinderAreas, CylinderGeometry
 from .flow_characteristic import DirectionCurve, FlowCharacteristic
+from .structure import StructureSpec, structure_from
+from .units import BAR, LPM
+from .valve_dynamics import ValveDynamics, valve_dynamics_from
 
 JOINTS = ("slew", "shoulder", "elbow", "extension")
-LPM = 1e-3 / 60.0  # m³/s per L/min
-BAR = 1e5  # Pa per bar
 CRANE_DIR = Path(__file__).resolve().parent / "cranes"   # the bundled nominal data sheets
 
 
@@ -45,12 +49,17 @@ class JointSpec:
 @dataclass(frozen=True)
 class CraneSpec:
     name: str
-    source: str
+    source: str                   # where it was read from, for messages
+    file_name: str                # the file's own name (`hmf680.toml`), as a recording attaches it
+    text: str                     # the file as read, for the recording
     l1_m: float
     joints: dict[str, JointSpec]
     pump_flow_m3s: float          # inf for a constant-pressure source
     relief_pa: float
-    supply_pressure_pa: float = 0.0   # constant-pressure source; 0 for the load-sensing pump
+    supply_pressure_pa: float     # constant-pressure source; 0 for the load-sensing pump
+    structure: StructureSpec
+    valve_dynamics: ValveDynamics
+    tables: Config                # the whole file, for the plant's own tables
 
     def joint(self, name: str) -> JointSpec:
         return self.joints[name]
@@ -119,8 +128,19 @@ def _joint(name: str, c: Config, supply_pa: float, fluid_density_kg_m3: float) -
                      gain, locked)
 
 
-def load_crane(path: str | Path) -> CraneSpec:
-    cfg = Config.load(path)
+def load_crane(name_or_path: str | Path) -> CraneSpec:
+    """A bundled crane set by name (`hmf680`) or a crane file by path."""
+    path = crane_file(str(name_or_path))
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    return crane_from_text(text, str(path), path.name)
+
+
+def crane_from_text(text: str, source: str, file_name: str) -> CraneSpec:
+    """A crane from its TOML text; `source` names it in errors, `file_name` is the file's own name."""
+    cfg = Config.parse(text, source)
     pump = cfg.section("pump")
     pump_kind = pump.get("kind", str, "pump")
     if pump_kind == "pump":
@@ -135,15 +155,20 @@ def load_crane(path: str | Path) -> CraneSpec:
     numbers = [j.valve_number for j in joints.values()]
     if len(set(numbers)) != len(numbers):
         raise ConfigError(f"{cfg.source}: [joints] valve numbers must be unique, got {numbers}")
-    geometry = cfg.section("geometry")
+    l1_m = cfg.section("geometry").number("l1_m", minimum=0.1)
     return CraneSpec(
         name=cfg.get("name", str),
-        source=str(path),
-        l1_m=geometry.number("l1_m", minimum=0.1),
+        source=source,
+        file_name=file_name,
+        text=text,
+        l1_m=l1_m,
         joints=joints,
         pump_flow_m3s=flow_m3s,
         relief_pa=pump.number("relief_bar", minimum=1.0) * BAR,
         supply_pressure_pa=supply_pa,
+        structure=structure_from(cfg, l1_m),
+        valve_dynamics=valve_dynamics_from(cfg.section("valve_dynamics")),
+        tables=cfg,
     )
 
 

@@ -1,6 +1,6 @@
 """The crane's structure as the natural-frequency estimate needs it: masses, beam stiffnesses, oil springs.
 
-Read from the crane file's `[mechanics]` and `[hydraulics]` tables (units at
+Read from the crane file's `[mechanics]` and `[hydraulics]` tables when the crane is loaded (units at
 the edge: GPa, bar, L), so the plant, the controller's gain scheduler and the
 tools estimate with the same numbers. `estimate_hz` applies Münzer §2.5 at a
 configuration given by the joint sensors.
@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cranehil.runtime.config import Config, ConfigError
 
-from .crane import BAR, CraneSpec
 from .natural_frequency import gravity_torques, hydraulic_stiffness, mass_matrix, natural_frequencies_hz, series
+from .units import BAR
+
+if TYPE_CHECKING:
+    from .crane import CraneSpec
 
 
 @dataclass(frozen=True)
@@ -51,8 +55,8 @@ class StructureSpec:
         return 3.0 * self.extension_ei_n_m2 / l2_m
 
 
-def load_structure(crane: CraneSpec) -> StructureSpec:
-    cfg = Config.load(crane.source)
+def structure_from(cfg: Config, l1_m: float) -> StructureSpec:
+    """The structure from a crane file's tables; `l1_m` is the shoulder beam's length (m)."""
     mech, hyd = cfg.section("mechanics"), cfg.section("hydraulics")
     tube = mech.get("shoulder_tube_m", list)
     if len(tube) != 3 or not all(isinstance(v, int | float) for v in tube):
@@ -61,7 +65,7 @@ def load_structure(crane: CraneSpec) -> StructureSpec:
     if not 0 < 2 * w < min(b, h):
         raise ConfigError(f"{cfg.source}: [mechanics] shoulder_tube_m wall too thick for the section")
     inertia = (b * h**3 - (b - 2 * w) * (h - 2 * w) ** 3) / 12.0  # Münzer eq. 2.12
-    k_beam = 3.0 * mech.number("youngs_modulus_gpa", minimum=1.0) * 1e9 * inertia / crane.l1_m
+    k_beam = 3.0 * mech.number("youngs_modulus_gpa", minimum=1.0) * 1e9 * inertia / l1_m
     k_base = mech.number("base_stiffness_n_m_per_rad", 0.0, minimum=0.0)
     return StructureSpec(
         shoulder_mass_kg=mech.number("shoulder_mass_kg", minimum=0.0),

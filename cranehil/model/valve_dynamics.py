@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from cranehil.runtime.config import Config
 
-from .crane import BAR, CraneSpec
+from .units import BAR
 
 
 @dataclass(frozen=True)
@@ -19,7 +19,7 @@ class ValveDynamics:
     meter_out_dp_pa: float
 
 
-def load_valve_dynamics(crane: CraneSpec) -> ValveDynamics:
-    v = Config.load(crane.source).section("valve_dynamics")
+def valve_dynamics_from(v: Config) -> ValveDynamics:
+    """The dynamics from a crane file's `[valve_dynamics]` table."""
     return ValveDynamics(v.number("delay_ms", minimum=0.0) * 1e-3, v.number("natural_frequency_rad_s", minimum=1.0),
                          v.number("damping_ratio", minimum=0.05), v.number("meter_out_dp_bar", minimum=0.1) * BAR)

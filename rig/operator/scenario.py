@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cranehil.model.crane import crane_file
+from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -46,7 +47,7 @@ class Steps:
 class Scenario:
     name: str
     source: str
-    crane_path: Path
+    crane: CraneSpec
     seed: int
     shoulder_rad: float
     start_xy: tuple[float, float]
@@ -168,12 +169,15 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
     return _scenario(Config.load(path), Path(path).read_text(), overrides)
 
 
-def scenario_from_text(text: str, source: str, overrides: list[str] | None = None) -> Scenario:
-    """A scenario from its TOML text (a recording's attachment); `source` names it in errors."""
-    return _scenario(Config.parse(text, source), text, overrides)
+def scenario_from_text(text: str, source: str, overrides: list[str] | None = None,
+                       crane_loader: Callable[[str], CraneSpec] = load_crane) -> Scenario:
+    """A scenario from its TOML text (a recording's attachment); `source` names it in errors. `crane_loader`
+    turns the scenario's `crane` key into the crane (a recording's loader reads the crane file it carries)."""
+    return _scenario(Config.parse(text, source), text, overrides, crane_loader)
 
 
-def _scenario(base: Config, text: str, overrides: list[str] | None) -> Scenario:
+def _scenario(base: Config, text: str, overrides: list[str] | None,
+              crane_loader: Callable[[str], CraneSpec] = load_crane) -> Scenario:
     path = base.source
     data = base.data
     for assignment in overrides or []:
@@ -190,7 +194,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None) -> Scenario:
     return Scenario(
         name=cfg.get("name", str),
         source=str(path),
-        crane_path=crane_file(cfg.get("crane", str)),
+        crane=crane_loader(cfg.get("crane", str)),
         seed=int(cfg.number("seed", minimum=0)),
         shoulder_rad=math.radians(cfg.number("shoulder_deg")),
         start_xy=(x0, y0),

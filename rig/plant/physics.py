@@ -10,14 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cranehil.model.crane import BAR, JOINTS, CraneSpec
-from cranehil.model.structure import StructureSpec, load_structure
-from cranehil.model.valve_dynamics import load_valve_dynamics
+from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.model.structure import StructureSpec
+from cranehil.model.units import BAR, LPM, G
 from cranehil.runtime.config import Config, ConfigError
 
 from . import dynamics as D
-
-G = 9.81
 
 
 @dataclass(frozen=True)
@@ -55,10 +53,10 @@ def _list(c: Config, key: str, n: int) -> list[float]:
 
 def load_physics(crane: CraneSpec) -> PlantPhysics:
     """The packed parameters, with the tool and no payload (`set_payload` adds one)."""
-    cfg = Config.load(crane.source)
+    cfg = crane.tables
     mech, hyd_cfg, valve, oc, supply, sens = (cfg.section(k) for k in (
         "mechanics", "hydraulics", "valve_dynamics", "overcentre", "supply", "sensors"))
-    structure = load_structure(crane)
+    structure = crane.structure
     sc = np.zeros(D.N_SCALARS)
     sc[D.L1] = crane.l1_m
     sc[D.M1] = structure.shoulder_mass_kg
@@ -83,7 +81,7 @@ def load_physics(crane: CraneSpec) -> PlantPhysics:
     sc[D.MARGIN] = supply.number("ls_margin_bar", minimum=0.0) * BAR
     sc[D.P_TANK] = supply.number("tank_bar", minimum=0.0) * BAR
     sc[D.DP_COMP] = valve.number("compensator_dp_bar", minimum=0.1) * BAR
-    dynamics = load_valve_dynamics(crane)
+    dynamics = crane.valve_dynamics
     sc[D.DP_MO] = dynamics.meter_out_dp_pa
     sc[D.WN] = dynamics.natural_frequency_rad_s
     sc[D.ZETA_V] = dynamics.damping_ratio
@@ -133,7 +131,7 @@ def load_physics(crane: CraneSpec) -> PlantPhysics:
         wire_base_m=sens.number("wire_base_m", minimum=1.0),
     )
     return PlantPhysics(sc, geo, hyd, flow, lim, dynamics.delay_s,
-                        hyd_cfg.number("hose_resistance_bar_per_lpm", minimum=0.0) * BAR / (1e-3 / 60.0),
+                        hyd_cfg.number("hose_resistance_bar_per_lpm", minimum=0.0) * BAR / LPM,
                         sensors, structure, rope_ea)
 
 

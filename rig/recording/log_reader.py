@@ -86,9 +86,3 @@ class LogFrames:
                 msg = frame_message(message.data, bus)
                 if sel.wants_message(self.codecs.get(bus), msg):
                     yield msg
-
-
-def recorded_attachments(path: str | Path) -> dict[str, bytes]:
-    """The files a recording carries (DBCs, crane, scenario), by name."""
-    with open(path, "rb") as f:
-        return {a.name: a.data for a in make_reader(f).iter_attachments()}

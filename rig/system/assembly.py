@@ -25,7 +25,7 @@ from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import Codec, machine_codec, rig_codec
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
-from cranehil.model.crane import JOINTS, CraneSpec, load_crane
+from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
@@ -66,7 +66,7 @@ def run_metadata(scenario: Scenario) -> dict[str, str]:
 def attachments(scenario: Scenario) -> list[Attachment]:
     return [Attachment("crane.dbc", "text/plain", MACHINE_DBC.read_bytes()),
             Attachment("rig.dbc", "text/plain", RIG_DBC.read_bytes()),
-            Attachment(scenario.crane_path.name, "application/toml", scenario.crane_path.read_bytes()),
+            Attachment(scenario.crane.file_name, "application/toml", scenario.crane.text.encode()),
             Attachment(f"scenario-{scenario.name}.toml", "application/toml", scenario.text.encode())]
 
 
@@ -90,7 +90,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
                 ) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
     `controller_options` are the controller's keyword arguments (gains), for re-simulation."""
-    crane = load_crane(scenario.crane_path)
+    crane = scenario.crane
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
         alpha, beta = inverse_two_link(crane.l1_m, l2, *scenario.start_xy)

@@ -19,7 +19,7 @@ from cranehil.gateway.controller_node import (
 )
 from cranehil.gateway.setpoint import ramp_time_s
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.model.structure import estimate_hz
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from tests.runtime.helpers import CODECS, private_ports
@@ -127,7 +127,7 @@ def test_dead_man_release_ramps_to_a_stop_in_the_ramp_time():
     after = [vx for t, vx in speeds if t > 1.02]
     assert all(b <= a for a, b in itertools.pairwise(after)) and after[-1] == 0.0
     decel_time = min(t for t, vx in speeds if t > 1.0 and vx == 0.0) - 1.0
-    f = estimate_hz(CRANE, load_structure(CRANE), POSE["ShoulderAngle"], POSE["ElbowAngle"],
+    f = estimate_hz(CRANE, CRANE.structure, POSE["ShoulderAngle"], POSE["ElbowAngle"],
                     POSE["ExtensionLength"], 0.0)[0]
     assert decel_time == pytest.approx(ramp_time_s(f), abs=0.05)   # t_r = 6/ω_n at this pose
     assert decel_time > 0.3

@@ -4,13 +4,12 @@ import pytest
 
 from cranehil.gateway.deflection import DeflectionEstimator
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.model.structure import load_structure
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
-STRUCTURE = load_structure(CRANE)
+STRUCTURE = CRANE.structure
 
 
 @pytest.mark.parametrize("load_kg", [100.0, 200.0, 400.0])

@@ -14,8 +14,7 @@ from cranehil.gateway.gain_schedule import (
     FrequencyFilter,
     pressure_loop_cap,
 )
-from cranehil.model.structure import chamber_volumes, estimate_hz, load_structure
-from cranehil.model.valve_dynamics import load_valve_dynamics
+from cranehil.model.structure import chamber_volumes, estimate_hz
 
 from .test_controller_node import (
     CODECS,
@@ -82,9 +81,9 @@ def _run(pose=None):
 
 
 def _shoulder_cap(angle: float, raising: bool) -> float:
-    s, spec = load_structure(CRANE), CRANE.joint("shoulder")
+    s, spec = CRANE.structure, CRANE.joint("shoulder")
     slope = spec.flow.slope((1 if raising else -1) * 0.5 * spec.rated_flow_m3s)
-    return pressure_loop_cap(load_valve_dynamics(CRANE).natural_frequency_rad_s, slope,
+    return pressure_loop_cap(CRANE.valve_dynamics.natural_frequency_rad_s, slope,
                              chamber_volumes(CRANE, s, "shoulder", angle)[0] / s.bulk_modulus_pa)
 
 
@@ -96,10 +95,10 @@ def test_the_shoulder_gain_is_capped_only_where_the_piston_side_holds_little_oil
     assert schedule.shoulder(1.0, True, cap=retracted)[0] == retracted
     # the loop K·f'/C at the cap is PRESSURE_LOOP_SHARE of the spool's bandwidth
     spec = CRANE.joint("shoulder")
-    c = chamber_volumes(CRANE, load_structure(CRANE), "shoulder", math.radians(-10))[0] / \
-        load_structure(CRANE).bulk_modulus_pa
+    c = chamber_volumes(CRANE, CRANE.structure, "shoulder", math.radians(-10))[0] / \
+        CRANE.structure.bulk_modulus_pa
     assert retracted * spec.flow.slope(0.5 * spec.rated_flow_m3s) / c == pytest.approx(
-        PRESSURE_LOOP_SHARE * load_valve_dynamics(CRANE).natural_frequency_rad_s)
+        PRESSURE_LOOP_SHARE * CRANE.valve_dynamics.natural_frequency_rad_s)
 
 
 def test_folded_down_the_controller_sends_the_capped_shoulder_gain():
@@ -112,7 +111,7 @@ def test_folded_down_the_controller_sends_the_capped_shoulder_gain():
 
 def test_controller_sends_the_scheduled_shoulder_damping_for_the_estimated_frequency():
     ctrl, settings = _run()
-    f = estimate_hz(CRANE, load_structure(CRANE), POSE["ShoulderAngle"], POSE["ElbowAngle"],
+    f = estimate_hz(CRANE, CRANE.structure, POSE["ShoulderAngle"], POSE["ElbowAngle"],
                     POSE["ExtensionLength"], 200.0)[0]
     assert ctrl.natural_frequency_hz == pytest.approx(f, rel=0.01)
     schedule = DampingSchedule(CRANE.joint("shoulder").rated_flow_m3s)

@@ -9,9 +9,11 @@ import pytest
 
 from cranehil import cli
 from cranehil.dbc.codec import machine_codec
+from cranehil.model.crane import CRANE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from cranehil.tools.recorded_run import recorded_scenario
 from cranehil.tools.resim import ResimError, controller_options, diff_frames, resimulate
 
 FIXTURES = sorted((Path(__file__).parent / "fixtures").glob("*.mcap"))
@@ -111,3 +113,17 @@ def test_the_command_exits_by_the_verdict(recording, capsys):
     assert not out["passed"] and any(s["signal"] == "PortFlowCommandExt" for s in out["signals"])
     with pytest.raises(SystemExit, match="--tolerance"):
         cli.main(["resim", str(recording), "--tolerance", "oops"])
+
+
+def test_the_plant_is_rebuilt_from_the_crane_file_the_recording_carries(tmp_path):
+    """Recorded on a crane file with a heavier extension, which is then changed on disk: the re-simulation uses the
+    attached file and reproduces (with the file on disk the sensors differ)."""
+    crane = tmp_path / "mycrane.toml"
+    nominal = (CRANE_DIR / "hmf680.toml").read_text()
+    heavy, light = "extension_mass_kg = 650.0", "extension_mass_kg = 250.0"
+    crane.write_text(nominal.replace("extension_mass_kg = 450.0", heavy))
+    out = tmp_path / "line.mcap"
+    run_scenario(load_scenario("line", [*SHORT, f"crane='{crane}'"]), RunOptions(out=out))
+    crane.write_text(nominal.replace("extension_mass_kg = 450.0", light))
+    assert resimulate(out, "plant").passed
+    assert recorded_scenario(out).crane.structure.extension_mass_kg == 650.0

@@ -10,8 +10,7 @@ from mcap.reader import make_reader
 
 from cranehil import cli
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
-from cranehil.model.crane import crane_file, load_crane
-from cranehil.model.valve_dynamics import load_valve_dynamics
+from cranehil.model.crane import load_crane
 from cranehil.rig.operator.scenario import scenario_from_text
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.coupled_model import Gains
@@ -22,7 +21,7 @@ SMALL = ["--shoulder-deg=20,80", "--elbow-deg=-20,-65", "--extension-m=4.5,7", "
 
 @pytest.fixture(scope="module")
 def crane():
-    return load_crane(crane_file("hmf680"))
+    return load_crane("hmf680")
 
 
 def test_error_levels_are_the_thesis_ratios():
@@ -36,7 +35,7 @@ def _point(shoulder, elbow, extension, load):
 
 
 def test_robust_points_are_stable_at_every_corner_and_the_box_grows_the_worst_corner(crane):
-    valve, gains = load_valve_dynamics(crane), Gains(0.5, 0.1, None)
+    valve, gains = crane.valve_dynamics, Gains(0.5, 0.1, None)
     narrow = check_point(crane, gains, valve, _point(20, -65, 4.5, 200), True, 0.02)
     wide = check_point(crane, gains, valve, _point(20, -65, 4.5, 200), True, 0.2)
     assert narrow.robust and narrow.corner_degree < 0 and narrow.nominal_degree < 0
@@ -114,8 +113,8 @@ def test_the_rig_swings_where_the_model_predicts_instability_and_settles_with_th
     """80°, -20°, 7 m, 400 kg: fixed gains ring up into a limit cycle; kp following the frequency settles."""
     pose = _point(80, -20, 7.0, 400)
     fixed, scheduled = Gains(KP_PER_S, KI_PER_S2, None), Gains(KP_PER_S, KI_PER_S2, None, KP_PER_S_PER_HZ)
-    assert check_point(crane, fixed, load_valve_dynamics(crane), pose, True, 0.0).nominal_degree > 0.1
-    assert check_point(crane, scheduled, load_valve_dynamics(crane), pose, True, 0.0).nominal_degree < -0.05
+    assert check_point(crane, fixed, crane.valve_dynamics, pose, True, 0.0).nominal_degree > 0.1
+    assert check_point(crane, scheduled, crane.valve_dynamics, pose, True, 0.0).nominal_degree < -0.05
     early, late = _elbow_swing(tmp_path, 80, -20, 6.99, 400, "inf")   # the start solves to just inside 7 m
     assert late > 2.5 * early and late > 0.2   # a limit cycle of ±10° on the elbow
     _, late_rule = _elbow_swing(tmp_path, 80, -20, 6.99, 400, KP_PER_S_PER_HZ)

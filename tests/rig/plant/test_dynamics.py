@@ -9,13 +9,13 @@ import pytest
 
 from cranehil.firmware_sim.damping import DampingGains, DampingUnit
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.model.structure import estimate_hz, load_structure
+from cranehil.model.structure import estimate_hz
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.tools.identify import impulse_response_hz
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
-STRUCTURE = load_structure(CRANE)
+STRUCTURE = CRANE.structure
 
 
 @pytest.mark.slow

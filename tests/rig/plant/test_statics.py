@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.model.structure import load_structure
 from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
 
@@ -60,7 +59,7 @@ def test_deflection_is_linear_in_torque_and_stiffness_linear_in_inverse_length()
     k = np.array(list(stiffness.values()))
     fit = np.polyfit(inv_l, k, 1)
     assert np.max(np.abs(np.polyval(fit, inv_l) - k)) < 0.01 * k.max()  # linear in 1/l
-    assert fit[0] == pytest.approx(3 * load_structure(CRANE).extension_ei_n_m2, rel=0.02)  # the slope is 3EI
+    assert fit[0] == pytest.approx(3 * CRANE.structure.extension_ei_n_m2, rel=0.02)  # the slope is 3EI
 
 
 def test_tip_deflection_with_400_kg_at_full_reach_is_up_to_half_a_metre():

@@ -10,7 +10,6 @@ from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-
 from tests.rig.system.test_rectangle_run import SHORT
 
 
