@@ -13,12 +13,11 @@ import time
 
 import can
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.node import Node
-from cranehil.runtime.port import BusPort
 
 CYCLES = 3000
 SENSORS = (("SlewAngle", "SlewSensor", 0.0), ("ShoulderAngle", "ShoulderSensor", 0.5),
@@ -54,12 +53,8 @@ def _frames(codec, k):
     return frames
 
 
-def _ports(tag):
-    return {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:bench-{tag}-{bus}"))) for bus in ("machine", "rig")}
-
-
 def main() -> None:
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     crane = load_crane(CRANE_DIR / "hmf680.toml")
     feeds = [_frames(codecs["machine"], k) for k in range(80)]
     ctrl = ControllerNode(crane, codecs)
@@ -69,18 +64,16 @@ def main() -> None:
                                                                     "FailSafeMode": 0, "PortFlowCommandExt": 20.0})
     results = {}
     for name, node, feed in (("controller", ctrl, True), ("bare", bare, False)):
-        ports = _ports(name)
-        node.attach(ports)
-        t0 = time.perf_counter()
-        for k in range(CYCLES):
-            if feed:
-                node.inboxes["machine"].extend(feeds[k % 80])
-                node.drain("machine")
-            node.inboxes["machine"].clear()
-            node.tick(k * 0.02)
-        results[name] = (time.perf_counter() - t0) / CYCLES * 1e6
-        for port in ports.values():
-            port.close()
+        with bus_ports("virtual", "virtual", f"bench-{name}") as ports:
+            node.attach(ports)
+            t0 = time.perf_counter()
+            for k in range(CYCLES):
+                if feed:
+                    node.inboxes["machine"].extend(feeds[k % 80])
+                    node.drain("machine")
+                node.inboxes["machine"].clear()
+                node.tick(k * 0.02)
+            results[name] = (time.perf_counter() - t0) / CYCLES * 1e6
     assert ctrl.mode == 2, f"the controller is not in coordinated mode but in mode {ctrl.mode}: the figure is void"
     print(f"controller: {results['controller']:.0f} us per 20 ms cycle (goal <= 200 us), mode {ctrl.mode}, "
           f"f_n {ctrl.natural_frequency_hz:.2f} Hz, deflection {ctrl.theta_d * 1e3:.1f} mrad")

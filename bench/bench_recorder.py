@@ -13,7 +13,7 @@ from pathlib import Path
 
 import can
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.rig.system.assembly import RunOptions, run_scenario
@@ -34,7 +34,7 @@ def _frames() -> list[can.Message]:
 
 
 def _recorder(frames: list[can.Message], out: Path) -> float:
-    rec = RecorderNode({"machine": machine_codec(), "rig": rig_codec()}, out, attachments=[], metadata={},
+    rec = RecorderNode(bus_codecs(), out, attachments=[], metadata={},
                        background=False)  # on one core: the node and its writing in this process
     t0 = time.perf_counter()
     tick = frames[0].timestamp

@@ -11,18 +11,13 @@ import time
 
 import can
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.node import Node
-from cranehil.runtime.port import BusPort
 
 TICKS = 20_000
-
-
-def _ports(tag):
-    return {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:bench-{tag}-{bus}"))) for bus in ("machine", "rig")}
 
 
 def _frames(codecs, spool):
@@ -38,34 +33,32 @@ def _frames(codecs, spool):
     return commands, inputs
 
 
-def _run(node, ports, commands, inputs, feed: bool) -> float:
-    node.attach(ports)
-    t0 = time.perf_counter()
-    for k in range(TICKS):
-        if feed:
-            if k % 2 == 0:
-                node.inboxes["machine"].append(commands[(k // 2) % 16])
-            node.inboxes["rig"].append(inputs)
-            node.drain("machine")
-            node.drain("rig")
-        node.tick(k * 0.01)
-    return time.perf_counter() - t0
+def _run(node, commands, inputs, feed: bool) -> float:
+    with bus_ports("virtual", "virtual", f"bench-{node.name}-{feed}") as ports:
+        node.attach(ports)
+        t0 = time.perf_counter()
+        for k in range(TICKS):
+            if feed:
+                if k % 2 == 0:
+                    node.inboxes["machine"].append(commands[(k // 2) % 16])
+                node.inboxes["rig"].append(inputs)
+                node.drain("machine")
+                node.drain("rig")
+            node.tick(k * 0.01)
+        return time.perf_counter() - t0
 
 
 def main() -> None:
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     crane = load_crane(CRANE_DIR / "hmf680.toml")
     valve = ValveNode(crane.joint("shoulder"), ValveSettings(1, 0x81), codecs)
     spool = valve.factory.spool_reference(40, 1)  # the plant's spool sits where the valve puts it
     valve.factory.reset()
     commands, inputs = _frames(codecs, spool)
-    valve_ports, bare_ports = _ports("valve"), _ports("bare")
     bare = Node("Valve1", codecs, 0x81)
     bare.every("rig", "SpoolReference_1", lambda now: {"SpoolReference": 0.25}, period_s=0.01)
-    wall = _run(valve, valve_ports, commands, inputs, feed=True)
-    base = _run(bare, bare_ports, commands, inputs, feed=False)
-    for p in (*valve_ports.values(), *bare_ports.values()):
-        p.close()
+    wall = _run(valve, commands, inputs, feed=True)
+    base = _run(bare, commands, inputs, feed=False)
     print(f"valve node: {TICKS / wall:,.0f} ticks/s ({wall / TICKS * 1e6:.1f} us/tick; goal >= 20,000 ticks/s), "
           f"mode {valve.mode}, spool ref {valve.spool_reference:.3f}")
     print(f"baseline, bare node sending the spool reference: {TICKS / base:,.0f} ticks/s "

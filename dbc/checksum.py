@@ -4,7 +4,10 @@ The checksum byte of a command or parameter message is the CRC-8 (polynomial
 0x1D, initial value 0xFF, final XOR 0xFF) over the PGN (or 11-bit id) as three
 little-endian bytes followed by every data byte except the checksum byte itself.
 Including the PGN means a frame copied onto another valve's PGN fails the check.
+`message_checksums` computes it for many frames at once (numpy rows of data).
 """
+
+import numpy as np
 
 from .errors import SequenceError
 
@@ -31,6 +34,18 @@ def crc8_j1850(data: bytes, crc: int = 0xFF) -> int:
 def message_checksum(key: int, data: bytes, checksum_byte: int) -> int:
     """Checksum of `data` (the checksum byte is skipped) for the message keyed `key`."""
     return crc8_j1850(key.to_bytes(3, "little") + data[:checksum_byte] + data[checksum_byte + 1 :])
+
+
+def message_checksums(key: int, data: np.ndarray, length: int, checksum_byte: int) -> np.ndarray:
+    """`message_checksum` of every row of `data` (uint8, one frame a row, `length` bytes used)."""
+    table = np.array(CRC8_TABLE, np.uint8)
+    crc = np.full(len(data), 0xFF, np.uint8)
+    for byte in key.to_bytes(3, "little"):
+        crc = table[crc ^ np.uint8(byte)]
+    for i in range(length):
+        if i != checksum_byte:
+            crc = table[crc ^ data[:, i]]
+    return crc ^ np.uint8(0xFF)
 
 
 class SequenceChecker:

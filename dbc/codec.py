@@ -12,6 +12,7 @@ tables are on `SignalSpec.choices`.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -258,11 +259,18 @@ class Codec:
         return self.decode(msg.arbitration_id, bytes(msg.data), msg.is_extended_id)
 
 
+@functools.cache
 def machine_codec() -> Codec:
-    """Codec for the machine bus (crane.dbc)."""
+    """Codec for the machine bus (crane.dbc), built once per process (it is read-only but for its route cache)."""
     return Codec.load(MACHINE_DBC, "machine")
 
 
+@functools.cache
 def rig_codec() -> Codec:
-    """Codec for the rig I/O bus (rig.dbc)."""
+    """Codec for the rig I/O bus (rig.dbc), built once per process."""
     return Codec.load(RIG_DBC, "rig")
+
+
+def bus_codecs() -> dict[str, Codec]:
+    """The codec of each bus by its role, as every node and reader takes them."""
+    return {"machine": machine_codec(), "rig": rig_codec()}

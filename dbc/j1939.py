@@ -2,8 +2,11 @@
 
 A 29-bit identifier is priority (3) | EDP (1) | DP (1) | PF (8) | PS (8) | SA (8).
 For PDU1 formats (PF < 240) PS is a destination address and not part of the PGN;
-for PDU2 (PF >= 240) PS is the group extension.
+for PDU2 (PF >= 240) PS is the group extension. `pgn_of` and `source_of` take an
+identifier or a numpy array of them (the columnar log reader's whole chunks).
 """
+
+import numpy as np
 
 GLOBAL_ADDRESS = 0xFF
 NULL_ADDRESS = 0xFE
@@ -20,6 +23,12 @@ def pgn_of(arbitration_id: int) -> int:
     if is_pdu1(pgn):
         pgn &= 0x3FF00
     return pgn
+
+
+def pgns_of(arbitration_ids: np.ndarray) -> np.ndarray:
+    """`pgn_of` for an array of 29-bit identifiers."""
+    pgn = (arbitration_ids >> 8) & 0x3FFFF
+    return np.where(((pgn >> 8) & 0xFF) < PDU2_THRESHOLD, pgn & 0x3FF00, pgn)
 
 
 def source_of(arbitration_id: int) -> int:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import can
 
-from cranehil.dbc.codec import Codec, machine_codec, rig_codec
+from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import load_crane
@@ -201,7 +201,7 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
     log.selection = FrameFilter(buses={"machine"} if "machine" in buses else buses)
     # a log from the rig carries wall-clock time stamps: the re-simulation starts them at its first tick
     offset_s = log.start_ns / 1e9 - TICK_S if log.start_ns > 86400e9 else 0.0
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     machine = codecs["machine"]
     scenario = recorded_scenario(path)
     result = ResimResult(mode, (log.end_ns - log.start_ns) / 1e9)

@@ -13,14 +13,13 @@ import argparse
 import json
 import math
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import JOINTS, load_crane
 from cranehil.rig.system.assembly import emulated_crane
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
-from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.flow_calibration import FlowCalibration
 
@@ -44,31 +43,23 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     crane = load_crane(args.crane)
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
-    if args.bus is None:
-        nodes = emulated_crane(crane, codecs, EMULATED_POSE, args.seed)
-        ports = {b: BusPort(b, open_bus(parse_bus_spec(f"virtual:calibrate-{b}"))) for b in ("machine", "rig")}
-        runner = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs))
-    else:
-        ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus)))}
-        runner = LocalRunner([tool], ports, TICK_S)
-
-    def run(limit_s: float, until) -> None:
-        if args.bus is None:
-            runner.run_lockstep(limit_s, until)
+    emulated = args.bus is None   # an emulated crane in lockstep, or a real valve on the wall clock
+    with bus_ports(args.bus or "virtual", "virtual", "calibrate", ("machine", "rig") if emulated else ("machine",)) \
+            as ports:
+        if emulated:
+            nodes = emulated_crane(crane, codecs, EMULATED_POSE, args.seed)
+            runner = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs))
+            run = runner.run_lockstep
         else:
-            runner.run_realtime(limit_s, until)
-
-    try:
+            runner = LocalRunner([tool], ports, TICK_S)
+            run = runner.run_realtime
         try:
             run(LIMIT_S, lambda: tool.done and tool.idle)
         except KeyboardInterrupt:
             tool.abort("interrupted")  # block the valve and set the original constants back before leaving
             run(2.0, lambda: tool.idle)
-    finally:
-        for port in ports.values():
-            port.close()
     if tool.error is not None:
         raise tool.error
     rep = tool.report

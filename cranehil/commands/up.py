@@ -19,16 +19,15 @@ import sys
 import time
 from pathlib import Path
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import default_out
+from cranehil.rig.system.buses import bus_ports
 from cranehil.rig.system.node_process import NODE_NAMES
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.lockstep import LockstepTimeout
 from cranehil.runtime.node import Node
-from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner
 
 GROUPS = {"plant": ["Plant"], "valves": ["Valve0", "Valve1", "Valve2", "Valve3"], "controller": ["Controller"],
@@ -127,10 +126,8 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace, duration_s: float) -> float:
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
-    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus))),
-             "rig": BusPort("rig", open_bus(parse_bus_spec(args.rig_bus)))}
-    try:
+    codecs = bus_codecs()
+    with bus_ports(args.bus, args.rig_bus) as ports:
         runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),
                              ack_timeout_s=args.tick_timeout, watch=supervisor.check)
         try:
@@ -139,9 +136,6 @@ def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Names
             time.sleep(0.5)
             supervisor.check()   # a silent node is usually a dead one: name it with its status
             raise
-    finally:
-        for port in ports.values():
-            port.close()
 
 
 def _run_realtime(supervisor: Supervisor, duration_s: float) -> None:

@@ -11,12 +11,11 @@ import argparse
 import math
 from pathlib import Path
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.model.crane import JOINTS, load_crane
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
+from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.clock import TICK_S
-from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
 
@@ -42,15 +41,13 @@ def main(args: argparse.Namespace) -> int:
     number = joint.valve_number if args.number is None else args.number
     if not 0 <= number <= 15:
         raise ValueError(f"valve number {number} outside 0..15")
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     settings = ValveSettings(number, VALVE_BASE_ADDRESS + number if args.address is None else args.address,
                              args.store or Path(f"valve-{args.name}.json"), args.seed)
     valve = ValveNode(joint, settings, codecs)
-    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(args.bus, "cranehil-machine"))),
-             "rig": BusPort("rig", open_bus(parse_bus_spec(args.rig_bus, "cranehil-rig")))}
-    print(f"valve {number} ({args.name}) at address 0x{settings.source_address:02X} on {args.bus} / {args.rig_bus}, "
-          f"parameters {settings.store_path} (version {valve.params.version})", flush=True)
-    try:
+    with bus_ports(args.bus, args.rig_bus) as ports:
+        print(f"valve {number} ({args.name}) at address 0x{settings.source_address:02X} on {args.bus} / "
+              f"{args.rig_bus}, parameters {settings.store_path} (version {valve.params.version})", flush=True)
         if args.lockstep:
             ticks = serve_lockstep(valve, ports, TICK_S)
             print(f"valve {number}: {ticks} lockstep ticks")
@@ -64,7 +61,4 @@ def main(args: argparse.Namespace) -> int:
             finally:
                 valve.close()
             print(f"valve {number}: {stats.ticks} cycles, {stats.missed_cycles} missed, mode {valve.mode}")
-    finally:
-        for port in ports.values():
-            port.close()
     return 0

@@ -33,10 +33,6 @@ class DirectionCurve:
         object.__setattr__(self, "_x", x)
         object.__setattr__(self, "_q", q)
 
-    @property
-    def max_flow(self) -> float:
-        return float(self._q[-1])
-
     def flow(self, magnitude: float) -> float:
         """Flow (m³/s) for a spool magnitude |s| in [0, 1]."""
         if magnitude <= self.deadband:

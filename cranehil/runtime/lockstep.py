@@ -34,10 +34,6 @@ class LockstepTimeout(RuntimeError):
         super().__init__(f"lockstep: no {what} from {', '.join(self.missing)} within {timeout_s:g} s")
 
 
-class LockstepStop(Exception):
-    """The master ended the run."""
-
-
 def _no_wait(_bus: str, _timeout: float) -> None:
     return None
 

@@ -5,7 +5,7 @@ frame; analysis needs them far faster. This reader takes the summary's chunk
 index, reads and decompresses one chunk at a time (zstd or lz4, as the MCAP
 specification allows), and a compiled scan walks the chunk's records: for each
 Message record on a raw-frame channel it parses the flat JSON frame (keys in
-any order; the value types of `mcap_frames.FRAME_SCHEMA`) into fixed columns.
+any order; the value types of `frame_json.FRAME_SCHEMA`) into fixed columns.
 Memory is one chunk plus its columns. Frames come in file order, which for
 the recorder and the `.mcap` plugin is time order; a frame whose JSON cannot
 be parsed is counted in `bad`, not yielded. A file without a summary (cut

@@ -17,7 +17,7 @@ import can
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from cranehil.dbc.codec import Codec, machine_codec, rig_codec
+from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
 from cranehil.rig.recording.frame_json import FRAME_SCHEMA_NAME, frame_message
 
@@ -51,7 +51,7 @@ class LogFrames:
         self.selection = selection or FrameFilter()
         if not self.path.exists():
             raise LogError(f"{self.path}: no such file")
-        self.codecs = {"machine": machine_codec(), "rig": rig_codec()}
+        self.codecs = bus_codecs()
         with open(self.path, "rb") as f:
             try:
                 summary = make_reader(f).get_summary()

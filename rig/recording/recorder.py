@@ -2,7 +2,7 @@
 
 The node collects what it hears (and what it sends) as `recording.Entry`
 tuples and hands them over once a tick to the `Recording`, which a forked
-writer process (`recording_process`) writes off the nodes' tick where the
+writer process (`writer_process`) writes off the nodes' tick where the
 platform can fork, and this process otherwise. The lockstep clock's frames
 (Tick, TickAck_*) are not recorded: they exist only where nodes run in other
 processes, and leaving them out makes a run record the same in any layout.

@@ -17,14 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cranehil.dbc.checksum import CRC8_TABLE
+from cranehil.dbc.checksum import message_checksums
 from cranehil.dbc.codec import Codec, MessageSpec, SignalSpec
 from cranehil.dbc.compiled import raw_bounds
+from cranehil.dbc.j1939 import pgns_of, source_of
 
 from .frame_columns import FrameColumns
-
-_TABLE = np.array(CRC8_TABLE, np.uint8)
-_PDU2 = 0xF0
 
 
 @dataclass
@@ -54,9 +52,7 @@ class SignalColumns:
             keep &= cols.bus == bus
         idx = np.flatnonzero(keep)
         arb, ext = cols.arbitration_id[idx], cols.extended[idx]
-        pgn = (arb >> 8) & 0x3FFFF
-        pgn = np.where(((pgn >> 8) & 0xFF) < _PDU2, pgn & 0x3FF00, pgn)
-        key = np.where(ext, pgn, arb) * 2 + ext   # one integer per (extended, key)
+        key = np.where(ext, pgns_of(arb), arb) * 2 + ext   # one integer per (extended, key)
         uniq, inverse = np.unique(key, return_inverse=True)
         out = []
         order = np.argsort(inverse, kind="stable")
@@ -76,7 +72,7 @@ class SignalColumns:
         ok = cols.dlc[rows] == spec.length
         data = cols.data[rows, :8]
         if spec.checksum_byte is not None:
-            ok &= _checksum(spec, data) == data[:, spec.checksum_byte]
+            ok &= message_checksums(spec.key, data, spec.length, spec.checksum_byte) == data[:, spec.checksum_byte]
         payload = np.ascontiguousarray(data).view("<u8")[:, 0]
         signals: dict[str, np.ndarray] = {}
         mux = None
@@ -101,19 +97,8 @@ class SignalColumns:
         if not ok.any():
             return None
         arb = cols.arbitration_id[rows[ok]]
-        source = np.where(cols.extended[rows[ok]], arb & 0xFF, -1).astype(np.int16)
+        source = np.where(cols.extended[rows[ok]], source_of(arb), -1).astype(np.int16)
         return Decoded(spec.name, cols.log_time_ns[rows[ok]] * 1e-9, source, {k: v[ok] for k, v in signals.items()})
-
-
-def _checksum(spec: MessageSpec, data: np.ndarray) -> np.ndarray:
-    """The J1850 CRC-8 the codec puts in the checksum byte, for every frame at once."""
-    c = np.full(len(data), 0xFF, np.uint8)   # the initial register, as crc8_j1850
-    for b in spec.key.to_bytes(3, "little"):
-        c = _TABLE[c ^ np.uint8(b)]
-    for i in range(spec.length):
-        if i != spec.checksum_byte:
-            c = _TABLE[c ^ data[:, i]]
-    return c ^ np.uint8(0xFF)
 
 
 def _signal(s: SignalSpec, payload: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ import mcap
 
 import cranehil
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
-from cranehil.dbc.codec import Codec, machine_codec, rig_codec
+from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import JOINTS, CraneSpec
@@ -32,11 +32,11 @@ from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.rig.recording.mcap_layout import Attachment
 from cranehil.rig.recording.recorder import RecorderNode
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
-from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, RunStats
+
+from .buses import bus_ports
 
 
 @dataclass
@@ -116,23 +116,19 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
 def run_nodes(nodes: list[Node], duration_s: float, options: RunOptions,
               until: Callable[[], bool] | None = None) -> RunStats:
     """Run nodes that all live in this process on the option's buses, tick by tick (or in real time); close them."""
-    ports: dict[str, BusPort] = {}
     try:
-        for role, spec in (("machine", options.machine_bus), ("rig", options.rig_bus)):
-            ports[role] = BusPort(role, open_bus(parse_bus_spec(spec, f"cranehil-{role}")))
-        runner = LocalRunner(nodes, ports, TICK_S)
-        if options.realtime:
-            return runner.run_realtime(duration_s, until)
-        return runner.run_in_process(duration_s, until)
+        with bus_ports(options.machine_bus, options.rig_bus) as ports:
+            runner = LocalRunner(nodes, ports, TICK_S)
+            if options.realtime:
+                return runner.run_realtime(duration_s, until)
+            return runner.run_in_process(duration_s, until)
     finally:
         for node in nodes:
             node.close()
-        for port in ports.values():
-            port.close()
 
 
 def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     out = options.out or default_out(scenario)
     nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
     assert recorder is not None

@@ -15,18 +15,16 @@ import json
 import sys
 from pathlib import Path
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
-from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
-from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
 from .assembly import build_nodes
+from .buses import bus_ports
 
 NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Operator", "Recorder")
-
 
 
 def serve_node(name: str, scenario: Scenario, machine_bus: str, rig_bus: str, out: Path, *, realtime: bool = False,
@@ -34,28 +32,24 @@ def serve_node(name: str, scenario: Scenario, machine_bus: str, rig_bus: str, ou
     """Serve node `name` until the run ends; returns the ticks served."""
     if name not in NODE_NAMES:
         raise ValueError(f"no rig node named {name!r} (nodes: {', '.join(NODE_NAMES)})")
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     nodes, operator, recorder = build_nodes(scenario, codecs, out, realtime, record=name == "Recorder")
     node = next(n for n in nodes if n.name == name)
     for other in nodes:
         if other is not node:
             other.close()
-    ports = {"machine": BusPort("machine", open_bus(parse_bus_spec(machine_bus))),
-             "rig": BusPort("rig", open_bus(parse_bus_spec(rig_bus)))}
-    try:
-        print(f"ready {name}", flush=True)
-        if realtime:
-            until = (lambda: operator.done) if node is operator else None
-            ticks = LocalRunner([node], ports, TICK_S).run_realtime(scenario.duration_s, until).ticks
+    with bus_ports(machine_bus, rig_bus) as ports:
+        try:
+            print(f"ready {name}", flush=True)
+            if realtime:
+                until = (lambda: operator.done) if node is operator else None
+                ticks = LocalRunner([node], ports, TICK_S).run_realtime(scenario.duration_s, until).ticks
+                node.close()
+            else:
+                ticks = serve_lockstep(node, ports, TICK_S, tick_timeout_s)
+        except KeyboardInterrupt:
             node.close()
-        else:
-            ticks = serve_lockstep(node, ports, TICK_S, tick_timeout_s)
-    except KeyboardInterrupt:
-        node.close()
-        ticks = 0
-    finally:
-        for port in ports.values():
-            port.close()
+            ticks = 0
     if isinstance(node, OperatorNode):
         print(json.dumps({"metrics": node.metrics()}), flush=True)
     if recorder is not None and recorder.error is not None:

@@ -1,9 +1,12 @@
-"""CRC-8 SAE J1850 and the rolling-counter check."""
+"""CRC-8 SAE J1850 (frame by frame and for many frames), the J1939 PGN of many identifiers, the rolling-counter
+check."""
 
+import numpy as np
 import pytest
 
-from cranehil.dbc.checksum import SequenceChecker, crc8_j1850, message_checksum
+from cranehil.dbc.checksum import SequenceChecker, crc8_j1850, message_checksum, message_checksums
 from cranehil.dbc.errors import SequenceError
+from cranehil.dbc.j1939 import pgn_of, pgns_of
 
 
 def test_crc8_j1850_check_value():
@@ -30,3 +33,17 @@ def test_sequence_rejects_repeat_and_jump(bad):
     checker.check(5)
     with pytest.raises(SequenceError, match="5 -> "):
         checker.check(bad)
+
+
+def test_checksums_of_many_frames_are_each_frames_checksum():
+    rng = np.random.default_rng(7)
+    data = rng.integers(0, 256, (500, 8), dtype=np.uint8)
+    got = message_checksums(0xFE00, data, 8, 7)
+    assert list(got) == [message_checksum(0xFE00, bytes(row), 7) for row in data]
+    assert len(set(got.tolist())) > 100   # not a constant
+
+
+def test_pgns_of_many_identifiers_clear_the_pdu1_destination():
+    ids = np.array([0x18FECA80, 0x0CFE2080, 0x0C302080, 0x0C3020FF, 0x18EA00FE], np.int64)
+    assert pgns_of(ids).tolist() == [0xFECA, 0xFE20, 0x3000, 0x3000, 0xEA00]
+    assert pgns_of(ids).tolist() == [pgn_of(int(i)) for i in ids]

@@ -2,11 +2,11 @@
 
 import uuid
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.port import BusPort
 
-CODECS = {"machine": machine_codec(), "rig": rig_codec()}
+CODECS = bus_codecs()
 
 
 OPEN: list[BusPort] = []

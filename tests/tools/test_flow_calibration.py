@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cranehil.cli import main
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.flow_characteristic import DirectionCurve
@@ -21,7 +21,7 @@ from cranehil.tools.flow_fit import deadband_hysteresis, fit_direction
 from tests.runtime.helpers import private_ports
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
-CODECS = {"machine": machine_codec(), "rig": rig_codec()}
+CODECS = bus_codecs()
 
 
 def test_the_fit_recovers_a_known_curve_from_noisy_points():

@@ -6,10 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from cranehil.gateway.position_pi import PositionPI
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.kinematics import forward, inverse_two_link
 from cranehil.rig.plant.crane_plant import CranePlant
+
+from .position_pi import PositionPI
 
 CRANE = load_crane(CRANE_DIR / "usewood.toml")
 L3 = CRANE.joint("extension").minimum

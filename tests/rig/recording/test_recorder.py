@@ -7,7 +7,7 @@ import cantools
 from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.system.test_rectangle_run import SHORT
@@ -19,7 +19,7 @@ def _norm(values):
 
 def test_decoded_channels_match_raw_frames_decoded_by_cantools(tmp_path):
     result = run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=tmp_path / "r.mcap"))
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     dbs = {"machine": cantools.database.load_file(str(MACHINE_DBC)), "rig": cantools.database.load_file(str(RIG_DBC))}
     raw_count, decoded = Counter(), {}
     expected = Counter()

@@ -11,7 +11,7 @@ import can
 import pytest
 from mcap.reader import make_reader
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.recording.recorder import RecorderNode
 
 
@@ -27,7 +27,7 @@ def _frames(codecs, n_ticks):
 
 
 def _record(path, background, n_ticks=300):
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     rec = RecorderNode(codecs, path, attachments=[], metadata={"seed": "1"}, background=background)
     for now, bus, msg in _frames(codecs, n_ticks):
         if now > rec.now:
@@ -49,7 +49,7 @@ def test_the_writer_process_writes_the_same_bytes_as_this_process(tmp_path):
 
 
 def test_a_writer_that_dies_is_reported_and_the_recording_stops(tmp_path):
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     rec = RecorderNode(codecs, tmp_path / "dead.mcap", attachments=[], metadata={})
     child = rec._recording._child
     os.kill(child.pid, signal.SIGKILL)
@@ -66,7 +66,7 @@ CHILD = r"""
 import sys, time
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.rig.recording.recorder import RecorderNode
-codecs = {"machine": machine_codec(), "rig": rig_codec()}
+codecs = bus_codecs()
 rec = RecorderNode(codecs, sys.argv[1], attachments=[], metadata={})
 for k in range(200):
     rec.now = k * 0.01
@@ -100,7 +100,7 @@ def test_a_killed_parent_leaves_a_whole_file_with_every_frame_handed_over(tmp_pa
 
 def test_a_message_cut_short_ends_the_recording_with_what_came_whole(tmp_path):
     """A parent interrupted in the middle of a send leaves a truncated message: the writer finishes the file."""
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     rec = RecorderNode(codecs, tmp_path / "cut.mcap", attachments=[], metadata={})
     for k in range(10):
         rec.now = k * 0.01

@@ -9,7 +9,7 @@ import uuid
 import pytest
 from mcap.reader import make_reader
 
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_scenario
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
@@ -83,7 +83,7 @@ def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
     scenario = load_scenario("rectangle", SHORT)
     run_scenario(scenario, RunOptions(out=local))
 
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     tag = uuid.uuid4().hex
     nodes, operator, _ = build_nodes(scenario, codecs, split)
 

@@ -1,4 +1,5 @@
-"""Discrete parallel PI on a cylinder's position, as Villa Escusol tunes it (eq. 3.86, table 3.4).
+"""Discrete parallel PI on a cylinder's position, as Villa Escusol tunes it (eq. 3.86, table 3.4): the test of his
+simulated step drives the Usewood plant with it.
 
 C(z) = K_p + K_i·T_s/(z − 1): the integral is forward Euler, so the sample's
 own error enters the integral only from the next sample on. Input: the
