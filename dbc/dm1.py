@@ -1,29 +1,23 @@
 """DM1 (active diagnostic trouble codes) contents and the project's suspect parameter numbers.
 
-A DTC is an SPN (19 bits, split over two DBC signals), an FMI and an
-occurrence count. The single-frame DM1 carries the lamp status and the first
-active DTC; with no fault active the DTC fields are zero (J1939-73). The SPNs
-below are in the manufacturer-specific range 520192..524287.
+A DTC is an SPN (19 bits, split over two DBC signals), an FMI (the DBC's
+table, `vocabulary.Fmi`) and an occurrence count. The single-frame DM1 carries
+the lamp status and the first active DTC; with no fault active the DTC fields
+are zero (J1939-73). The SPNs below are in the manufacturer-specific range
+520192..524287.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-SPN_COMMAND_TIMEOUT = 520192      # remote command time-out (FMI 9, abnormal update rate)
-SPN_SPOOL_MONITOR = 520193        # spool position away from its reference (FMI 7)
-SPN_COMMAND_SEQUENCE = 520194     # bad counter or checksum on a command (FMI 19)
-SPN_SENSOR = 520195               # sensor stale or out of range (FMI 9 stale, FMI 2 erratic)
-SPN_PARAMETERS = 520196           # stored parameter set invalid (FMI 13, out of calibration)
+SPN_COMMAND_TIMEOUT = 520192      # remote command time-out (FMI 9, AbnormalUpdateRate)
+SPN_SPOOL_MONITOR = 520193        # spool position away from its reference (FMI 7, MechanicalNotResponding)
+SPN_COMMAND_SEQUENCE = 520194     # bad counter or checksum on a command (FMI 19, NetworkDataError)
+SPN_SENSOR = 520195               # sensor stale or out of range (FMI 9 stale, FMI 2 Erratic)
+SPN_PARAMETERS = 520196           # stored parameter set invalid (FMI 13, OutOfCalibration)
 SPN_OPERATOR_INPUT = 520197       # operator input lost or invalid (FMI 9)
-SPN_VALVE = 520198                # a valve reports a fault (FMI 31, condition exists)
-
-FMI_ERRATIC = 2
-FMI_MECHANICAL = 7
-FMI_UPDATE_RATE = 9
-FMI_OUT_OF_CALIBRATION = 13
-FMI_NETWORK_DATA = 19
-FMI_CONDITION = 31
+SPN_VALVE = 520198                # a valve reports a fault (FMI 31, ConditionExists)
 
 LAMP_OFF, LAMP_ON = 0, 1
 

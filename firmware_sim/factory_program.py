@@ -7,9 +7,9 @@ dead-band compensator turns it into a spool position.
 
 from __future__ import annotations
 
-from .deadband import DeadbandCompensator
+from cranehil.dbc.vocabulary import ValveState
 
-STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT, STATE_FLOATING = 0, 1, 2, 3
+from .deadband import DeadbandCompensator
 
 
 class FactoryProgram:
@@ -17,11 +17,11 @@ class FactoryProgram:
         self.compensator = compensator
 
     def demand_m3s(self, port_flow_pct: float, state: int) -> float:
-        """Signed flow demand (m³/s, + extend) of one command."""
+        """Signed flow demand (m³/s, + extend) of one command (`state` a `ValveState`)."""
         q = min(max(port_flow_pct, 0.0), 100.0) / 100.0 * self.compensator.rated_flow_m3s
-        if state == STATE_EXTEND:
+        if state == ValveState.Extend:
             return q
-        if state == STATE_RETRACT:
+        if state == ValveState.Retract:
             return -q
         return 0.0
 

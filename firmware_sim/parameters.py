@@ -15,13 +15,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from cranehil.dbc.codec import Codec
+from cranehil.dbc.vocabulary import FailSafeMode, ParamStatus, ValveProgram
 from cranehil.model.crane import JointSpec
 from cranehil.model.flow_characteristic import FlowCharacteristic
 
-STATUS_OK, STATUS_UNKNOWN, STATUS_OUT_OF_RANGE, STATUS_LOCKED, STATUS_COMMIT_FAILED, STATUS_BAD_REQUEST = range(6)
 FLOW_KEYS = ("DeadbandExtend", "DeadbandRetract", *(f"FlowCoefExtend{i}" for i in range(4)),
              *(f"FlowCoefRetract{i}" for i in range(4)))
-ENUM_KEYS = {"FailSafeState", "ActiveProgram"}
+ENUM_KEYS = {"FailSafeState", "ActiveProgram"}   # a `FailSafeMode` and a `ValveProgram`
 
 
 @dataclass(frozen=True)
@@ -44,8 +44,9 @@ def factory_defaults(joint: JointSpec) -> dict[str, float]:
     values = dict(zip(FLOW_KEYS, joint.flow.constants(), strict=True))
     values.update({
         "DampGainExtend": 0.0, "DampGainRetract": 0.0, "DampTauExtend": 0.1, "DampTauRetract": 0.1,
-        "JointKp": 1.0, "JointKi": 0.2, "CommandTimeout": 0.1, "FailSafeState": 0, "ActiveProgram": 0,
-        "SpoolMonitorTolerance": 0.15, "SpoolMonitorTime": 0.5, "HysteresisBand": 0.01,
+        "JointKp": 1.0, "JointKi": 0.2, "CommandTimeout": 0.1, "FailSafeState": FailSafeMode.Block,
+        "ActiveProgram": ValveProgram.Factory, "SpoolMonitorTolerance": 0.15, "SpoolMonitorTime": 0.5,
+        "HysteresisBand": 0.01,
     })
     return values
 
@@ -62,17 +63,19 @@ class ValveParameters:
         self.version = 0
 
     def get(self, pid: int) -> tuple[int, float]:
+        """(`ParamStatus`, value)."""
         d = self.defs.get(pid)
-        return (STATUS_UNKNOWN, 0.0) if d is None else (STATUS_OK, self.values[d.name])
+        return (ParamStatus.UnknownParameter, 0.0) if d is None else (ParamStatus.Ok, self.values[d.name])
 
     def set(self, pid: int, value: float) -> int:
+        """The `ParamStatus` of writing `value` (not committed)."""
         d = self.defs.get(pid)
         if d is None:
-            return STATUS_UNKNOWN
+            return ParamStatus.UnknownParameter
         if not (d.minimum <= value <= d.maximum) or (d.name in ENUM_KEYS and value != int(value)):
-            return STATUS_OUT_OF_RANGE
+            return ParamStatus.OutOfRange
         self.values[d.name] = value
-        return STATUS_OK
+        return ParamStatus.Ok
 
     def validate(self, values: dict[str, float] | None = None) -> str | None:
         """Why the set cannot be used, or None."""

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from cranehil.dbc.security import service_key
-
-RESULT_SEED, RESULT_GRANTED, RESULT_DENIED, RESULT_LOCKED_OUT, RESULT_LOCKED = 1, 2, 3, 4, 5
+from cranehil.dbc.vocabulary import UnlockResult
 
 
 class ServiceAccess:
@@ -27,29 +26,29 @@ class ServiceAccess:
         self._locked_out_until = -1.0
 
     def request_seed(self, now: float) -> tuple[int, int]:
-        """(result, seed)."""
+        """(`UnlockResult`, seed)."""
         if now < self._locked_out_until:
-            return RESULT_LOCKED_OUT, 0
+            return UnlockResult.LockedOut, 0
         self._seed = int(self.rng.integers(1, 2**32))
-        return RESULT_SEED, self._seed
+        return UnlockResult.Seed, self._seed
 
     def send_key(self, key: int, now: float) -> int:
         if now < self._locked_out_until:
-            return RESULT_LOCKED_OUT
+            return UnlockResult.LockedOut
         if self._seed is not None and key == service_key(self._seed):
             self.unlocked = True
             self.attempts_left = self.max_attempts
             self._seed = None
-            return RESULT_GRANTED
+            return UnlockResult.Granted
         self._seed = None  # a seed is good for one key only
         self.attempts_left -= 1
         if self.attempts_left <= 0:
             self._locked_out_until = now + self.lockout_s
             self.attempts_left = self.max_attempts
-            return RESULT_LOCKED_OUT
-        return RESULT_DENIED
+            return UnlockResult.LockedOut
+        return UnlockResult.Denied
 
     def lock(self) -> int:
         self.unlocked = False
         self._seed = None
-        return RESULT_LOCKED
+        return UnlockResult.Locked

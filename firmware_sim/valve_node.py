@@ -21,31 +21,39 @@ import numpy as np
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
 from cranehil.dbc.errors import ProtocolError, SignalRangeError
+from cranehil.dbc.vocabulary import (
+    DampingDirection,
+    FailSafeMode,
+    Fmi,
+    LimitStatus,
+    ParamCommand,
+    ParamStatus,
+    RefMode,
+    UnlockStep,
+    ValveMode,
+    ValveProgram,
+    ValveState,
+    signal_range,
+)
 from cranehil.model import analog
 from cranehil.model.crane import JointSpec
 from cranehil.runtime.diagnostics import Dm1Reporter
 from cranehil.runtime.node import Node, Subscription
 
-from . import parameters as P
 from .address_claim import AddressClaim
 from .command_watchdog import CommandWatchdog
 from .damping import DampingGains, DampingUnit
 from .deadband import DeadbandCompensator
-from .factory_program import STATE_BLOCKED, STATE_FLOATING, FactoryProgram
+from .factory_program import FactoryProgram
 from .joint_velocity_program import JointVelocityProgram
 from .param_store import ParamStore, ParamStoreError
+from .parameters import ValveParameters, factory_defaults, parameter_defs
 from .service_access import ServiceAccess
 from .spool_monitor import SpoolMonitor
 
 VALVE_BASE_ADDRESS = 0x80
 NULL_ADDRESS = 0xFE
 ADDRESS_CLAIMED_PGN = 0xEE00
-MODE_INIT, MODE_OPERATIONAL, MODE_FAILSAFE, MODE_FAULT, MODE_SERVICE = range(5)
-PROGRAM_FACTORY, PROGRAM_JOINT_VELOCITY = 0, 1
-FAILSAFE_BLOCK, FAILSAFE_FLOAT = 0, 1
-CMD_GET, CMD_SET, CMD_COMMIT, CMD_RESTORE = range(4)
-STEP_SEED, STEP_KEY, STEP_LOCK = 1, 2, 3
-REF_HOLD = 0
 # J1939 NAME of the emulated valve: function 129, industry group 5 (construction), no manufacturer code.
 NAME_FUNCTION, NAME_INDUSTRY_GROUP, NAME_MANUFACTURER = 129, 5, 0x7FF
 
@@ -57,7 +65,7 @@ class ValveSettings:
     store_path: Path | None = None  # where committed parameters persist; None keeps them in RAM only
     seed: int = 0
     identity: int = 0
-    program: int | None = None  # as commissioned, when no parameter file says otherwise
+    program: int | None = None  # the `ValveProgram` as commissioned, when no parameter file says otherwise
 
 
 class ValveNode(Node):
@@ -69,7 +77,7 @@ class ValveNode(Node):
         self.joint = joint
         self.settings = settings
         self.rng = np.random.default_rng([settings.seed, n])
-        self.params = P.ValveParameters(P.parameter_defs(codecs["machine"], n), P.factory_defaults(joint))
+        self.params = ValveParameters(parameter_defs(codecs["machine"], n), factory_defaults(joint))
         self.store = ParamStore(settings.store_path) if settings.store_path else None
         if settings.program is not None:
             self.params.defaults["ActiveProgram"] = self.params.values["ActiveProgram"] = settings.program
@@ -90,9 +98,18 @@ class ValveNode(Node):
         self.force = 0.0
         self.voltages = (0.0, 0.0)
         self.rate_estimate = 0.0
-        self.state = STATE_BLOCKED
+        self.state = ValveState.Blocked
         self.sequence_fault = False
-        inputs = codecs["machine"].message(f"ValveAnalogInputs_{n}").by_name
+        machine = codecs["machine"]
+        self._estimated_max_pct = tuple(signal_range(machine, f"AuxValveEstimatedFlow_{n}", f"{d}EstimatedFlow").maximum
+                                        for d in ("Extend", "Retract"))
+        self._measured_max_pct = tuple(signal_range(machine, f"AuxValveMeasuredFlow_{n}", f"{d}MeasuredFlow").maximum
+                                       for d in ("Extend", "Retract"))
+        self._pressure_range = signal_range(machine, f"AuxValveMeasuredFlow_{n}", "ExtendPortPressure")   # Pa
+        self._spool_range = signal_range(machine, f"ValveStatus_{n}", "SpoolPosition")   # fraction of stroke
+        self._voltage_ranges = tuple(signal_range(machine, f"ValveAnalogInputs_{n}", f"Input{i}Voltage")
+                                     for i in (1, 2))   # V
+        inputs = machine.message(f"ValveAnalogInputs_{n}").by_name
         self.position_scale = analog.LENGTH if inputs["Input1Converted"].unit == "m" else analog.ANGLE
         self.force_scale = analog.STRAIN if inputs["Input2Converted"].unit == "um/m" else analog.PRESSURE
         self._avc = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command)
@@ -146,8 +163,10 @@ class ValveNode(Node):
     def _apply_damping(self) -> None:
         """Run-time (scheduled) damping gains win over the parameter set's."""
         v = self.params.values
-        self.damping.extend = self.scheduled_damping.get(0) or DampingGains(v["DampGainExtend"], v["DampTauExtend"])
-        self.damping.retract = self.scheduled_damping.get(1) or DampingGains(v["DampGainRetract"], v["DampTauRetract"])
+        self.damping.extend = (self.scheduled_damping.get(DampingDirection.Extend)
+                               or DampingGains(v["DampGainExtend"], v["DampTauExtend"]))
+        self.damping.retract = (self.scheduled_damping.get(DampingDirection.Retract)
+                                or DampingGains(v["DampGainRetract"], v["DampTauRetract"]))
 
     def _respond(self, request: dict[str, float], status: int, pid: int, value: float) -> None:
         name = self.params.defs[pid].name
@@ -159,36 +178,37 @@ class ValveNode(Node):
         req = decoded.values
         cmd, pid = int(req["Command"]), int(req["ParamId"])
         status, value = self.params.get(pid)
-        if cmd != CMD_GET:
+        if cmd != ParamCommand.Get:
             if not self.access.unlocked:
-                status = P.STATUS_LOCKED
-            elif cmd == CMD_SET:
+                status = ParamStatus.Locked
+            elif cmd == ParamCommand.Set:
                 status = self.params.set(pid, req[self.params.defs[pid].name])
-                if status == P.STATUS_OK and self.params.validate() is None:
+                if status == ParamStatus.Ok and self.params.validate() is None:
                     self._apply_parameters()  # live at once; an inconsistent set (a flow curve half
                     # written) stays staged and the last consistent one keeps running
-            elif cmd == CMD_COMMIT:
+            elif cmd == ParamCommand.Commit:
                 status = self._commit()
-            elif cmd == CMD_RESTORE:
+            elif cmd == ParamCommand.RestoreDefaults:
                 self.params.restore_defaults()
                 self._apply_parameters()
             else:
-                status = P.STATUS_BAD_REQUEST
+                status = ParamStatus.BadRequest
             value = self.params.values[self.params.defs[pid].name]
         self._respond(req, status, pid, value)
 
     def _commit(self) -> int:
+        """The `ParamStatus` of committing the parameter set."""
         if self.params.validate() is not None:
-            return P.STATUS_COMMIT_FAILED
+            return ParamStatus.CommitFailed
         version = self.params.version + 1
         if self.store is not None:
             try:
                 self.store.commit(self.params.values, version)
             except ParamStoreError:
-                return P.STATUS_COMMIT_FAILED
+                return ParamStatus.CommitFailed
         self.params.version = version
         self.param_fault = False
-        return P.STATUS_OK
+        return ParamStatus.Ok
 
     def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
         if sub in self._commands:
@@ -199,14 +219,14 @@ class ValveNode(Node):
             data = bytes(msg.data)
             pid = data[1]
             if pid in self.params.defs:
-                self._respond({"Counter": data[0] >> 4}, P.STATUS_OUT_OF_RANGE, pid, self.params.get(pid)[1])
+                self._respond({"Counter": data[0] >> 4}, ParamStatus.OutOfRange, pid, self.params.get(pid)[1])
 
     def _on_unlock(self, decoded: Decoded, now: float) -> None:
         req = decoded.values
         step, seed = int(req["Step"]), 0
-        if step == STEP_SEED:
+        if step == UnlockStep.RequestSeed:
             result, seed = self.access.request_seed(now)
-        elif step == STEP_KEY:
+        elif step == UnlockStep.SendKey:
             result = self.access.send_key(int(req["Key"]), now)
         else:
             result = self.access.lock()
@@ -246,7 +266,7 @@ class ValveNode(Node):
     # -- inputs and control -------------------------------------------------------------
 
     def _on_command(self, decoded: Decoded, now: float) -> None:
-        mine = self._jvr if self.program == PROGRAM_JOINT_VELOCITY else self._avc
+        mine = self._jvr if self.program == ValveProgram.JointVelocity else self._avc
         if self.subscription("machine", decoded.name) is mine:
             self.watchdog.valid(now)
             self.sequence_fault = False
@@ -274,13 +294,13 @@ class ValveNode(Node):
     def step(self, now: float) -> None:
         commanded = self.watchdog.update(now)
         healthy = self.monitor.update(now, self.spool_reference, self.spool_position)
-        needs_position = self.program == PROGRAM_JOINT_VELOCITY
+        needs_position = self.program == ValveProgram.JointVelocity
         if commanded and healthy and not self.claim.lost and not (needs_position and self.sensor_fault):
-            if self.program == PROGRAM_JOINT_VELOCITY:
+            if self.program == ValveProgram.JointVelocity:
                 cmd = self._jvr.values
-                self.state = STATE_BLOCKED
+                self.state = ValveState.Blocked
                 base = self.joint_program.spool_reference(cmd["JointVelocityRef"], self.position, self.period_s,
-                                                          hold=int(cmd["RefMode"]) == REF_HOLD)
+                                                          hold=int(cmd["RefMode"]) == RefMode.Hold)
             else:
                 cmd = self._avc.values
                 self.state = int(cmd["ValveState"])
@@ -291,31 +311,32 @@ class ValveNode(Node):
             self.factory.reset()
             self.joint_program.reset()
             self.damping.reset()
-            failsafe_float = int(self.params.values["FailSafeState"]) == FAILSAFE_FLOAT
-            self.state = STATE_FLOATING if failsafe_float else STATE_BLOCKED
+            failsafe_float = int(self.params.values["FailSafeState"]) == FailSafeMode.Float
+            self.state = ValveState.Floating if failsafe_float else ValveState.Blocked
             self.spool_reference = 0.0
         self.diagnostics.update()
 
     @property
     def mode(self) -> int:
+        """The `ValveMode`."""
         if self.monitor.faulted or self.claim.lost:
-            return MODE_FAULT
+            return ValveMode.Fault
         if self.watchdog.active:
-            return MODE_OPERATIONAL
-        return MODE_FAILSAFE if self.watchdog.tripped else MODE_INIT
+            return ValveMode.Operational
+        return ValveMode.FailSafe if self.watchdog.tripped else ValveMode.Init
 
     def dtcs(self) -> list[dm1.Dtc]:
         out = []
         if self.watchdog.tripped:
-            out.append(dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, dm1.FMI_UPDATE_RATE, self.watchdog.trips))
+            out.append(dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, Fmi.AbnormalUpdateRate, self.watchdog.trips))
         if self.monitor.faulted:
-            out.append(dm1.Dtc(dm1.SPN_SPOOL_MONITOR, dm1.FMI_MECHANICAL, self.monitor.occurrences))
+            out.append(dm1.Dtc(dm1.SPN_SPOOL_MONITOR, Fmi.MechanicalNotResponding, self.monitor.occurrences))
         if self.sequence_fault:
-            out.append(dm1.Dtc(dm1.SPN_COMMAND_SEQUENCE, dm1.FMI_NETWORK_DATA, sum(s.rejected for s in self._commands)))
+            out.append(dm1.Dtc(dm1.SPN_COMMAND_SEQUENCE, Fmi.NetworkDataError, sum(s.rejected for s in self._commands)))
         if self._io.rx_time is not None and self.sensor_fault:
-            out.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE if self._io.is_stale(self.now) else dm1.FMI_ERRATIC))
+            out.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate if self._io.is_stale(self.now) else Fmi.Erratic))
         if self.param_fault:
-            out.append(dm1.Dtc(dm1.SPN_PARAMETERS, dm1.FMI_OUT_OF_CALIBRATION))
+            out.append(dm1.Dtc(dm1.SPN_PARAMETERS, Fmi.OutOfCalibration))
         return out
 
     # -- outputs ------------------------------------------------------------------
@@ -325,22 +346,27 @@ class ValveNode(Node):
 
     def _estimated_flow(self, now: float) -> dict[str, float]:
         pct = self._pct(self.compensator.flow.flow(self.spool_position))
-        return {"ExtendEstimatedFlow": round(min(max(pct, 0.0), 125.0)),
-                "RetractEstimatedFlow": round(min(max(-pct, 0.0), 125.0)),
-                "ValveState": self.state, "FailSafeMode": int(self.params.values["FailSafeState"]), "LimitStatus": 0}
+        extend_max, retract_max = self._estimated_max_pct
+        return {"ExtendEstimatedFlow": round(min(max(pct, 0.0), extend_max)),
+                "RetractEstimatedFlow": round(min(max(-pct, 0.0), retract_max)),
+                "ValveState": self.state, "FailSafeMode": int(self.params.values["FailSafeState"]),
+                "LimitStatus": LimitStatus.NotLimited}
 
     def _measured_flow(self, now: float) -> dict[str, float]:
         speed = self.joint.geometry.gain(self.position or 0.0) * self.rate_estimate
         pct = self._pct(speed * self.joint.areas.area(speed))
         pressure = self.force if self.force_scale is analog.PRESSURE else 0.0
-        return {"ExtendMeasuredFlow": round(min(max(pct, 0.0), 125.0)),
-                "RetractMeasuredFlow": round(min(max(-pct, 0.0), 125.0)),
-                "ExtendPortPressure": min(max(pressure, 0.0), 50e6), "RetractPortPressure": 0.0,
-                "ReturnPortPressure": 0.0, "LimitStatus": 0}
+        extend_max, retract_max = self._measured_max_pct
+        pressure_min, pressure_max = self._pressure_range
+        return {"ExtendMeasuredFlow": round(min(max(pct, 0.0), extend_max)),
+                "RetractMeasuredFlow": round(min(max(-pct, 0.0), retract_max)),
+                "ExtendPortPressure": min(max(pressure, pressure_min), pressure_max), "RetractPortPressure": 0.0,
+                "ReturnPortPressure": 0.0, "LimitStatus": LimitStatus.NotLimited}
 
     def _status(self, now: float) -> dict[str, float]:
         return {
-            "SpoolReference": self.spool_reference, "SpoolPosition": max(-1.2, min(1.2, self.spool_position)),
+            "SpoolReference": self.spool_reference,
+            "SpoolPosition": max(self._spool_range.minimum, min(self._spool_range.maximum, self.spool_position)),
             "Program": self.program, "Mode": self.mode, "FaultCommandTimeout": int(self.watchdog.tripped),
             "FaultSpoolMonitor": int(self.monitor.faulted), "FaultSequence": int(self.sequence_fault),
             "FaultSensor": int(self.sensor_fault), "FaultParameters": int(self.param_fault),
@@ -351,7 +377,8 @@ class ValveNode(Node):
         if self.position is None or not math.isfinite(self.position):
             return None
         s1, s2 = self.position_scale, self.force_scale
+        (lo1, hi1), (lo2, hi2) = self._voltage_ranges
         return {"Input1Converted": min(max(self.position, s1.lo), s1.hi),
                 "Input2Converted": min(max(self.force, s2.lo), s2.hi),
-                "Input1Voltage": min(max(self.voltages[0], 0.0), 6.0),
-                "Input2Voltage": min(max(self.voltages[1], 0.0), 6.0)}
+                "Input1Voltage": min(max(self.voltages[0], lo1), hi1),
+                "Input2Voltage": min(max(self.voltages[1], lo2), hi2)}

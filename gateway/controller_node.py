@@ -26,6 +26,21 @@ import numpy as np
 
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
+from cranehil.dbc.vocabulary import (
+    JOINT_LEVERS,
+    JOINT_SENSORS,
+    ControllerMode,
+    DampingDirection,
+    DeadMan,
+    FailSafeMode,
+    Fmi,
+    OnOff,
+    ProgramChoice,
+    RefMode,
+    Strategy,
+    ValveState,
+    signal_range,
+)
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
 from cranehil.model.structure import chamber_volumes, estimate_hz
@@ -36,33 +51,17 @@ from . import modes, redundancy
 from .deflection import DeflectionEstimator
 from .flow_sharing import sharing_factor
 from .gain_schedule import DampingSchedule, FrequencyFilter, pressure_loop_cap
-from .joint_loop import (
-    KI_PER_S2,
-    KP_PER_S,
-    KP_PER_S_PER_HZ,
-    STATE_BLOCKED,
-    STATE_EXTEND,
-    STATE_RETRACT,
-    JointLoop,
-    position_gains,
-)
+from .joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ, JointLoop, position_gains
 from .manual import LeverRamp, lever_rate
 from .setpoint import VelocityRamp, ramp_time_s
 from .supervision import SensorPlausibility, valve_faulted
 
-MODE_OFF, MODE_MANUAL, MODE_COORDINATED = modes.OFF, modes.MANUAL, modes.COORDINATED
-MODE_CALIBRATION, MODE_STOPPING, MODE_FAULT = modes.CALIBRATION, modes.STOPPING, modes.FAULT
-DEADMAN_PRESSED = 1
 STARTUP_GRACE_S = 1.0  # sensors and valves not yet heard from are not a fault during start-up
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
 MAX_SLEW_ACCEL = 0.2  # rad/s², the slew rate's ramp in coordinated mode
 ESTIMATE_EVERY = 5  # cycles between natural-frequency estimates (100 ms; the schedule's filter is ≥ 5 periods)
-PROGRAM_JOINT_VELOCITY = 1
-REF_HOLD, REF_VELOCITY = 0, 1
 FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
 LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
-SENSORS = {"slew": "SlewAngle", "shoulder": "ShoulderAngle", "elbow": "ElbowAngle", "extension": "ExtensionLength"}
-LEVERS = {"slew": "SlewLever", "shoulder": "ShoulderLever", "elbow": "ElbowLever", "extension": "ExtensionLever"}
 PLAUSIBLE_MARGIN = {"slew": 0.2, "shoulder": 0.15, "elbow": 0.15, "extension": 0.3}  # rad or m beyond the stops
 PLAUSIBLE_RATE = {"slew": 1.0, "shoulder": 1.0, "elbow": 1.5, "extension": 1.5}     # rad/s or m/s
 
@@ -85,9 +84,9 @@ class ControllerNode(Node):
         self._cycle = 0
         self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
         self.position_gains = (kp_per_s, ki_per_s2, kp_per_s_per_hz)   # scheduled on the natural frequency
-        self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
+        self.commands = {j: (0.0, ValveState.Blocked) for j in JOINTS}
         self.tool_ref: tuple[float, float] | None = None
-        self.strategy = redundancy.ELBOW_EXTENSION
+        self.strategy = Strategy.ElbowExtension
         inplane = ("shoulder", "elbow", "extension")
         self.limits = redundancy.Limits(np.array([crane.joint(j).minimum for j in inplane]),
                                         np.array([crane.joint(j).maximum for j in inplane]),
@@ -99,20 +98,24 @@ class ControllerNode(Node):
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
         shoulder = crane.joint("shoulder")
-        self._shoulder_slope = {d: shoulder.flow.slope((1 if d == 0 else -1) * 0.5 * shoulder.rated_flow_m3s)
-                                for d in (0, 1)}   # by damping direction: 0 extend (raising), 1 retract
+        half = 0.5 * shoulder.rated_flow_m3s   # the slopes at half the rated flow, by damping direction
+        self._shoulder_slope = {DampingDirection.Extend: shoulder.flow.slope(half),   # extending raises
+                                DampingDirection.Retract: shoulder.flow.slope(-half)}
         self._valve_bandwidth_rad_s = crane.valve_dynamics.natural_frequency_rad_s
         self._shoulder_angle = 0.0
         self.frequency = FrequencyFilter()
         self.natural_frequency_hz = 0.0
-        self._damping_turn = {"shoulder": 0, "elbow": 0}
+        self._damping_turn = dict.fromkeys(("shoulder", "elbow"), DampingDirection.Extend)   # the last one sent
+        machine = codecs["machine"]
+        self._deflection_range = signal_range(machine, "ControllerStatus", "DeflectionEstimate")   # rad
+        self._frequency_max_hz = signal_range(machine, "ControllerStatus", "NaturalFrequency").maximum
         self.deflection = DeflectionEstimator(structure.strain_per_torque_um_m_per_n_m, structure.extension_ei_n_m2)
         self.theta_d = 0.0
         self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
         self._levers = self.subscribe("machine", "OperatorLevers", check_sequence=True)
         self._settings = self.subscribe("machine", "OperatorSettings", check_sequence=True)
         self._strain = self.subscribe("machine", "BeamStrain")
-        self._sensors = {j: self.subscribe("machine", msg) for j, msg in SENSORS.items()}
+        self._sensors = {j: self.subscribe("machine", msg) for j, msg in JOINT_SENSORS.items()}
         self._plausible = {j: SensorPlausibility(crane.joint(j).minimum, crane.joint(j).maximum,
                                                  PLAUSIBLE_MARGIN[j], PLAUSIBLE_RATE[j]) for j in JOINTS}
         self._valves = {j: self.subscribe("machine", f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
@@ -129,37 +132,41 @@ class ControllerNode(Node):
 
     @property
     def mode(self) -> int:
+        """The `ControllerMode`."""
         return self.modes.mode
 
     @property
     def joint_velocity_outputs(self) -> bool:
         """True when the valves run the joint velocity program: send them rates, not flows."""
         settings = self._settings.values
-        return settings is not None and settings["ValveProgram"] == PROGRAM_JOINT_VELOCITY
+        return settings is not None and settings["ValveProgram"] == ProgramChoice.JointVelocity
 
     def _command_producer(self, joint: str):
         def produce(now: float) -> dict[str, float] | None:
-            if self.joint_velocity_outputs or self.mode == MODE_CALIBRATION:
+            if self.joint_velocity_outputs or self.mode == ControllerMode.Calibration:
                 return None
-            pct, state = self.commands[joint]
-            return {"PortFlowCommand": round(pct / 0.4) * 0.4, "ValveState": state, "FailSafeMode": 0,
+            pct, state = self.commands[joint]   # the coarse and the fine port flow: the codec rounds each
+            return {"PortFlowCommand": pct, "ValveState": state, "FailSafeMode": FailSafeMode.Block,
                     "PortFlowCommandExt": pct}
         return produce
 
     def _rate_producer(self, joint: str):
+        lo, hi = signal_range(self.codecs["machine"], f"JointVelocityReference_{self.crane.joint(joint).valve_number}",
+                              "JointVelocityRef")   # rad/s, m/s
+
         def produce(now: float) -> dict[str, float] | None:
-            if not self.joint_velocity_outputs or self.mode == MODE_CALIBRATION:
+            if not self.joint_velocity_outputs or self.mode == ControllerMode.Calibration:
                 return None
             rate = self.rates.get(joint, 0.0)
-            return {"JointVelocityRef": max(-2.0, min(2.0, rate)),
-                    "RefMode": REF_VELOCITY if self.modes.moving else REF_HOLD}
+            return {"JointVelocityRef": max(lo, min(hi, rate)),
+                    "RefMode": RefMode.Velocity if self.modes.moving else RefMode.Hold}
         return produce
 
     def _measured(self) -> dict[str, float]:
-        return {j: sub.values[SENSORS[j]] for j, sub in self._sensors.items()}  # signal named as its message
+        return {j: sub.values[JOINT_SENSORS[j]] for j, sub in self._sensors.items()}  # signal named as its message
 
     def _block_all(self) -> None:
-        self.commands = {j: (0.0, STATE_BLOCKED) for j in JOINTS}
+        self.commands = {j: (0.0, ValveState.Blocked) for j in JOINTS}
         self.rates = {}
         for loop in self.loops.values():
             loop.reference = None
@@ -179,12 +186,12 @@ class ControllerNode(Node):
         starting = now < STARTUP_GRACE_S and all(sub.rx_time is None for sub in stale)
         self.faults["stale"] = bool(stale) and not starting
         self.faults["implausible"] = any(
-            not self._plausible[j].check(sub.values[SENSORS[j]], sub.rx_time)
+            not self._plausible[j].check(sub.values[JOINT_SENSORS[j]], sub.rx_time)
             for j, sub in self._sensors.items() if sub.values is not None)
         lost = [sub for sub in self._valves.values() if sub.is_stale(now)]
         reported = any(valve_faulted(sub.values) for sub in self._valves.values() if sub.values is not None)
         booting = now < STARTUP_GRACE_S and (reported or all(sub.rx_time is None for sub in lost))
-        self.faults["valve"] = self.mode != MODE_CALIBRATION and not booting and (bool(lost) or reported)
+        self.faults["valve"] = self.mode != ControllerMode.Calibration and not booting and (bool(lost) or reported)
         return (starting and bool(stale)) or (booting and (bool(lost) or reported))
 
     def _control(self, now: float) -> None:
@@ -196,8 +203,8 @@ class ControllerNode(Node):
         at_rest = self.ramp.stopped and self.levers.at_rest and self.slew_rate == 0.0
         mode = self.modes.update(modes.ModeInputs(
             requested=int(op["Mode"]) if operator_ok else None,
-            deadman=operator_ok and op["DeadMan"] == DEADMAN_PRESSED, fault=fault, at_rest=at_rest))
-        if starting or mode in (MODE_OFF, MODE_FAULT, MODE_CALIBRATION):
+            deadman=operator_ok and op["DeadMan"] == DeadMan.Pressed, fault=fault, at_rest=at_rest))
+        if starting or mode in (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration):
             self._block_all()
             return
         q = self._measured()
@@ -212,19 +219,19 @@ class ControllerNode(Node):
             for loop in self.loops.values():
                 loop.kp_per_s, loop.ki_per_s2 = kp, ki
         self.ramp_time_s = ramp_time_s(self.natural_frequency_hz)
-        if self.modes.motion == MODE_MANUAL:
-            self._manual(q, mode == MODE_MANUAL)
+        if self.modes.motion == ControllerMode.Manual:
+            self._manual(q, mode == ControllerMode.Manual)
         else:
-            self._coordinated(q, op if mode == MODE_COORDINATED else None, settings, load, now)
+            self._coordinated(q, op if mode == ControllerMode.Coordinated else None, settings, load, now)
 
     def _manual(self, q: dict[str, float], engaged: bool) -> None:
         levers = self._levers.values if engaged and self._levers.values is not None else {}
-        targets = {j: levers[LEVERS[j]] / 100.0 for j in JOINTS} if levers else {}
+        targets = {j: levers[JOINT_LEVERS[j]] / 100.0 for j in JOINTS} if levers else {}
         fractions = self.levers.update(targets, self.period_s, self.ramp_time_s)
         self.sharing = 1.0
         self.rates = {j: lever_rate(self.crane.joint(j), f, q[j]) for j, f in fractions.items()}
-        self.commands = {j: (abs(f) * 100.0, STATE_EXTEND if f > 0 else STATE_RETRACT) if f else (0.0, STATE_BLOCKED)
-                         for j, f in fractions.items()}
+        self.commands = {j: (abs(f) * 100.0, ValveState.Extend if f > 0 else ValveState.Retract) if f
+                         else (0.0, ValveState.Blocked) for j, f in fractions.items()}
         for loop in self.loops.values():  # coordinated motion starts from where the levers left the joints
             loop.reference = None
 
@@ -232,7 +239,7 @@ class ControllerNode(Node):
                      load: float, now: float) -> None:
         """`op` is the operator's command while coordinated motion is engaged, None while ramping it down."""
         target = (op["ToolVelocityX"], op["ToolVelocityY"]) if op is not None else (0.0, 0.0)
-        if settings is not None and settings["DeflectionCompensation"] == 1 and not self._strain.is_stale(now):
+        if settings is not None and settings["DeflectionCompensation"] == OnOff.On and not self._strain.is_stale(now):
             # control the virtual elbow angle: where the bent beam really points
             self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
             q["elbow"] += self.theta_d
@@ -245,8 +252,10 @@ class ControllerNode(Node):
         slew_target = op["SlewRate"] if op is not None else 0.0
         step = MAX_SLEW_ACCEL * self.period_s
         self.slew_rate += min(max(slew_target - self.slew_rate, -step), step)
-        strategy = int(settings["Strategy"]) if settings is not None else redundancy.ELBOW_EXTENSION
-        self.strategy = strategy if strategy <= redundancy.MIN_FORCE else redundancy.ELBOW_EXTENSION
+        try:
+            self.strategy = Strategy(int(settings["Strategy"])) if settings is not None else Strategy.ElbowExtension
+        except ValueError:   # a strategy the DBC does not name
+            self.strategy = Strategy.ElbowExtension
         qv = np.array([q["shoulder"], q["elbow"], q["extension"]])
         if self.crane.joint("extension").locked:
             solved = redundancy.two_link(self.crane.l1_m, qv, np.array([vx, vy]))
@@ -271,8 +280,9 @@ class ControllerNode(Node):
 
     def _status(self, now: float) -> dict[str, float]:
         return {"Mode": self.mode, "ActiveStrategy": self.strategy, "FlowSharingFactor": self.sharing,
-                "DeflectionEstimate": max(-1.0, min(1.0, self.theta_d)),
-                "NaturalFrequency": min(self.natural_frequency_hz, 5.0),
+                "DeflectionEstimate": max(self._deflection_range.minimum,
+                                          min(self._deflection_range.maximum, self.theta_d)),
+                "NaturalFrequency": min(self.natural_frequency_hz, self._frequency_max_hz),
                 "FaultSensorStale": int(self.faults["stale"]),
                 "FaultSensorImplausible": int(self.faults["implausible"]), "FaultValve": int(self.faults["valve"]),
                 "FaultOperatorLost": int(self.faults["operator"]), "FlowLimited": int(self.sharing < 1.0)}
@@ -293,15 +303,17 @@ class ControllerNode(Node):
         """Scheduled damping for one valve, the two directions in turn; nothing unless scheduling is on."""
         def produce(now: float) -> dict[str, float] | None:
             settings = self._settings.values
-            if settings is None or settings["GainScheduling"] != 1 or not self.natural_frequency_hz:
+            if settings is None or settings["GainScheduling"] != OnOff.On or not self.natural_frequency_hz:
                 return None
-            direction = self._damping_turn[joint] = 1 - self._damping_turn[joint]
+            last = self._damping_turn[joint]
+            direction = DampingDirection.Extend if last == DampingDirection.Retract else DampingDirection.Retract
+            self._damping_turn[joint] = direction
             f = self.natural_frequency_hz
             if joint == "shoulder":  # extending the shoulder cylinder raises, retracting lowers
                 piston_m3 = chamber_volumes(self.crane, self.structure, "shoulder", self._shoulder_angle)[0]
                 cap = pressure_loop_cap(self._valve_bandwidth_rad_s, self._shoulder_slope[direction],
                                         piston_m3 / self.structure.bulk_modulus_pa)
-                gain, tau = self.schedule.shoulder(f, raising=direction == 0, cap=cap)
+                gain, tau = self.schedule.shoulder(f, raising=direction == DampingDirection.Extend, cap=cap)
             else:
                 gain, tau = self.schedule.elbow_gains(f)
             return {"Direction": direction, "DampGain": gain, "DampTau": tau}
@@ -314,11 +326,11 @@ class ControllerNode(Node):
     def dtcs(self) -> list[dm1.Dtc]:
         dtcs = []
         if self.faults["stale"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE))
+            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate))
         if self.faults["implausible"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_ERRATIC))
+            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.Erratic))
         if self.faults["valve"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_VALVE, dm1.FMI_CONDITION))
+            dtcs.append(dm1.Dtc(dm1.SPN_VALVE, Fmi.ConditionExists))
         if self.faults["operator"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, dm1.FMI_UPDATE_RATE))
+            dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, Fmi.AbnormalUpdateRate))
         return dtcs

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from cranehil.dbc.vocabulary import ValveState
 from cranehil.model.crane import JointSpec
 
-STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT = 0, 1, 2
 KP_PER_S, KI_PER_S2 = 1.5, 0.3  # the controller's default position-loop gains, where the crane is stiff ...
 KP_PER_S_PER_HZ = 0.3           # ... and kp at most this times the lowest natural frequency (`cranehil stability`)
 
@@ -52,7 +52,7 @@ class JointLoop:
         return speed * self.joint.areas.area(speed)
 
     def update(self, rate_ref: float, measured: float, dt_s: float) -> tuple[float, int]:
-        """Port flow (%) and valve state for this cycle."""
+        """Port flow (%) and `ValveState` for this cycle."""
         if self.reference is None:
             self.reset(measured)
         self.reference = min(max(self.reference + rate_ref * dt_s, self.joint.minimum), self.joint.maximum)
@@ -64,5 +64,5 @@ class JointLoop:
             self.integral += error * dt_s  # conditional integration: no wind-up while saturated
         pct = min(pct, 100.0)
         if pct < self.min_flow_pct:
-            return 0.0, STATE_BLOCKED
-        return pct, STATE_EXTEND if flow > 0 else STATE_RETRACT
+            return 0.0, ValveState.Blocked
+        return pct, ValveState.Extend if flow > 0 else ValveState.Retract

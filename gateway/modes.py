@@ -20,13 +20,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-OFF, MANUAL, COORDINATED, CALIBRATION, STOPPING, FAULT = range(6)
-NAMES = ("Off", "Manual", "Coordinated", "Calibration", "Stopping", "Fault")
+from cranehil.dbc.vocabulary import ControllerMode, OperatorMode
+
+MOTIONS = {OperatorMode.Manual: ControllerMode.Manual,   # the motions the operator can request → their modes
+           OperatorMode.Coordinated: ControllerMode.Coordinated}
 
 
 @dataclass(frozen=True)
 class ModeInputs:
-    requested: int | None   # the operator's Mode signal; None when operator input is lost or invalid
+    requested: int | None   # the operator's `OperatorMode`; None when operator input is lost or invalid
     deadman: bool
     fault: bool
     at_rest: bool           # the running motion's set-points have ramped to zero
@@ -34,31 +36,32 @@ class ModeInputs:
 
 class ModeMachine:
     def __init__(self) -> None:
-        self.mode = OFF
-        self.motion = OFF   # MANUAL or COORDINATED while that motion runs or is stopping
+        self.mode = ControllerMode.Off
+        self.motion = ControllerMode.Off   # Manual or Coordinated while that motion runs or is stopping
 
     def update(self, i: ModeInputs) -> int:
+        """The `ControllerMode` for this cycle."""
         if i.fault:
-            self.mode, self.motion = FAULT, OFF
-        elif self.mode == FAULT:
-            if i.requested == OFF:
-                self.mode = OFF
-        elif self.mode == OFF:
-            if i.requested in (MANUAL, COORDINATED) and i.deadman:
-                self.mode = self.motion = i.requested
-            elif i.requested == CALIBRATION:
-                self.mode = CALIBRATION
-        elif self.mode in (MANUAL, COORDINATED):
-            if i.requested != self.mode or not i.deadman:
-                self.mode = STOPPING
-        elif self.mode == STOPPING:
+            self.mode, self.motion = ControllerMode.Fault, ControllerMode.Off
+        elif self.mode == ControllerMode.Fault:
+            if i.requested == OperatorMode.Off:
+                self.mode = ControllerMode.Off
+        elif self.mode == ControllerMode.Off:
+            if i.requested in MOTIONS and i.deadman:
+                self.mode = self.motion = MOTIONS[i.requested]
+            elif i.requested == OperatorMode.Calibration:
+                self.mode = ControllerMode.Calibration
+        elif self.mode in (ControllerMode.Manual, ControllerMode.Coordinated):
+            if MOTIONS.get(i.requested) != self.mode or not i.deadman:
+                self.mode = ControllerMode.Stopping
+        elif self.mode == ControllerMode.Stopping:
             if i.at_rest:
-                self.mode, self.motion = OFF, OFF
-        elif self.mode == CALIBRATION and i.requested != CALIBRATION:
-            self.mode = OFF
+                self.mode, self.motion = ControllerMode.Off, ControllerMode.Off
+        elif self.mode == ControllerMode.Calibration and i.requested != OperatorMode.Calibration:
+            self.mode = ControllerMode.Off
         return self.mode
 
     @property
     def moving(self) -> bool:
         """True while a motion law runs (its own mode, or ramping it down)."""
-        return self.mode in (MANUAL, COORDINATED, STOPPING)
+        return self.mode in (ControllerMode.Manual, ControllerMode.Coordinated, ControllerMode.Stopping)

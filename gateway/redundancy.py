@@ -32,10 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cranehil.dbc.vocabulary import Strategy
 from cranehil.model.kinematics import jacobian
 
-ELBOW_EXTENSION, MANUAL_SHOULDER, MIN_NORM_JOINT, MIN_NORM_ACTUATOR, MIN_FORCE = range(5)
-USES_CYLINDER_GAINS = (MIN_NORM_ACTUATOR,)   # the strategies that need `resolve`'s gains
+USES_CYLINDER_GAINS = (Strategy.MinNormActuator,)   # the strategies that need `resolve`'s gains
 SINGULAR_SIGMA = 0.05  # below this smallest singular value the pseudo-inverse is damped
 MIN_EXTENSION_M = 0.5  # the elbow-extension pair is singular at zero extension (det = −L2)
 MAX_NULL_RATE = 0.1    # the self-motion that avoids limits never exceeds this (rad/s or m/s, as a vector)
@@ -138,18 +138,18 @@ def two_link(l1_m: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
 def resolve(strategy: int, l1_m: float, q: np.ndarray, v: np.ndarray, limits: Limits, *,
             shoulder_rate: float = 0.0, gains: np.ndarray | None = None,
             forces=None, force_max: float = 1.0) -> np.ndarray:
-    """Joint rates (α̇, β̇, L̇2) for the tool-centre velocity v with the chosen strategy."""
+    """Joint rates (α̇, β̇, L̇2) for the tool-centre velocity v with the chosen `Strategy`."""
     j = jacobian(l1_m, q[0], q[1], q[2])
-    if strategy == ELBOW_EXTENSION:
+    if strategy == Strategy.ElbowExtension:
         return elbow_extension(j, q, v, limits)
-    if strategy == MANUAL_SHOULDER:
+    if strategy == Strategy.ManualShoulder:
         return manual_shoulder(j, v, shoulder_rate)
-    if strategy == MIN_NORM_JOINT:
+    if strategy == Strategy.MinNormJoint:
         return projected(j, v, limit_gradient(q, limits, 15.0), -5e-4)
-    if strategy == MIN_NORM_ACTUATOR:
+    if strategy == Strategy.MinNormActuator:
         gains = np.ones(3) if gains is None else gains
         return actuator_space(j, gains, v, limit_gradient(q, limits, 10.0) / gains, -0.005)
-    if strategy == MIN_FORCE:
+    if strategy == Strategy.MinForce:
         if forces is None:
             raise ValueError("the minimum-force strategy needs a static force model")
         grad = 1e-3 * limit_gradient(q, limits, 10.0) + 5e-3 * force_gradient(q, forces, force_max) / 50.0

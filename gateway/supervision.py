@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-VALVE_MODE_FAILSAFE, VALVE_MODE_FAULT = 2, 3
+from cranehil.dbc.vocabulary import ValveMode
+
 VALVE_FAULT_SIGNALS = ("FaultSpoolMonitor", "FaultSensor", "FaultCommandTimeout")
 
 
@@ -38,5 +39,5 @@ class SensorPlausibility:
 
 def valve_faulted(status: dict[str, float]) -> bool:
     """True when a valve's status message reports a fault that must stop the crane."""
-    return int(status["Mode"]) in (VALVE_MODE_FAILSAFE, VALVE_MODE_FAULT) or any(
+    return int(status["Mode"]) in (ValveMode.FailSafe, ValveMode.Fault) or any(
         int(status[s]) for s in VALVE_FAULT_SIGNALS)

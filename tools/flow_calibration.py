@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranehil.dbc.codec import Codec, Decoded
+from cranehil.dbc.vocabulary import JOINT_SENSORS, FailSafeMode, ParamStatus, UnlockResult, ValveState
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import JointSpec
 from cranehil.model.flow_characteristic import DirectionCurve, FlowCharacteristic
@@ -34,8 +35,6 @@ from cranehil.model.flow_characteristic import DirectionCurve, FlowCharacteristi
 from .flow_fit import DirectionFit, deadband_hysteresis, fit_direction, measured_flow
 from .service_client import ServiceClient
 
-SENSORS = {"slew": "SlewAngle", "shoulder": "ShoulderAngle", "elbow": "ElbowAngle", "extension": "ExtensionLength"}
-STATE_BLOCKED, STATE_EXTEND, STATE_RETRACT = 0, 1, 2
 SWEEP = (*np.round(np.arange(0.05, 0.36, 0.03), 3), 0.45, 0.55, 0.65, 0.75, 0.85, 1.0)
 VERIFY_PCT = (30.0, 60.0, 90.0)
 
@@ -67,26 +66,26 @@ class FlowCalibration(ServiceClient):
         self.report = CalibrationReport()
         self.error: CalibrationError | None = None
         self.done = False
-        self._command = (0.0, STATE_BLOCKED)
+        self._command = (0.0, ValveState.Blocked)
         self._position: float | None = None
         self._samples: list[tuple[float, float]] | None = None
         self._original: dict[str, float] = {}
         self._script: Iterator[float | None] = self._run()
         self._wake = 0.0
         self._measured = 0.0
-        self.subscribe("machine", SENSORS[joint.name], handler=self._on_sensor)
+        self.subscribe("machine", JOINT_SENSORS[joint.name], handler=self._on_sensor)
         self.every("machine", f"AuxValveCommand_{joint.valve_number}", self._avc)
 
     # -- bus ------------------------------------------------------------------------
 
     def _on_sensor(self, decoded: Decoded, now: float) -> None:
-        self._position = decoded.values[SENSORS[self.joint.name]]
+        self._position = decoded.values[JOINT_SENSORS[self.joint.name]]
         if self._samples is not None:
             self._samples.append((now, self._position))
 
     def _avc(self, now: float) -> dict[str, float]:
-        pct, state = self._command
-        return {"PortFlowCommand": round(pct / 0.4) * 0.4, "ValveState": state, "FailSafeMode": 0,
+        pct, state = self._command   # the coarse and the fine port flow: the codec rounds each
+        return {"PortFlowCommand": pct, "ValveState": state, "FailSafeMode": FailSafeMode.Block,
                 "PortFlowCommandExt": pct}
 
     def step(self, now: float) -> None:
@@ -106,7 +105,7 @@ class FlowCalibration(ServiceClient):
 
     def abort(self, why: str) -> None:
         """Stop the valve and set the original constants back (not committed)."""
-        self._command = (0.0, STATE_BLOCKED)
+        self._command = (0.0, ValveState.Blocked)
         self._samples = None
         self.queue.clear()
         for name, value in self._original.items():
@@ -115,7 +114,7 @@ class FlowCalibration(ServiceClient):
         self.done = True
 
     def _finish_run(self) -> None:
-        self._command = (0.0, STATE_BLOCKED)
+        self._command = (0.0, ValveState.Blocked)
         self.done = True
 
     def _check_safe(self) -> None:
@@ -131,20 +130,20 @@ class FlowCalibration(ServiceClient):
     def _await_service(self) -> Iterator[None]:
         while not self.idle:
             yield None
-        bad = [r for r in self.results if r.status != "Ok" and r.status != "Granted"]
+        bad = [r for r in self.results if r.status not in (ParamStatus.Ok.name, UnlockResult.Granted.name)]
         if bad:
             raise CalibrationError(f"the valve refused {bad[0].op} {bad[0].name or ''}: {bad[0].status}")
 
     def _hold(self, spool: float) -> Iterator[float]:
         pct = abs(spool) * 100.0
-        self._command = (pct, STATE_EXTEND if spool > 0 else STATE_RETRACT)
+        self._command = (pct, ValveState.Extend if spool > 0 else ValveState.Retract)
         yield self.settle_s
         self._samples = []
         yield self.measure_s
         samples, self._samples = np.array(self._samples), None
-        self._command = (0.0, STATE_BLOCKED)
+        self._command = (0.0, ValveState.Blocked)
         if len(samples) < 5:
-            raise CalibrationError(f"no {SENSORS[self.joint.name]} from the sensor during a hold")
+            raise CalibrationError(f"no {JOINT_SENSORS[self.joint.name]} from the sensor during a hold")
         self._measured = measured_flow(self.joint, samples[:, 0], samples[:, 1])
         yield 0.1
 

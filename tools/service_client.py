@@ -4,24 +4,33 @@ Operations are queued (`unlock`, `get`, `set`, `commit`, `restore_defaults`,
 `lock`, or a raw `send_key`) and run one at a time: each request waits for the
 valve's response (matched by the echoed counter) or a time-out. A value outside
 the DBC's range is refused by the client itself, as the codec cannot encode it. Results land
-in `results` as `Result(op, name, status, value)`. Being a node, the client runs
-in lockstep next to emulated valves, or in real time against real ones.
+in `results` as `Result(op, name, status, value)`, the status named as in the
+DBC's value tables (or "Timeout"). Being a node, the client runs in lockstep
+next to emulated valves, or in real time against real ones.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from enum import IntEnum
 
 from cranehil.dbc.codec import Codec, Decoded
 from cranehil.dbc.security import service_key
+from cranehil.dbc.vocabulary import ParamCommand, ParamStatus, UnlockResult, UnlockStep
 from cranehil.runtime.node import Node
 
-CMD = {"get": 0, "set": 1, "commit": 2, "restore_defaults": 3}
-STEP_SEED, STEP_KEY, STEP_LOCK = 1, 2, 3
-UNLOCK_RESULTS = {1: "Seed", 2: "Granted", 3: "Denied", 4: "LockedOut", 5: "Locked"}
-PARAM_STATUS = {0: "Ok", 1: "UnknownParameter", 2: "OutOfRange", 3: "Locked", 4: "CommitFailed", 5: "BadRequest"}
+CMD = {"get": ParamCommand.Get, "set": ParamCommand.Set, "commit": ParamCommand.Commit,
+       "restore_defaults": ParamCommand.RestoreDefaults}
 TIMEOUT = "Timeout"
+
+
+def _name(table: type[IntEnum], value: float) -> str:
+    """The DBC's name of a decoded table value, or the value itself where the table has none."""
+    try:
+        return table(int(value)).name
+    except ValueError:
+        return str(value)
 
 
 @dataclass(frozen=True)
@@ -70,7 +79,7 @@ class ServiceClient(Node):
         """Queue a write; a value outside the DBC's range is refused here, without a frame."""
         lo, hi = self.param_ranges[name]
         if not lo <= value <= hi:
-            self.results.append(Result("set", name, "OutOfRange", value))
+            self.results.append(Result("set", name, ParamStatus.OutOfRange.name, value))
             return
         self.queue.append(("set", name, value))
 
@@ -98,9 +107,9 @@ class ServiceClient(Node):
         kind, name, value = op
         self._pending, self._sent_at = op, now
         if kind in ("unlock", "send_key"):
-            self._send_unlock(STEP_SEED)
+            self._send_unlock(UnlockStep.RequestSeed)
         elif kind == "lock":
-            self._send_unlock(STEP_LOCK)
+            self._send_unlock(UnlockStep.Lock)
         else:
             pid = self.param_ids[name]
             values = {"Command": CMD[kind], "Counter": self._next_counter(), "ParamId": pid,
@@ -117,17 +126,17 @@ class ServiceClient(Node):
         if self._pending is None or self._pending[0] not in CMD or int(v["Counter"]) != self._counter:
             return
         name = self._pending[1]
-        self._finish(PARAM_STATUS.get(int(v["Status"]), str(v["Status"])), v.get(name))
+        self._finish(_name(ParamStatus, v["Status"]), v.get(name))
 
     def _on_unlock(self, decoded: Decoded, now: float) -> None:
         v = decoded.values
         if self._pending is None or int(v["Counter"]) != self._counter:
             return
-        result = UNLOCK_RESULTS.get(int(v["Result"]), str(v["Result"]))
+        result = _name(UnlockResult, v["Result"])
         kind, _, key = self._pending
-        if result == "Seed" and kind in ("unlock", "send_key"):
+        if result == UnlockResult.Seed.name and kind in ("unlock", "send_key"):
             self._sent_at = now
-            self._send_unlock(STEP_KEY, service_key(int(v["Seed"])) if kind == "unlock" else key)
+            self._send_unlock(UnlockStep.SendKey, service_key(int(v["Seed"])) if kind == "unlock" else key)
         else:
             self._finish(result)
 

@@ -19,14 +19,12 @@ import math
 import numpy as np
 
 from cranehil.dbc.codec import Codec
+from cranehil.dbc.vocabulary import JOINT_LEVERS, DeadMan, OnOff, OperatorMode
 from cranehil.runtime.node import Node
 
 from .path_metrics import PathError
 from .scenario import Scenario, Segment
 
-MODE_MANUAL, MODE_COORDINATED = 1, 2
-DEADMAN_RELEASED, DEADMAN_PRESSED = 0, 1
-LEVERS = {"slew": "SlewLever", "shoulder": "ShoulderLever", "elbow": "ElbowLever", "extension": "ExtensionLever"}
 RELEASE_S = 1.0  # the lever's ramp-down after a step; the residual oscillation is measured after it
 
 
@@ -93,20 +91,21 @@ class OperatorNode(Node):
         thumb = round(self.scenario.thumbwheel_pct) if running else 0
         manual = running and current[1].lever is not None
         return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": thumb,
-                "Mode": MODE_MANUAL if manual else MODE_COORDINATED, "DeadMan": DEADMAN_PRESSED}
+                "Mode": OperatorMode.Manual if manual else OperatorMode.Coordinated, "DeadMan": DeadMan.Pressed}
 
     def _levers(self, now: float) -> dict[str, float]:
         current = self.segment(now)
-        levers = dict.fromkeys(LEVERS.values(), 0)
+        levers = dict.fromkeys(JOINT_LEVERS.values(), 0)
         if current is not None and current[1].lever is not None:
             joint, pct = current[1].lever
-            levers[LEVERS[joint]] = round(pct)
+            levers[JOINT_LEVERS[joint]] = round(pct)
         return levers
 
     def _settings(self, now: float) -> dict[str, float]:
         return {"LoadMass": self.scenario.load_kg, "Strategy": self.scenario.strategy,
-                "DeflectionCompensation": int(self.scenario.deflection_compensation),
-                "GainScheduling": int(self.scenario.gain_scheduling), "ValveProgram": self.scenario.valve_program}
+                "DeflectionCompensation": OnOff.On if self.scenario.deflection_compensation else OnOff.Off,
+                "GainScheduling": OnOff.On if self.scenario.gain_scheduling else OnOff.Off,
+                "ValveProgram": self.scenario.valve_program}
 
     def residual_oscillations_m(self) -> list[float]:
         """Per lever step: the RMS of the tool centre's height about its linear trend (the slow creep of the

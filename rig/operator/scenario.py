@@ -18,8 +18,10 @@ import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import IntEnum
 from pathlib import Path
 
+from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.runtime.config import Config, ConfigError, resolve_named
 
@@ -53,9 +55,9 @@ class Scenario:
     start_xy: tuple[float, float]
     load_kg: float
     deflection_compensation: bool
-    strategy: int
+    strategy: int        # a `Strategy`
     thumbwheel_pct: float
-    valve_program: int
+    valve_program: int   # a `ProgramChoice`
     gain_scheduling: bool
     lead_in_s: float
     settle_s: float
@@ -138,17 +140,16 @@ def _segments(path: Config, steps: Steps | None) -> tuple[list[Segment], list[tu
     return segments, points
 
 
-STRATEGIES = ("ElbowExtension", "ManualShoulder", "MinNormJoint", "MinNormActuator", "MinForce")
+STRATEGIES = tuple(s.name for s in Strategy)
+VALVE_PROGRAMS = tuple(p.name for p in ProgramChoice if p is not ProgramChoice.NotAvailable)
 
 
-VALVE_PROGRAMS = ("Factory", "JointVelocity")
-
-
-def _choice(cfg: Config, key: str, names: tuple[str, ...], default: str) -> int:
+def _choice(cfg: Config, key: str, table: type[IntEnum], names: tuple[str, ...], default: str) -> int:
+    """The member of `table` that `key` names, one of `names`."""
     name = cfg.get(key, str, default)
     if name not in names:
         raise ConfigError(f"{cfg.source}: key '{key}' must be one of {', '.join(names)}, got {name!r}")
-    return names.index(name)
+    return table[name]
 
 
 CONTROLLER_KEYS = ("kp_per_s", "ki_per_s2", "kp_per_s_per_hz", "max_accel_m_s2")
@@ -200,9 +201,9 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         start_xy=(x0, y0),
         load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
         deflection_compensation=cfg.get("deflection_compensation", bool, False),
-        strategy=_choice(cfg, "strategy", STRATEGIES, "ElbowExtension"),
+        strategy=_choice(cfg, "strategy", Strategy, STRATEGIES, Strategy.ElbowExtension.name),
         thumbwheel_pct=cfg.number("thumbwheel_pct", 0.0, minimum=-100.0, maximum=100.0),
-        valve_program=_choice(cfg, "valve_program", VALVE_PROGRAMS, "Factory"),
+        valve_program=_choice(cfg, "valve_program", ProgramChoice, VALVE_PROGRAMS, ProgramChoice.Factory.name),
         gain_scheduling=cfg.get("gain_scheduling", bool, False),
         lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from cranehil.dbc.codec import Codec
+from cranehil.dbc.vocabulary import JOINT_SENSORS, SensorStatus, signal_range
 from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
@@ -26,10 +27,9 @@ from .physics import wire_lengths
 from .sensors import SensorModel
 
 SPOOL_REF_STALE_S = 0.05
-ANGLE_SENSORS = (("SlewAngle", "slew", "SlewSensor"), ("ShoulderAngle", "shoulder", "ShoulderSensor"),
-                 ("ElbowAngle", "elbow", "ElbowSensor"), ("ExtensionLength", "extension", "LengthSensor"))
 PRESSURE_MESSAGES = (("CylinderPressures_Shoulder", "shoulder"), ("CylinderPressures_Elbow", "elbow"),
                      ("CylinderPressures_Extension", "extension"))
+PRESSURE_SIGNALS = ("PistonPressure", "RodPressure", "PistonPressureAtValve", "RodPressureAtValve")
 
 
 class PlantNode(Node):
@@ -53,13 +53,25 @@ class PlantNode(Node):
         self._measured: dict[str, float] = {}
         self._refs = {j: self.subscribe("rig", f"SpoolReference_{crane.joint(j).valve_number}",
                                         stale_after_s=SPOOL_REF_STALE_S) for j in JOINTS}
-        sa = codecs["machine"].node_addresses
-        for name, joint, sensor in ANGLE_SENSORS:
-            self.every("machine", name, self._position_producer(name, joint), source=sa[sensor])
-        self.every("machine", "BeamStrain", lambda now: {"BeamStrain": self._strain(), "SensorStatus": 0},
-                   source=sa["StrainSensor"])
+        machine, rig = codecs["machine"], codecs["rig"]
+        self._strain_range = signal_range(machine, "BeamStrain", "BeamStrain")   # µm/m
+        self._pump_pressure_max_pa = signal_range(rig, "PlantHydraulics", "PumpPressure").maximum
+        self._pump_flow_range = signal_range(rig, "PlantHydraulics", "PumpFlowDelivered")   # m³/s
+        self._pump_energy_max_j = signal_range(rig, "PlantHydraulics", "PumpEnergy").maximum
+        self._load_sensing_energy_max_j = signal_range(rig, "PlantEnergy", "LoadSensingEnergy").maximum
+        self._actuator_work_range = signal_range(rig, "PlantEnergy", "ActuatorWork")   # J
+        self._elbow_torque_range = signal_range(rig, "PlantDeflection", "ElbowTorque")   # N m
+
+        def sender(message: str) -> int:
+            """The source address of the sensor the DBC has sending `message`."""
+            return machine.node_addresses[machine.message(message).senders[0]]
+
+        for joint, name in JOINT_SENSORS.items():
+            self.every("machine", name, self._position_producer(name, joint), source=sender(name))
+        self.every("machine", "BeamStrain", lambda now: {"BeamStrain": self._strain(), "SensorStatus": SensorStatus.Ok},
+                   source=sender("BeamStrain"))
         for name, joint in PRESSURE_MESSAGES:
-            self.every("machine", name, self._pressure_producer(joint), source=sa["PressureSensor"])
+            self.every("machine", name, self._pressure_producer(name, joint), source=sender(name))
         for j in JOINTS:
             self.every("rig", f"ValveInputs_{crane.joint(j).valve_number}", self._inputs_producer(j))
         self.every("rig", "PlantTool", self._tool)
@@ -89,23 +101,25 @@ class PlantNode(Node):
         return self._measured[joint]
 
     def _strain(self) -> float:
-        return min(max(self.strain_sensor.measure(self.plant.strain(), self.rng), -3000.0), 3000.0)
+        lo, hi = self._strain_range
+        return min(max(self.strain_sensor.measure(self.plant.strain(), self.rng), lo), hi)
 
     def _position_producer(self, name: str, joint: str):
         def produce(now: float) -> dict[str, float]:
-            return {name: self._position(joint), "SensorStatus": 0}
+            return {name: self._position(joint), "SensorStatus": SensorStatus.Ok}
         return produce
 
-    def _pressure_producer(self, joint: str):
+    def _pressure_producer(self, message: str, joint: str):
         hose = self.plant.physics.hose_pa_per_m3s
+        ranges = [signal_range(self.codecs["machine"], message, s) for s in PRESSURE_SIGNALS]   # Pa
 
         def produce(now: float) -> dict[str, float]:
             pa, pb = self.plant.pressures(joint)
             q = self.plant.valve_flow(joint)  # + extend: into A at the valve, out of B
             values = (pa, pb, pa + hose * q, pb - hose * q)
-            clipped = [min(max(self.pressure_sensor.measure(v, self.rng), 0.0), 50e6) for v in values]
-            return dict(zip(("PistonPressure", "RodPressure", "PistonPressureAtValve", "RodPressureAtValve"),
-                            clipped, strict=True))
+            clipped = [min(max(self.pressure_sensor.measure(v, self.rng), lo), hi)
+                       for v, (lo, hi) in zip(values, ranges, strict=True)]
+            return dict(zip(PRESSURE_SIGNALS, clipped, strict=True))
         return produce
 
     def _inputs_producer(self, joint: str):
@@ -138,15 +152,18 @@ class PlantNode(Node):
                 "WireLength2": self.wire_sensor.measure(d2, self.rng)}
 
     def _hydraulics(self, now: float) -> dict[str, float]:
-        return {"PumpPressure": min(self.plant.pump_pressure, 50e6),
-                "PumpFlowDelivered": min(max(self.plant.pump_flow_delivered, 0.0), 6.5e-4),
-                "PumpEnergy": min(self.plant.pump_energy_j, 4294967295.0)}
+        flow_min, flow_max = self._pump_flow_range
+        return {"PumpPressure": min(self.plant.pump_pressure, self._pump_pressure_max_pa),
+                "PumpFlowDelivered": min(max(self.plant.pump_flow_delivered, flow_min), flow_max),
+                "PumpEnergy": min(self.plant.pump_energy_j, self._pump_energy_max_j)}
 
     def _energy(self, now: float) -> dict[str, float]:
-        return {"LoadSensingEnergy": min(self.plant.load_sensing_energy_j, 4294967295.0),
-                "ActuatorWork": min(max(self.plant.actuator_energy_j, -2147483648.0), 2147483647.0)}
+        work_min, work_max = self._actuator_work_range
+        return {"LoadSensingEnergy": min(self.plant.load_sensing_energy_j, self._load_sensing_energy_max_j),
+                "ActuatorWork": min(max(self.plant.actuator_energy_j, work_min), work_max)}
 
     def _deflection(self, now: float) -> dict[str, float]:
         return {"ElbowDeflection": self.plant.deflection(),
                 "ShoulderDeflection": self.plant.shoulder_deflection(),
-                "ElbowTorque": min(max(self.plant.elbow_torque(), -1e6), 1e6)}
+                "ElbowTorque": min(max(self.plant.elbow_torque(), self._elbow_torque_range.minimum),
+                                   self._elbow_torque_range.maximum)}

@@ -6,7 +6,7 @@ import can
 import numpy as np
 
 from cranehil.dbc import j1939
-from cranehil.firmware_sim.valve_node import MODE_OPERATIONAL
+from cranehil.dbc.vocabulary import ValveMode
 from tests.runtime.helpers import CODECS, private_ports
 
 from .valve_rig import make_valve
@@ -66,4 +66,4 @@ def test_fuzzed_frames_are_survived_and_write_nothing():
                                                   is_extended_id=True))
         t += 0.01
         valve.tick(round(t, 2))
-    assert valve.mode == MODE_OPERATIONAL and valve.spool_reference > 0.15
+    assert valve.mode == ValveMode.Operational and valve.spool_reference > 0.15

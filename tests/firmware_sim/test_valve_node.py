@@ -4,7 +4,8 @@ import can
 import pytest
 
 from cranehil.dbc import dm1
-from cranehil.firmware_sim.valve_node import MODE_FAILSAFE, MODE_OPERATIONAL, ValveNode, ValveSettings
+from cranehil.dbc.vocabulary import Fmi, ValveMode
+from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
@@ -64,23 +65,23 @@ def run(commander, duration_s=0.6, timeout_s=0.1):
 def test_fail_safe_within_time_out_plus_one_cycle_with_dm1():
     commander = Commander(stop_s=0.2)
     valve, trace = run(commander)
-    operational = [t for t, mode, _ in trace if mode == MODE_OPERATIONAL]
-    assert operational and min(operational) <= 0.05 and all(s > 0.1 for t, m, s in trace if m == MODE_OPERATIONAL)
+    operational = [t for t, mode, _ in trace if mode == ValveMode.Operational]
+    assert operational and min(operational) <= 0.05 and all(s > 0.1 for t, m, s in trace if m == ValveMode.Operational)
     last_rx = commander.sent_at[-1] + 0.01  # one tick on the bus
-    failsafe = min(t for t, mode, _ in trace if mode == MODE_FAILSAFE)
+    failsafe = min(t for t, mode, _ in trace if mode == ValveMode.FailSafe)
     assert last_rx + 0.1 < failsafe <= last_rx + 0.1 + valve.period_s + 1e-9
     assert all(s == 0.0 for t, _, s in trace if t >= failsafe)
     dtcs = [dm1.dtc_of(d.values) for _, d in commander.dm1_log if d.source == 0x81]
     assert dtcs[0] is None  # before the trip: DM1 with no active fault
-    assert dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, dm1.FMI_UPDATE_RATE, 1) in dtcs
-    assert commander.status.values["FaultCommandTimeout"] == 1 and commander.status.values["Mode"] == MODE_FAILSAFE
+    assert dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, Fmi.AbnormalUpdateRate, 1) in dtcs
+    assert commander.status.values["FaultCommandTimeout"] == 1 and commander.status.values["Mode"] == ValveMode.FailSafe
 
 
 @pytest.mark.parametrize("corrupt", ["checksum", "counter"])
 def test_bad_checksum_or_frozen_counter_never_drives_the_spool(corrupt):
     commander = Commander(stop_s=10.0, corrupt=corrupt)
     valve, trace = run(commander, duration_s=0.4)
-    assert all(mode != MODE_OPERATIONAL and spool == 0.0 for _, mode, spool in trace)
+    assert all(mode != ValveMode.Operational and spool == 0.0 for _, mode, spool in trace)
     assert valve.subscription("machine", AVC).rejected >= 15
     assert commander.status.values["FaultSequence"] == 1
     assert dm1.dtc_of(commander.dm1_log[-1][1].values).spn == dm1.SPN_COMMAND_SEQUENCE

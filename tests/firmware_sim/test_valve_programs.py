@@ -5,7 +5,8 @@ import math
 import pytest
 
 from cranehil.dbc import dm1
-from cranehil.firmware_sim.valve_node import MODE_FAULT, ValveNode, ValveSettings
+from cranehil.dbc.vocabulary import Fmi, ValveMode
+from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
@@ -81,9 +82,9 @@ def test_stuck_spool_is_a_fault_and_the_valve_goes_fail_safe():
         valve._io.rx_time = t
         valve.step(t)
         t += 0.01
-    assert valve.monitor.faulted and valve.mode == MODE_FAULT
+    assert valve.monitor.faulted and valve.mode == ValveMode.Fault
     assert valve.spool_reference == 0.0
-    assert dm1.Dtc(dm1.SPN_SPOOL_MONITOR, dm1.FMI_MECHANICAL, 1) in valve.dtcs()
+    assert dm1.Dtc(dm1.SPN_SPOOL_MONITOR, Fmi.MechanicalNotResponding, 1) in valve.dtcs()
 
 
 def test_address_claim_contention_lower_name_wins():

@@ -13,8 +13,8 @@ import pytest
 
 from cranehil.dbc.checksum import message_checksum
 from cranehil.dbc.codec import Decoded
+from cranehil.dbc.vocabulary import ValveMode
 from cranehil.firmware_sim.param_store import ParamStore, ParamStoreError
-from cranehil.firmware_sim.valve_node import MODE_INIT
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.service_client import Result
@@ -83,7 +83,7 @@ def test_unlock_set_commit_get_and_version(tmp_path):
     assert restarted.params.version == 1
     assert restarted.params.values["DeadbandExtend"] == pytest.approx(0.2)
     assert restarted.compensator.flow.extend.deadband == pytest.approx(0.2)
-    assert not restarted.param_fault and restarted.mode == MODE_INIT
+    assert not restarted.param_fault and restarted.mode == ValveMode.Init
 
 
 def test_a_set_outside_the_range_from_a_foreign_tool_is_answered_out_of_range():

@@ -8,15 +8,8 @@ import math
 import pytest
 
 from cranehil.dbc import dm1
-from cranehil.gateway.controller_node import (
-    MODE_CALIBRATION,
-    MODE_COORDINATED,
-    MODE_FAULT,
-    MODE_MANUAL,
-    MODE_OFF,
-    MODE_STOPPING,
-    ControllerNode,
-)
+from cranehil.dbc.vocabulary import ControllerMode, Fmi, OperatorMode
+from cranehil.gateway.controller_node import ControllerNode
 from cranehil.gateway.setpoint import ramp_time_s
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz
@@ -78,7 +71,7 @@ class Operator(Node):
 
 
 def coordinated_until(release_s):
-    return lambda now: (MODE_COORDINATED, 1 if now < release_s else 0, 0)
+    return lambda now: (OperatorMode.Coordinated, 1 if now < release_s else 0, 0)
 
 
 def run(script, duration_s, sensors=None, valves=None):
@@ -109,14 +102,14 @@ def blocked_after(trace, t0, until=NEVER):
 
 def test_stale_sensors_block_all_valves_within_the_staleness_time_and_raise_dm1():
     ctrl, op, trace = run(coordinated_until(NEVER), 1.4, sensors=Sensors(stop_s=1.0))
-    moving = [t for t, mode, vx, *_ in trace if mode == MODE_COORDINATED and vx > 0]
+    moving = [t for t, mode, vx, *_ in trace if mode == ControllerMode.Coordinated and vx > 0]
     assert moving and min(moving) < 0.2
-    fault = first(trace, MODE_FAULT)
+    fault = first(trace, ControllerMode.Fault)
     # last sensor frame sent at 0.98 s, seen a tick later; stale after 3 x 20 ms, checked every 20 ms
     last_rx = 0.99
     assert last_rx + 0.06 < fault <= last_rx + 0.06 + ctrl.period_s + 1e-9
     assert blocked_after(trace, fault)
-    assert dm1.dtc_of(op.dm1.values) == dm1.Dtc(dm1.SPN_SENSOR, dm1.FMI_UPDATE_RATE, 1)
+    assert dm1.dtc_of(op.dm1.values) == dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate, 1)
 
 
 def test_dead_man_release_ramps_to_a_stop_in_the_ramp_time():
@@ -131,55 +124,57 @@ def test_dead_man_release_ramps_to_a_stop_in_the_ramp_time():
                     POSE["ExtensionLength"], 0.0)[0]
     assert decel_time == pytest.approx(ramp_time_s(f), abs=0.05)   # t_r = 6/ω_n at this pose
     assert decel_time > 0.3
-    assert first(trace, MODE_OFF, after=1.0) - 1.0 == pytest.approx(decel_time, abs=0.05)
+    assert first(trace, ControllerMode.Off, after=1.0) - 1.0 == pytest.approx(decel_time, abs=0.05)
 
 
 def test_a_valve_fault_blocks_everything_at_once_and_latches_until_the_operator_selects_off():
     def script(now):
-        return (MODE_OFF, 0, 0) if 2.0 <= now < 2.3 else (MODE_COORDINATED, 1, 0)
+        return (OperatorMode.Off, 0, 0) if 2.0 <= now < 2.3 else (OperatorMode.Coordinated, 1, 0)
     ctrl, _op, trace = run(script, 3.0, valves=Valves(fault_s=1.0, clear_s=1.5))
-    fault = first(trace, MODE_FAULT)
+    fault = first(trace, ControllerMode.Fault)
     assert 1.0 < fault <= 1.0 + 0.01 + ctrl.period_s + 1e-9
     assert blocked_after(trace, fault, until=2.3)
     seen = {m for t, m, *_ in trace if 1.6 < t < 2.0}
-    assert seen == {MODE_FAULT}                      # cleared, but latched while coordinated is still requested
-    assert {m for t, m, *_ in trace if 2.05 < t < 2.3} == {MODE_OFF}
-    assert first(trace, MODE_COORDINATED, after=2.3) < 2.4  # re-engaged
+    assert seen == {ControllerMode.Fault}   # cleared, but latched while coordinated is still requested
+    assert {m for t, m, *_ in trace if 2.05 < t < 2.3} == {ControllerMode.Off}
+    assert first(trace, ControllerMode.Coordinated, after=2.3) < 2.4  # re-engaged
     assert ctrl.diagnostics is not None and not ctrl.faults["valve"]
 
 
 def test_a_lost_valve_and_an_implausible_sensor_are_faults():
     ctrl, _, trace = run(coordinated_until(NEVER), 1.8, valves=Valves(lost_s=1.2))
-    assert 1.1 + 0.3 < first(trace, MODE_FAULT) <= 1.1 + 0.3 + 0.05  # last status at 1.1 s; stale after 3 x 100 ms
+    # last status at 1.1 s; stale after 3 x 100 ms
+    assert 1.1 + 0.3 < first(trace, ControllerMode.Fault) <= 1.1 + 0.3 + 0.05
     assert ctrl.faults["valve"]
     ctrl, _, trace = run(coordinated_until(NEVER), 1.5, sensors=Sensors(jump_s=1.0, jump=0.05))
-    assert 1.0 < first(trace, MODE_FAULT) < 1.1 and ctrl.mode == MODE_FAULT  # latched after the jump
-    assert blocked_after(trace, first(trace, MODE_FAULT))
+    assert 1.0 < first(trace, ControllerMode.Fault) < 1.1 and ctrl.mode == ControllerMode.Fault  # latched
+    assert blocked_after(trace, first(trace, ControllerMode.Fault))
 
 
 def test_manual_levers_drive_their_valve_and_switching_to_coordinated_passes_through_a_stop():
     def script(now):
         if now < 2.0:
-            return MODE_MANUAL, 1, -60
-        return MODE_COORDINATED, 1, -60
+            return OperatorMode.Manual, 1, -60
+        return OperatorMode.Coordinated, 1, -60
     ctrl, _, trace = run(script, 3.5)
-    manual = [(t, flows[2], states[2]) for t, m, _, states, flows, _ in trace if m == MODE_MANUAL and flows[2]]
+    manual = [(t, flows[2], states[2]) for t, m, _, states, flows, _ in trace
+              if m == ControllerMode.Manual and flows[2]]
     assert manual[-1][1] == pytest.approx(60.0) and manual[-1][2] == 2   # retract at 60 % of rated flow
     ramp = ctrl.ramp_time_s
     reached = min(t for t, f, _ in manual if f >= 59.9)
     assert reached == pytest.approx(0.6 * ramp + manual[0][0], abs=0.1)    # a full stroke per ramp time
-    stopping = first(trace, MODE_STOPPING, after=2.0)
-    off = first(trace, MODE_OFF, after=stopping)
+    stopping = first(trace, ControllerMode.Stopping, after=2.0)
+    off = first(trace, ControllerMode.Off, after=stopping)
     assert off - stopping == pytest.approx(0.6 * ramp, abs=0.06)
-    assert stopping < off < first(trace, MODE_COORDINATED, after=2.0)
+    assert stopping < off < first(trace, ControllerMode.Coordinated, after=2.0)
 
 
 def test_calibration_mode_sends_the_valves_nothing():
     def script(now):
-        return (MODE_COORDINATED, 1, 0) if now < 1.0 else (MODE_CALIBRATION, 0, 0)
+        return (OperatorMode.Coordinated, 1, 0) if now < 1.0 else (OperatorMode.Calibration, 0, 0)
     _ctrl, _op, trace = run(script, 3.0)
-    assert first(trace, MODE_STOPPING, after=1.0) < 1.05
-    calibrating = first(trace, MODE_CALIBRATION)
+    assert first(trace, ControllerMode.Stopping, after=1.0) < 1.05
+    calibrating = first(trace, ControllerMode.Calibration)
     last_avc = max(max(v for v in rx.values() if v is not None) for t, *_, rx in trace if any(rx.values()))
     assert last_avc < calibrating + 0.03
     assert math.isfinite(calibrating)

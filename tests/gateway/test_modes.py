@@ -2,6 +2,7 @@
 
 import pytest
 
+from cranehil.dbc.vocabulary import ControllerMode, OperatorMode, ValveMode
 from cranehil.gateway import modes
 from cranehil.gateway.manual import LeverRamp, lever_rate
 from cranehil.gateway.supervision import SensorPlausibility, valve_faulted
@@ -10,37 +11,37 @@ from cranehil.model.crane import CRANE_DIR, load_crane
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 
 
-def step(m, requested=modes.COORDINATED, deadman=True, fault=False, at_rest=False):
+def step(m, requested=OperatorMode.Coordinated, deadman=True, fault=False, at_rest=False):
     return m.update(modes.ModeInputs(requested, deadman, fault, at_rest))
 
 
 def test_engaging_needs_the_dead_man_and_calibration_does_not():
     m = modes.ModeMachine()
-    assert step(m, deadman=False) == modes.OFF
-    assert step(m) == modes.COORDINATED and m.moving
+    assert step(m, deadman=False) == ControllerMode.Off
+    assert step(m) == ControllerMode.Coordinated and m.moving
     m = modes.ModeMachine()
-    assert step(m, requested=modes.CALIBRATION, deadman=False) == modes.CALIBRATION and not m.moving
-    assert step(m, requested=None) == modes.OFF   # operator lost
+    assert step(m, requested=OperatorMode.Calibration, deadman=False) == ControllerMode.Calibration and not m.moving
+    assert step(m, requested=None) == ControllerMode.Off   # operator lost
 
 
-@pytest.mark.parametrize("cause", [{"deadman": False}, {"requested": None}, {"requested": modes.MANUAL},
-                                   {"requested": modes.OFF}])
+@pytest.mark.parametrize("cause", [{"deadman": False}, {"requested": None}, {"requested": OperatorMode.Manual},
+                                   {"requested": OperatorMode.Off}])
 def test_leaving_a_motion_mode_stops_first(cause):
     m = modes.ModeMachine()
     step(m)
-    assert step(m, **cause) == modes.STOPPING and m.motion == modes.COORDINATED
-    assert step(m, **cause) == modes.STOPPING            # still ramping
-    assert step(m, **{**cause, "at_rest": True}) == modes.OFF and m.motion == modes.OFF
+    assert step(m, **cause) == ControllerMode.Stopping and m.motion == ControllerMode.Coordinated
+    assert step(m, **cause) == ControllerMode.Stopping            # still ramping
+    assert step(m, **{**cause, "at_rest": True}) == ControllerMode.Off and m.motion == ControllerMode.Off
 
 
 def test_a_fault_wins_at_once_and_latches_until_off_is_selected():
     m = modes.ModeMachine()
-    step(m, requested=modes.MANUAL)
-    assert step(m, requested=modes.MANUAL, fault=True) == modes.FAULT and not m.moving
-    assert step(m, requested=modes.MANUAL) == modes.FAULT     # cleared, still latched
-    assert step(m, requested=modes.OFF, fault=True) == modes.FAULT
-    assert step(m, requested=modes.OFF, deadman=False) == modes.OFF
-    assert step(m, requested=modes.MANUAL) == modes.MANUAL
+    step(m, requested=OperatorMode.Manual)
+    assert step(m, requested=OperatorMode.Manual, fault=True) == ControllerMode.Fault and not m.moving
+    assert step(m, requested=OperatorMode.Manual) == ControllerMode.Fault     # cleared, still latched
+    assert step(m, requested=OperatorMode.Off, fault=True) == ControllerMode.Fault
+    assert step(m, requested=OperatorMode.Off, deadman=False) == ControllerMode.Off
+    assert step(m, requested=OperatorMode.Manual) == ControllerMode.Manual
 
 
 def test_sensor_plausibility_range_and_rate():
@@ -53,9 +54,10 @@ def test_sensor_plausibility_range_and_rate():
 
 
 def test_valve_faults_that_stop_the_crane():
-    ok = {"Mode": 1, "FaultSpoolMonitor": 0, "FaultSensor": 0, "FaultCommandTimeout": 0, "FaultParameters": 1}
+    ok = {"Mode": ValveMode.Operational, "FaultSpoolMonitor": 0, "FaultSensor": 0, "FaultCommandTimeout": 0,
+          "FaultParameters": 1}
     assert not valve_faulted(ok)                               # defaults in use: a warning, not a stop
-    assert valve_faulted({**ok, "Mode": 2}) and valve_faulted({**ok, "Mode": 3})
+    assert valve_faulted({**ok, "Mode": ValveMode.FailSafe}) and valve_faulted({**ok, "Mode": ValveMode.Fault})
     assert valve_faulted({**ok, "FaultSpoolMonitor": 1}) and valve_faulted({**ok, "FaultCommandTimeout": 1})
 
 

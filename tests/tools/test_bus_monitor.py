@@ -7,6 +7,7 @@ from cranehil.cli import main
 from cranehil.dbc import dm1
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import machine_codec
+from cranehil.dbc.vocabulary import Fmi
 from cranehil.tools.bus_monitor import BusMonitor
 
 CODEC = machine_codec()
@@ -50,7 +51,7 @@ def test_cycle_time_staleness_and_load():
 
 def test_dm1_codes_come_and_go_and_bad_frames_are_counted():
     mon = BusMonitor(CODEC)
-    mon.feed(frame("DM1", dm1.dm1_values([dm1.Dtc(dm1.SPN_VALVE, dm1.FMI_CONDITION, 2)], amber=True), 0.0, 0x20))
+    mon.feed(frame("DM1", dm1.dm1_values([dm1.Dtc(dm1.SPN_VALVE, Fmi.ConditionExists, 2)], amber=True), 0.0, 0x20))
     assert any("DM1 SPN 520198 FMI 31 (x2)" in f for f in mon.faults())
     mon.feed(frame("DM1", dm1.dm1_values([]), 1.0, 0x20))
     assert not any("DM1" in f for f in mon.faults())

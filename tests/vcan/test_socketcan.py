@@ -116,11 +116,12 @@ def test_candump_log_decodes_with_our_dbc(tmp_path):
 
 @pytest.mark.skipif(shutil.which("cangen") is None, reason="can-utils not installed")
 def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
-    from cranehil.dbc.codec import machine_codec, rig_codec
-    from cranehil.firmware_sim.valve_node import MODE_OPERATIONAL, ValveNode, ValveSettings
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.dbc.vocabulary import ValveMode
+    from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
     from cranehil.model.crane import CRANE_DIR, load_crane
 
-    codecs = {"machine": machine_codec(), "rig": rig_codec()}
+    codecs = bus_codecs()
     valve = ValveNode(load_crane(CRANE_DIR / "hmf680.toml").joint("shoulder"), ValveSettings(1, 0x81), codecs)
     bus = can.Bus(interface="socketcan", channel="vcan0")
     gen = subprocess.Popen(["cangen", "vcan0", "-g", "1", "-I", "r", "-L", "r", "-D", "r", "-e", "-n", "3000"])
@@ -152,4 +153,4 @@ def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
                                                   is_extended_id=True))
         t += 0.01
         valve.tick(t)
-    assert valve.mode == MODE_OPERATIONAL and valve.spool_reference > 0.15
+    assert valve.mode == ValveMode.Operational and valve.spool_reference > 0.15
