@@ -19,8 +19,8 @@ import numpy as np
 
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import estimate_hz
-from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
+from cranehil.rig.plant.dynamics import ALPHA_D, BETA_D
 
 SAMPLE_S = 0.01
 GRID = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
@@ -56,8 +56,8 @@ def lowest_peak_hz(signal: np.ndarray, sample_s: float, band_hz: tuple[float, fl
 
 def impulse_response_hz(plant: CranePlant, seconds: float = 10.0) -> float:
     """Kick both beams of a plant at rest and identify its lowest frequency from the strain."""
-    plant.x[D.BETA_D] += 0.01
-    plant.x[D.ALPHA_D] += 0.002
+    plant.x[BETA_D] += 0.01
+    plant.x[ALPHA_D] += 0.002
     strain = np.empty(round(seconds / SAMPLE_S))
     for k in range(len(strain)):
         plant.advance({})

@@ -10,8 +10,8 @@ import pytest
 from cranehil.firmware_sim.damping import DampingGains, DampingUnit
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz
-from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
+from cranehil.rig.plant.dynamics import CUSHION_L, EXT, HYD_OVERCENTRE, PAY_VX
 from cranehil.tools.identify import impulse_response_hz
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
@@ -120,7 +120,7 @@ def test_a_payload_on_a_rope_hangs_like_the_rigid_one_and_swings_at_the_pendulum
     assert hanging.pressures("elbow")[0] == pytest.approx(rigid.pressures("elbow")[0], rel=0.01)
     tip, load = hanging.tool_centre(), hanging.payload()
     assert load[0] == pytest.approx(tip[0], abs=1e-3) and tip[1] - load[1] == pytest.approx(3.0, abs=0.01)
-    hanging.x[D.PAY_VX] = 0.3  # a push
+    hanging.x[PAY_VX] = 0.3  # a push
     n = 3000
     swing = np.empty(n)
     strain = np.empty(n)
@@ -141,14 +141,14 @@ def test_the_two_direction_holding_valve_keeps_an_overrunning_telescope_under_co
     lurches out when the spool opens and the piston side falls towards cavitation."""
     def extend(with_valve):
         plant = CranePlant(CRANE, load_kg=400)
-        plant.physics.hyd[3, 8] = float(with_valve)
+        plant.physics.hyd[3, HYD_OVERCENTRE] = float(with_valve)
         plant.reset({"slew": 0.0, "shoulder": 0.3, "elbow": -1.6, "extension": 3.0})
         plant.advance({"extension": 0.0}, duration_s=0.5)
         speeds, pa = [], []
         for _ in range(200):
-            x0 = plant.x[D.EXT]
+            x0 = plant.x[EXT]
             plant.advance({"extension": 0.5})
-            speeds.append((plant.x[D.EXT] - x0) / 0.01)
+            speeds.append((plant.x[EXT] - x0) / 0.01)
             pa.append(plant.pressures("extension")[0])
         return max(speeds), min(pa[100:])
     metered = CRANE.joint("extension").flow.flow(0.5) / CRANE.joint("extension").areas.extend_m2
@@ -163,17 +163,17 @@ def test_end_cushions_slow_the_cylinder_before_its_end_stop():
         """(free speed, speed on reaching the end stop) of the telescope extending at full spool (m/s)."""
         plant = CranePlant(CRANE, load_kg=0)
         if not cushions:
-            plant.physics.scalars[D.CUSHION_L] = 0.0
+            plant.physics.scalars[CUSHION_L] = 0.0
         plant.reset({"slew": 0.0, "shoulder": 0.6, "elbow": -0.6, "extension": 6.7})
         end = CRANE.joint("extension").maximum
         free = speed = 0.0
         for _ in range(400):
-            before = plant.x[D.EXT]
+            before = plant.x[EXT]
             plant.advance({"extension": 1.0})
-            if plant.x[D.EXT] >= end:
+            if plant.x[EXT] >= end:
                 return free, speed
-            speed = (plant.x[D.EXT] - before) / 0.01
-            if end - plant.x[D.EXT] > 0.05:
+            speed = (plant.x[EXT] - before) / 0.01
+            if end - plant.x[EXT] > 0.05:
                 free = max(free, speed)
         raise AssertionError("the telescope never reached its end stop")
     free, impact = run_to_the_end(True)

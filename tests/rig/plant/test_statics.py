@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.rig.plant import dynamics as D
 from cranehil.rig.plant.crane_plant import CranePlant
+from cranehil.rig.plant.dynamics import LOAD
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 POSE = {"slew": 0.0, "shoulder": 0.35, "elbow": -0.55}
@@ -46,7 +46,7 @@ def test_deflection_is_linear_in_torque_and_stiffness_linear_in_inverse_length()
         for load in (0.0, 100.0, 200.0, 300.0, 400.0):
             plant = CranePlant(CRANE)
             plant.reset({**POSE, "extension": l2})
-            plant.physics.scalars[D.LOAD] = load  # the load is hooked on: the crane sags and settles
+            plant.physics.scalars[LOAD] = load  # the load is hooked on: the crane sags and settles
             torque, deflection, _ = settled(plant)
             torques.append(torque)
             deflections.append(deflection)
