@@ -64,7 +64,7 @@ def test_a_writer_that_dies_is_reported_and_the_recording_stops(tmp_path):
 
 CHILD = r"""
 import sys, time
-from cranehil.dbc.codec import machine_codec, rig_codec
+from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.recording.recorder import RecorderNode
 codecs = bus_codecs()
 rec = RecorderNode(codecs, sys.argv[1], attachments=[], metadata={})
