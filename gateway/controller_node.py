@@ -71,11 +71,13 @@ class ControllerNode(Node):
 
     def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 1.0,
                  kp_per_s: float = KP_PER_S, ki_per_s2: float = KI_PER_S2,
-                 kp_per_s_per_hz: float = KP_PER_S_PER_HZ):
+                 kp_per_s_per_hz: float = KP_PER_S_PER_HZ, flow_sharing: bool = True):
+        """`flow_sharing=False` leaves the pump's saturation to decide (Münzer app. E's comparison only)."""
         super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
         self.crane = crane
         self.modes = modes.ModeMachine()
         self.max_accel_m_s2 = max_accel_m_s2  # the cap; the ramp rule usually asks for less
+        self.flow_sharing = flow_sharing
         self.ramp = VelocityRamp(max_accel_m_s2)
         self.levers = LeverRamp(JOINTS)
         self.slew_rate = 0.0
@@ -268,7 +270,9 @@ class ControllerNode(Node):
         rates = {"shoulder": float(solved[0]), "elbow": float(solved[1]), "extension": float(solved[2]),
                  "slew": self.slew_rate}
         demands = {j: self.loops[j].flow_demand(rates[j], q[j]) for j in JOINTS}
-        self.sharing = sharing_factor(demands, self._rated, self.crane.pump_flow_m3s)
+        feedback = {j: self.loops[j].feedback_flow(q[j], self.period_s) for j in JOINTS}
+        self.sharing = sharing_factor(demands, self._rated, self.crane.pump_flow_m3s, feedback) \
+            if self.flow_sharing else 1.0
         if self.sharing < 1.0:
             rates = {j: r * self.sharing for j, r in rates.items()}
             vx, vy = vx * self.sharing, vy * self.sharing

@@ -51,6 +51,13 @@ class JointLoop:
         speed = self.joint.geometry.gain(measured) * rate
         return speed * self.joint.areas.area(speed)
 
+    def feedback_flow(self, measured: float, dt_s: float) -> float:
+        """Signed flow (m³/s) the PI asks for on top of the feed-forward at the present error."""
+        if self.reference is None:
+            return 0.0
+        error = self.reference - measured
+        return self.flow_demand(self.kp_per_s * error + self.ki_per_s2 * (self.integral + error * dt_s), measured)
+
     def update(self, rate_ref: float, measured: float, dt_s: float) -> tuple[float, int]:
         """Port flow (%) and `ValveState` for this cycle."""
         if self.reference is None:

@@ -1,8 +1,11 @@
 """What a rig run recorded about itself: its scenario (attached TOML and the run's --set overrides) on the crane
-file it attached, so a re-simulation rebuilds the crane the run had, whatever the file on disk says now."""
+file it attached and with the deviations its plant was built with (the `as_built` metadata; none in a
+recording made before the rig had them), so a re-simulation rebuilds the crane the run had, whatever the
+files on disk and the spread's table say now."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -10,6 +13,7 @@ from mcap.reader import make_reader
 
 from cranehil.model.crane import CraneSpec, crane_from_text, load_crane
 from cranehil.rig.operator.scenario import Scenario, scenario_from_text
+from cranehil.rig.plant.as_built import AsBuilt
 
 
 def recorded_scenario(path: str | Path) -> Scenario | None:
@@ -17,10 +21,12 @@ def recorded_scenario(path: str | Path) -> Scenario | None:
     without one), if it recorded a scenario."""
     with open(path, "rb") as f:
         reader = make_reader(f)
-        overrides: list[str] = []
+        run: dict[str, str] = {}
         for record in reader.iter_metadata():
-            if record.name == "run" and "overrides" in record.metadata:
-                overrides = json.loads(record.metadata["overrides"])
+            if record.name == "run":
+                run = record.metadata
+        overrides = json.loads(run.get("overrides", "[]"))
+        built = AsBuilt.from_dict(json.loads(run["as_built"])) if "as_built" in run else AsBuilt()
         attached = {a.name: a.data for a in reader.iter_attachments()}
 
     def attached_crane(name: str) -> CraneSpec:
@@ -31,5 +37,6 @@ def recorded_scenario(path: str | Path) -> Scenario | None:
 
     for name, data in attached.items():
         if name.startswith("scenario-") and name.endswith(".toml"):
-            return scenario_from_text(data.decode(), f"{name} (attached to {path})", overrides, attached_crane)
+            scenario = scenario_from_text(data.decode(), f"{name} (attached to {path})", overrides, attached_crane)
+            return dataclasses.replace(scenario, plant=built)
     return None

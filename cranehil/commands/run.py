@@ -26,20 +26,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-
 def main(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
     result = run_scenario(scenario, RunOptions(args.bus, args.rig_bus, args.out, args.realtime))
+    passed = all(result["passed"].values())
     if args.json:
         print(json.dumps(result))
-        return 0
+        return 0 if passed else 1
     print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
           f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")
     for key, ok in result["passed"].items():
         print(f"  {key:20s} {result[key]:.4f}  bound {scenario.bounds[key]:g}  {'pass' if ok else 'FAIL'}")
     print(f"  frames: machine {result['frames']['machine']}, rig {result['frames']['rig']}")
     print(f"mcap: {result['mcap']}")
-    return 0 if all(result["passed"].values()) else 1
+    return 0 if passed else 1

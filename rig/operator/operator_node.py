@@ -20,10 +20,12 @@ import numpy as np
 
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.vocabulary import JOINT_LEVERS, DeadMan, OnOff, OperatorMode
+from cranehil.model.structure import estimate_hz
 from cranehil.runtime.node import Node
 
-from .path_metrics import PathError
-from .scenario import Scenario, Segment
+from .path_metrics import LegCheck, PathError, ReferenceTrajectory, Tracking, leg_metrics
+from .scenario import Scenario
+from .script import Running, Script
 
 RELEASE_S = 1.0  # the lever's ramp-down after a step; the residual oscillation is measured after it
 
@@ -35,15 +37,16 @@ class OperatorNode(Node):
         super().__init__("Operator", codecs, codecs["machine"].node_addresses["Operator"])
         self.scenario = scenario
         self.path_error: PathError | None = None
-        self._schedule = []
-        t = scenario.lead_in_s
-        for seg in scenario.segments:
-            self._schedule.append((t, t + seg.duration_s, seg))
-            t += seg.duration_s
-        self.script_end_s = t
+        self.script: Script | None = None
+        self.reference: ReferenceTrajectory | None = None
+        self.tracking = Tracking()
+        self.legs: list[LegCheck] = []
+        self.running: Running | None = None
+        self._sent = (0.0, 0.0)   # the tool-centre velocity last commanded (m/s)
         self._last_tool: tuple[float, float] | None = None
         self._settling: dict[float, list[float]] = {}   # rest start → tool-centre heights
         self._truth = self.subscribe("rig", "PlantTool")
+        self._joints = self.subscribe("rig", "PlantJoints")
         self._energy = self.subscribe("rig", "PlantEnergy")
         self._energy_at_start: float | None = None
         self.every("machine", "OperatorCommand", self._command)
@@ -51,53 +54,73 @@ class OperatorNode(Node):
         if scenario.steps is not None:
             self.every("machine", "OperatorLevers", self._levers)
 
-    def segment(self, now: float) -> tuple[float, Segment] | None:
-        for start, end, seg in self._schedule:
-            if start <= now + 1e-9 < end:
-                return start, seg
-        return None
-
-    def velocity(self, now: float) -> tuple[float, float]:
-        current = self.segment(now)
-        return (current[1].vx_m_s, current[1].vy_m_s) if current else (0.0, 0.0)
-
     @property
     def done(self) -> bool:
+        if self.scenario.operator == "seek":
+            finished = self.script is not None and self.script.finished_s is not None
+            return finished and self.now >= self.script.finished_s + self.scenario.settle_s - 1e-9
         return self.now >= self.scenario.duration_s - 1e-9
 
     def step(self, now: float) -> None:
         truth = self._truth.values
         if truth is None:
             return
-        if self.path_error is None:  # the path starts where the (sagging) tool centre really is
-            x0, y0 = truth["ToolX"], truth["ToolY"]
-            sx, sy = self.scenario.start_xy
-            self.path_error = PathError([(x - sx + x0, y - sy + y0) for x, y in self.scenario.waypoints])
-        current = self.segment(now)
+        tool = (truth["ToolX"], truth["ToolY"])
+        if self.script is None:  # the path starts where the (sagging) tool centre really is
+            self.script = Script(self.scenario, tool)
+            self.path_error = PathError(self.script.corners)
+            self.reference = ReferenceTrajectory(*tool, self.scenario.controller.get("max_accel_m_s2", 1.0))
+        previous, self.running = self.running, self.script.update(now, tool)
         if now < self.scenario.lead_in_s:
             return
         if self._energy_at_start is None and self._energy.values is not None:
             self._energy_at_start = self._energy.values["LoadSensingEnergy"]
-        self._last_tool = (truth["ToolX"], truth["ToolY"])
-        if current is None or current[1].lever is None:
-            self.path_error.add(truth["ToolX"], truth["ToolY"])
-        elif current[1].settling and now >= current[0] + RELEASE_S:
-            self._settling.setdefault(current[0], []).append(truth["ToolY"])
+        self._last_tool = tool
+        current = self.running
+        if current is None or current.segment.lever is None:
+            self.path_error.add(*tool)
+            self._track(previous, current, tool)
+        elif current.segment.settling and now >= current.start_s + RELEASE_S:
+            self._settling.setdefault(current.start_s, []).append(tool[1])
+
+    def _track(self, previous: Running | None, current: Running | None, tool: tuple[float, float]) -> None:
+        """The tracking error against the reference trajectory and the legs' direction and progress."""
+        if previous is not None and previous.segment.lever is not None:
+            self.reference.move_to(*tool)
+        if current is not None and current.segment.leg is not None and (previous is None or previous is not current):
+            seg = current.segment
+            speed = math.hypot(seg.vx_m_s, seg.vy_m_s)
+            self.legs.append(LegCheck(tool, (seg.vx_m_s / speed, seg.vy_m_s / speed), speed * seg.duration_s))
+            if self.reference.vx == 0.0 and self.reference.vy == 0.0:
+                self.reference.start_motion(speed, self._natural_frequency_hz())
+        rx, ry = self.reference.advance(*self._sent, self.period_s)
+        self.tracking.add(math.hypot(tool[0] - rx, tool[1] - ry))
+        if self.legs:
+            self.legs[-1].add(*tool)
+
+    def _natural_frequency_hz(self) -> float:
+        """The nominal crane's lowest natural frequency (Münzer §2.5) at the true pose and load."""
+        q = self._joints.values
+        if q is None:
+            return 1.0
+        crane = self.scenario.crane
+        return estimate_hz(crane, crane.structure, q["ShoulderAngle"], q["ElbowAngle"], q["ExtensionLength"],
+                           self.scenario.load_kg)[0]
 
     def _command(self, now: float) -> dict[str, float]:
-        vx, vy = self.velocity(now)
-        current = self.segment(now)
-        running = current is not None
-        thumb = round(self.scenario.thumbwheel_pct) if running else 0
-        manual = running and current[1].lever is not None
+        current = self.running
+        vx, vy = (current.segment.vx_m_s, current.segment.vy_m_s) if current is not None else (0.0, 0.0)
+        manual = current is not None and current.segment.lever is not None
+        self._sent = (0.0, 0.0) if manual else (vx, vy)
+        thumb = round(self.scenario.thumbwheel_pct) if current is not None else 0
         return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": thumb,
                 "Mode": OperatorMode.Manual if manual else OperatorMode.Coordinated, "DeadMan": DeadMan.Pressed}
 
     def _levers(self, now: float) -> dict[str, float]:
-        current = self.segment(now)
+        current = self.running
         levers = dict.fromkeys(JOINT_LEVERS.values(), 0)
-        if current is not None and current[1].lever is not None:
-            joint, pct = current[1].lever
+        if current is not None and current.segment.lever is not None:
+            joint, pct = current.segment.lever
             levers[JOINT_LEVERS[joint]] = round(pct)
         return levers
 
@@ -124,7 +147,9 @@ class OperatorNode(Node):
             return {"path_error_rms_m": nan, "path_error_max_m": nan, "end_error_m": nan}
         end_x, end_y = self.path_error.points[-1]
         out = {"path_error_rms_m": self.path_error.rms_m, "path_error_max_m": self.path_error.max_m,
-               "end_error_m": math.hypot(self._last_tool[0] - end_x, self._last_tool[1] - end_y)}
+               "end_error_m": math.hypot(self._last_tool[0] - end_x, self._last_tool[1] - end_y),
+               "tracking_error_rms_m": self.tracking.rms_m, "tracking_error_max_m": self.tracking.max_m,
+               **leg_metrics(self.legs)}
         if self._energy_at_start is not None:  # what the task cost a load-sensing pump (Münzer §6.4.1)
             out["pump_energy_j"] = self._energy.values["LoadSensingEnergy"] - self._energy_at_start
         if self.scenario.steps is not None:

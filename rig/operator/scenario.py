@@ -23,9 +23,14 @@ from pathlib import Path
 
 from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
+from cranehil.rig.operator.path_metrics import MIN_LEG_PROGRESS
+from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
+SEEK_TIMEOUT = 3.0   # a sought leg that takes this many times its scripted time is given up
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,7 @@ class Segment:
     duration_s: float
     lever: tuple[str, float] | None = None   # manual mode: (joint, lever %); None: coordinated
     settling: bool = False                   # a rest after a lever step: the residual oscillation is measured
+    leg: int | None = None                   # a path leg: its index (from waypoint `leg` to `leg + 1`)
 
 
 @dataclass(frozen=True)
@@ -68,9 +74,16 @@ class Scenario:
     text: str
     overrides: tuple[str, ...] = ()   # the --set assignments applied on top of `text`
     controller: dict[str, float] = field(default_factory=dict)   # the controller's gains, where not its own
+    plant: AsBuilt = field(default_factory=AsBuilt)   # how the run's crane differs from the data sheet
+    valve_store: Path | None = None   # the folder whose committed parameter sets the emulated valves load
+    operator: str = "timed"           # "timed" velocity steps (the thesis's tests) or "seek" each leg's end
 
     @property
     def duration_s(self) -> float:
+        """The run's length (s); with the seeking operator the longest it can take (every leg given up)."""
+        if self.operator == "seek":
+            return self.lead_in_s + sum(s.duration_s * (SEEK_TIMEOUT if s.leg is not None else 1.0)
+                                        for s in self.segments) + self.settle_s
         return self.lead_in_s + sum(s.duration_s for s in self.segments) + self.settle_s
 
 
@@ -131,7 +144,7 @@ def _segments(path: Config, steps: Steps | None) -> tuple[list[Segment], list[tu
         length = math.hypot(dx, dy)
         if length == 0:
             raise ConfigError(f"{path.source}: [{path.path}] a leg of zero length")
-        segments.append(Segment(v * dx / length, v * dy / length, length / v))
+        segments.append(Segment(v * dx / length, v * dy / length, length / v, leg=len(points) - 1))
         if pause:
             segments.append(Segment(0.0, 0.0, pause))
         if steps:
@@ -155,14 +168,17 @@ def _choice(cfg: Config, key: str, table: type[IntEnum], names: tuple[str, ...],
 CONTROLLER_KEYS = ("kp_per_s", "ki_per_s2", "kp_per_s_per_hz", "max_accel_m_s2")
 
 
-def _controller(cfg: Config) -> dict[str, float]:
-    """The optional `[controller]` table: position-loop gains (1/s, 1/s², 1/(s·Hz); inf for fixed gains) and the
-    acceleration cap (m/s²)."""
+def _controller(cfg: Config) -> dict[str, float | bool]:
+    """The optional `[controller]` table: position-loop gains (1/s, 1/s², 1/(s·Hz); inf for fixed gains), the
+    acceleration cap (m/s²) and `flow_sharing` (default true; false only to compare, Münzer app. E)."""
     if "controller" not in cfg:
         return {}
     table = cfg.section("controller")
-    table.check_known(set(CONTROLLER_KEYS))
-    return {k: table.number(k, minimum=0.0) for k in table.keys()}  # noqa: SIM118 - Config is not a dict
+    table.check_known({*CONTROLLER_KEYS, "flow_sharing"})
+    out: dict[str, float | bool] = {k: table.number(k, minimum=0.0) for k in table.keys() if k != "flow_sharing"}  # noqa: SIM118
+    if "flow_sharing" in table:
+        out["flow_sharing"] = table.get("flow_sharing", bool)
+    return out
 
 
 def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
@@ -186,7 +202,8 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
                      "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
-                     "start", "path", "steps", "bounds", "controller"})
+                     "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator"})
+    seed = int(cfg.number("seed", minimum=0))
     start = cfg.section("start")
     steps = _steps(cfg)
     segments, rel = _segments(cfg.section("path"), steps)
@@ -196,7 +213,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         name=cfg.get("name", str),
         source=str(path),
         crane=crane_loader(cfg.get("crane", str)),
-        seed=int(cfg.number("seed", minimum=0)),
+        seed=seed,
         shoulder_rad=math.radians(cfg.number("shoulder_deg")),
         start_xy=(x0, y0),
         load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
@@ -210,8 +227,26 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         segments=segments,
         waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
         steps=steps,
-        bounds={k: bounds_cfg.number(k) for k in bounds_cfg.keys()},  # noqa: SIM118 - Config is not a dict
+        bounds={**_default_bounds(segments), **{k: bounds_cfg.number(k) for k in bounds_cfg.keys()}},  # noqa: SIM118
         text=text,
         overrides=tuple(overrides or ()),
         controller=_controller(cfg),
+        plant=as_built(cfg.section("plant") if "plant" in cfg else None, seed),
+        valve_store=Path(cfg.get("valve_store", str)) if "valve_store" in cfg else None,
+        operator=_operator(cfg),
     )
+
+
+OPERATORS = ("timed", "seek")
+
+
+def _default_bounds(segments: list[Segment]) -> dict[str, float]:
+    """What every path scenario must meet, whatever its own bounds: each leg covered to at least 90 %."""
+    return {"leg_shortfall_max": 1.0 - MIN_LEG_PROGRESS} if any(s.leg is not None for s in segments) else {}
+
+
+def _operator(cfg: Config) -> str:
+    name = cfg.get("operator", str, "timed")
+    if name not in OPERATORS:
+        raise ConfigError(f"{cfg.source}: key 'operator' must be one of {', '.join(OPERATORS)}, got {name!r}")
+    return name

@@ -22,6 +22,7 @@ from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
 
+from .as_built import AsBuilt
 from .crane_plant import CranePlant
 from .physics import wire_lengths
 from .sensors import SensorModel
@@ -36,22 +37,26 @@ class PlantNode(Node):
     period_s = 0.01
 
     def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,
-                 load_kg: float = 0.0):
+                 load_kg: float = 0.0, built: AsBuilt | None = None):
+        """`crane` is the nominal data sheet; `built` how this crane differs from it (None: not at all)."""
         super().__init__("Plant", codecs)
-        self.crane = crane
-        self.plant = CranePlant(crane, load_kg, tick_s=self.period_s)
+        built = built or AsBuilt()
+        self.built = built
+        self.crane = built.crane(crane)
+        self.plant = CranePlant(self.crane, load_kg, physics=built.physics(self.crane), tick_s=self.period_s)
         self.plant.reset(initial)
         self.rng = np.random.default_rng(seed)
         spec = self.plant.physics.sensors
         self.position_sensors = {
-            j: SensorModel(spec.length_noise_m if j == "extension" else spec.angle_noise_rad, spec.offsets[i],
-                           0.0 if j == "extension" else spec.angle_resolution_rad)
+            j: SensorModel(spec.length_noise_m if j == "extension" else spec.angle_noise_rad,
+                           spec.offsets[i] + built.sensors[j].offset,
+                           0.0 if j == "extension" else spec.angle_resolution_rad, built.sensors[j].gain)
             for i, j in enumerate(JOINTS)}
         self.pressure_sensor = SensorModel(spec.pressure_noise_pa)
         self.strain_sensor = SensorModel(spec.strain_noise_um_m)
         self.wire_sensor = SensorModel(spec.wire_noise_m)
         self._measured: dict[str, float] = {}
-        self._refs = {j: self.subscribe("rig", f"SpoolReference_{crane.joint(j).valve_number}",
+        self._refs = {j: self.subscribe("rig", f"SpoolReference_{self.crane.joint(j).valve_number}",
                                         stale_after_s=SPOOL_REF_STALE_S) for j in JOINTS}
         machine, rig = codecs["machine"], codecs["rig"]
         self._strain_range = signal_range(machine, "BeamStrain", "BeamStrain")   # µm/m
@@ -73,7 +78,7 @@ class PlantNode(Node):
         for name, joint in PRESSURE_MESSAGES:
             self.every("machine", name, self._pressure_producer(name, joint), source=sender(name))
         for j in JOINTS:
-            self.every("rig", f"ValveInputs_{crane.joint(j).valve_number}", self._inputs_producer(j))
+            self.every("rig", f"ValveInputs_{self.crane.joint(j).valve_number}", self._inputs_producer(j))
         self.every("rig", "PlantTool", self._tool)
         self.every("rig", "PlantJoints", self._joints)
         self.every("rig", "WireTransducers", self._wires)

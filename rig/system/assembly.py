@@ -29,6 +29,7 @@ from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.rig.recording.mcap_layout import Attachment
 from cranehil.rig.recording.recorder import RecorderNode
@@ -60,14 +61,27 @@ def run_metadata(scenario: Scenario) -> dict[str, str]:
     return {"scenario": scenario.name, "seed": str(scenario.seed), "cranehil": cranehil.__version__,
             "python-can": can.__version__, "cantools": cantools.__version__, "mcap": mcap.__version__,
             "python": platform.python_version(), "git_revision": git_revision(), "tick_s": str(TICK_S),
-            "overrides": json.dumps(list(scenario.overrides))}
+            "overrides": json.dumps(list(scenario.overrides)),
+            "as_built": json.dumps(scenario.plant.as_dict())}   # the truth the valves and controller do not know
 
 
 def attachments(scenario: Scenario) -> list[Attachment]:
+    """The protocol, the nominal crane, the scenario and what the valves believe (their committed sets)."""
+    stored = [Attachment(f"valve-store/{path.name}", "application/json", path.read_bytes())
+              for path in (valve_store_files(scenario.valve_store) if scenario.valve_store else [])]
     return [Attachment("crane.dbc", "text/plain", MACHINE_DBC.read_bytes()),
             Attachment("rig.dbc", "text/plain", RIG_DBC.read_bytes()),
             Attachment(scenario.crane.file_name, "application/toml", scenario.crane.text.encode()),
-            Attachment(f"scenario-{scenario.name}.toml", "application/toml", scenario.text.encode())]
+            Attachment(f"scenario-{scenario.name}.toml", "application/toml", scenario.text.encode()), *stored]
+
+
+def valve_store_path(store: Path, joint: str) -> Path:
+    """Where the valve of `joint` keeps its committed parameter set in a store folder."""
+    return store / f"valve-{joint}.json"
+
+
+def valve_store_files(store: Path) -> list[Path]:
+    return [p for j in JOINTS if (p := valve_store_path(store, j)).exists()]
 
 
 def default_out(scenario: Scenario) -> Path:
@@ -75,13 +89,17 @@ def default_out(scenario: Scenario) -> Path:
 
 
 def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,
-                   load_kg: float = 0.0, valve_program: int | None = None) -> list[Node]:
-    """The hardware a rig emulates: the plant (with its sensors) and one valve per joint."""
-    plant = PlantNode(crane, codecs, initial, seed, load_kg)
-    valves = [ValveNode(crane.joint(j), ValveSettings(crane.joint(j).valve_number,
-                                                      VALVE_BASE_ADDRESS + crane.joint(j).valve_number,
-                                                      program=valve_program), codecs)
-              for j in JOINTS]
+                   load_kg: float = 0.0, valve_program: int | None = None, built: AsBuilt | None = None,
+                   valve_store: Path | None = None) -> list[Node]:
+    """The hardware a rig emulates: the plant as built (with its sensors) and one valve per joint, which knows
+    the nominal data sheet or the set committed into `valve_store`."""
+    plant = PlantNode(crane, codecs, initial, seed, load_kg, built)
+    valves = []
+    for j in JOINTS:
+        number = crane.joint(j).valve_number
+        store = valve_store_path(valve_store, j) if valve_store else None
+        valves.append(ValveNode(crane.joint(j), ValveSettings(number, VALVE_BASE_ADDRESS + number, store,
+                                                              program=valve_program), codecs))
     return [plant, *valves]
 
 
@@ -102,7 +120,8 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         spec = crane.joint(j)
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
-    plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program)
+    plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program,
+                                    scenario.plant, scenario.valve_store)
     controller = ControllerNode(crane, codecs, **{**scenario.controller, **(controller_options or {})})
     operator = OperatorNode(scenario, codecs)
     if not record:

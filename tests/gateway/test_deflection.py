@@ -36,5 +36,6 @@ def test_400_kg_line_stays_on_the_line_only_with_compensation(tmp_path):
     off = run_scenario(load_scenario("deflection-line", ["deflection_compensation=false"]),
                        RunOptions(out=tmp_path / "off.mcap"))
     assert all(on["passed"].values())
-    assert on["path_error_max_m"] < 0.5 * off["path_error_max_m"]  # the worst is the stop at the end of the line
-    assert on["path_error_rms_m"] < 0.3 * off["path_error_rms_m"]
+    # uncompensated, the tool sinks as the beam bends more with the extension: the line turns down by ~1.3°
+    assert off["heading_error_max_deg"] > 1.0 and on["heading_error_max_deg"] < 0.2 * off["heading_error_max_deg"]
+    assert on["path_error_rms_m"] < 0.35 * off["path_error_rms_m"]

@@ -30,13 +30,20 @@ def test_manual_shoulder_keeps_the_tool_centre_in_a_10_cm_square_while_the_shoul
 
 @pytest.mark.slow
 def test_twice_the_pump_flow_is_shared_and_the_direction_kept(tmp_path):
-    result = run_scenario(load_scenario("flow-limit"), RunOptions(out=tmp_path / "f.mcap"))
-    assert all(result["passed"].values()), result
-    with open(result["mcap"], "rb") as f:
-        reader = make_reader(f)
+    """Münzer app. E: at about twice the pump's flow one factor scales every joint, so the heading stays within
+    2° where the pump's own saturation (the least loaded section takes the oil) turns it by far more."""
+    shared = run_scenario(load_scenario("flow-limit"), RunOptions(out=tmp_path / "f.mcap"))
+    unshared = run_scenario(load_scenario("flow-limit", ["controller.flow_sharing=false"]),
+                            RunOptions(out=tmp_path / "u.mcap"))
+    assert all(shared["passed"].values()), shared
+    assert shared["heading_error_max_deg"] <= 2.0
+    assert unshared["heading_error_max_deg"] > 5 * shared["heading_error_max_deg"]
+    assert unshared["path_error_max_m"] > 5 * shared["path_error_max_m"]
+    with open(shared["mcap"], "rb") as f:
         factors = [json.loads(m.data)["FlowSharingFactor"]
-                   for _, _, m in reader.iter_messages(topics=["/machine/ControllerStatus"])]
-    assert 0.4 < min(factors) < 0.7  # about half of what was asked could be given
+                   for _, _, m in make_reader(f).iter_messages(topics=["/machine/ControllerStatus"])]
+    under_way = sorted(k for k in factors if k < 1.0)
+    assert 0.4 < under_way[len(under_way) // 2] < 0.7  # about half of what was asked could be given
 
 
 @pytest.mark.slow

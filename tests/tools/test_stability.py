@@ -91,6 +91,8 @@ legs_m = [[0.2, 0.0], [-0.2, 0.0]]
 end_error_m = 1.0
 [controller]
 kp_per_s_per_hz = {per_hz}
+[plant]
+tolerance = 0.0   # the model's prediction, checked on the crane the model describes
 """
 
 
