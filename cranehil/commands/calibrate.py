@@ -1,10 +1,13 @@
 """`cranehil calibrate flow --valve NAME`: measure a valve's flow characteristic and write it to the valve.
 
 Without `--bus` the valve is an emulated one on an emulated crane (lockstep,
-in this process); with `--bus` the tool runs on the wall clock against the
-valve on that bus (real or emulated by `cranehil up`), the crane standing
-still otherwise and the controller in calibration mode (it then leaves the
-valves alone).
+in this process): the data sheet's crane, or with `--scenario` (and `--set`)
+that scenario's crane as built for its seed, the crane its runs drive; with
+`--store DIR` the emulated valves keep their committed sets in DIR, where a
+scenario's `valve_store = "DIR"` has its valves load them. With `--bus` the
+tool runs on the wall clock against the valve on that bus (real or emulated
+by `cranehil up`), the crane standing still otherwise and the controller in
+calibration mode (it then leaves the valves alone).
 """
 
 from __future__ import annotations
@@ -12,13 +15,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.parameters import FLOW_KEYS
-from cranehil.model.crane import JOINTS, load_crane
+from cranehil.model.crane import JOINTS, CraneSpec, load_crane
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.system.assembly import emulated_crane
 from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.clock import TICK_S
+from cranehil.runtime.config import ConfigError
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.flow_calibration import FlowCalibration
@@ -34,6 +41,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     flow = kinds.add_parser("flow", help="dead-band and cubic per direction, written to the valve")
     flow.add_argument("--valve", required=True, choices=JOINTS, help="the joint whose valve to calibrate")
     flow.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
+    flow.add_argument("--scenario", help="calibrate on this scenario's crane as built (bundled name or TOML path)")
+    flow.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                      help="override a key of --scenario, e.g. --set plant.valves.elbow.flow_scale=1.2")
+    flow.add_argument("--store", type=Path, help="folder where the emulated valves keep their committed sets")
     flow.add_argument("--bus", help="machine bus with the valve on it; without it the valve is emulated")
     flow.add_argument("--seed", type=int, default=1, help="sensor noise seed of the emulated crane")
     flow.add_argument("--no-write", action="store_true", help="measure and fit only; leave the valve as it was")
@@ -41,15 +52,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     flow.set_defaults(func=main)
 
 
+def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int]:
+    """The crane to calibrate on: the data sheet's exactly, or a scenario's as built; and the noise seed."""
+    if args.scenario is None:
+        if args.overrides:
+            raise ConfigError("--set needs --scenario: it overrides the scenario's keys")
+        return load_crane(args.crane), None, args.seed
+    scenario = load_scenario(args.scenario, args.overrides)
+    return scenario.crane, scenario.plant, scenario.seed
+
+
 def main(args: argparse.Namespace) -> int:
-    crane = load_crane(args.crane)
+    if args.bus is not None and (args.scenario or args.store):
+        raise ConfigError("--scenario and --store are for an emulated crane; with --bus the valve is the real one")
+    crane, built, seed = _emulated(args)
     codecs = bus_codecs()
     tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
     emulated = args.bus is None   # an emulated crane in lockstep, or a real valve on the wall clock
     with bus_ports(args.bus or "virtual", "virtual", "calibrate", ("machine", "rig") if emulated else ("machine",)) \
             as ports:
         if emulated:
-            nodes = emulated_crane(crane, codecs, EMULATED_POSE, args.seed)
+            nodes = emulated_crane(crane, codecs, EMULATED_POSE, seed, built=built, valve_store=args.store)
             runner = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs))
             run = runner.run_lockstep
         else:

@@ -232,12 +232,22 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         overrides=tuple(overrides or ()),
         controller=_controller(cfg),
         plant=as_built(cfg.section("plant") if "plant" in cfg else None, seed),
-        valve_store=Path(cfg.get("valve_store", str)) if "valve_store" in cfg else None,
+        valve_store=_valve_store(cfg),
         operator=_operator(cfg),
     )
 
 
 OPERATORS = ("timed", "seek")
+
+
+def _valve_store(cfg: Config) -> Path | None:
+    if "valve_store" not in cfg:
+        return None
+    store = Path(cfg.get("valve_store", str))
+    if not store.is_dir():
+        raise ConfigError(f"{cfg.source}: key 'valve_store': no folder {store} (`cranehil calibrate flow --store` "
+                          "makes one)")
+    return store
 
 
 def _default_bounds(segments: list[Segment]) -> dict[str, float]:

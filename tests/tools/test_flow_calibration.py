@@ -83,3 +83,39 @@ def test_the_command_without_a_bus_calibrates_an_emulated_valve(capsys):
     out = json.loads(capsys.readouterr().out)
     assert not out["committed"] and set(out["constants"]) == set(FLOW_KEYS)
     assert 0.1 < out["constants"]["DeadbandExtend"] < 0.2
+
+
+STEEP = ["--set", "plant.valves.extension.flow_scale=1.25", "--set", "plant.valves.extension.deadband_scale=1.25"]
+
+
+def _rectangle(tmp_path, *overrides: str) -> dict:
+    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.system.assembly import RunOptions, run_scenario
+    sets = [*STEEP[1::2], *overrides]
+    return run_scenario(load_scenario("rectangle", sets), RunOptions(out=tmp_path / "r.mcap"))
+
+
+@pytest.mark.slow
+def test_a_steeper_extension_valve_is_found_stored_and_its_crane_drives_the_rectangle_as_a_true_one(tmp_path,
+                                                                                                  capsys):
+    """The extension spool gives 25 % more flow with a 25 % wider dead-band than its data sheet: calibrated on
+    the scenario's crane, the store holds the steeper curve, and the rectangle driven with it turns and lags
+    like the crane whose valve matches its data sheet; uncalibrated it does not."""
+    store = tmp_path / "store"
+    assert main(["calibrate", "flow", "--valve", "extension", "--scenario", "rectangle", *STEEP,
+                 "--store", str(store), "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)["constants"]
+    rated = CRANE.joint("extension").rated_flow_m3s
+    full_stroke = sum(found[f"FlowCoefExtend{i}"] for i in range(4))
+    assert full_stroke == pytest.approx(1.25 * rated, rel=0.04)   # the physical spool, not the data sheet
+    stored = json.loads((store / "valve-extension.json").read_text())["params"]
+    assert stored["DeadbandExtend"] == pytest.approx(found["DeadbandExtend"], rel=1e-6)   # as sent over the bus
+    uncalibrated = _rectangle(tmp_path)
+    calibrated = _rectangle(tmp_path, f"valve_store='{store}'")
+    matched = _rectangle(tmp_path, "plant.valves.extension.flow_scale=1.0",
+                         "plant.valves.extension.deadband_scale=1.0")
+    assert all(calibrated["passed"].values())
+    assert uncalibrated["heading_error_max_deg"] > 2 * calibrated["heading_error_max_deg"]
+    assert uncalibrated["tracking_error_rms_m"] > 1.25 * calibrated["tracking_error_rms_m"]
+    assert calibrated["heading_error_max_deg"] < 1.2 * matched["heading_error_max_deg"]
+    assert calibrated["tracking_error_rms_m"] < 1.1 * matched["tracking_error_rms_m"]
