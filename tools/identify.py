@@ -1,5 +1,7 @@
 """Frequency identification: impulse tests over a grid of configurations and loads, the lowest natural
 frequency from the FFT of the strain signal, next to the model estimate the gain scheduler uses (Münzer §2.5).
+The plant tested is the crane as built (`AsBuilt`: a seeded draw of the spread, or none), the estimate is the
+data sheet's, as the controller has it: the error column is what identification would tell the controller.
 
 Each test starts the plant at rest at the configuration, kicks both beams
 (an initial angular velocity), records the strain gauge for `seconds` at the
@@ -19,6 +21,7 @@ import numpy as np
 
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import estimate_hz
+from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.plant.dynamics import ALPHA_D, BETA_D
 
@@ -66,14 +69,17 @@ def impulse_response_hz(plant: CranePlant, seconds: float = 10.0) -> float:
 
 
 def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: float = 10.0,
-             progress: Callable[[], None] | None = None) -> list[Identified]:
+             progress: Callable[[], None] | None = None, built: AsBuilt | None = None) -> list[Identified]:
+    """Impulse tests of `crane` as `built` (None: the data sheet exactly) against the data sheet's estimate."""
     grid = grid or GRID
     structure = crane.structure
+    built = built or AsBuilt()
+    true_crane = built.crane(crane)
     rows = []
     for a, b, l2, load in itertools.product(grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"],
                                             grid["load_kg"]):
         q = {"slew": 0.0, "shoulder": math.radians(a), "elbow": math.radians(b), "extension": l2}
-        plant = CranePlant(crane, load_kg=load)
+        plant = CranePlant(true_crane, load_kg=load, physics=built.physics(true_crane))
         plant.reset(q)
         estimate = estimate_hz(crane, structure, q["shoulder"], q["elbow"], l2, load)[0]
         rows.append(Identified(a, b, l2, load, impulse_response_hz(plant, seconds), estimate))

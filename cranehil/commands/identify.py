@@ -10,6 +10,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.model.crane import load_crane
+from cranehil.rig.plant.as_built import as_built
+from cranehil.runtime.config import Config
 from cranehil.tools.identify import GRID, identify
 
 
@@ -38,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
     add_grid_options(p, GRID)
     p.add_argument("--seconds", type=float, default=10.0, help="strain record after each impulse")
+    p.add_argument("--tolerance", type=float, default=1.0,
+                   help="the plant as built: the spread's width (0: the data sheet exactly; default 1)")
+    p.add_argument("--seed", type=int, default=1, help="which crane of the spread (default 1)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(func=main)
@@ -46,8 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     crane = load_crane(args.crane)
     grid, total = grid_of(args, GRID)
+    built = as_built(Config({"tolerance": args.tolerance}, "--tolerance", "plant"), args.seed)
     with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar:
-        rows = identify(crane, grid, args.seconds, progress=bar.update)
+        rows = identify(crane, grid, args.seconds, progress=bar.update, built=built)
     if args.json:
         print(json.dumps([{**r.__dict__, "error": r.error} for r in rows]))
     else:

@@ -27,3 +27,42 @@ def test_the_command_over_a_small_grid(tmp_path, capsys):
     by = {(r["extension_m"], r["load_kg"]): r["measured_hz"] for r in rows}
     assert by[(7.0, 400)] < by[(2.0, 400)] and by[(2.0, 400)] < by[(2.0, 0)]   # longer, heavier: lower
     assert plot.stat().st_size > 5000 and plot.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.fixture(scope="module")
+def envelope() -> dict[int, list]:
+    """The impulse tests over the whole grid on three cranes as built (tolerance 1)."""
+    from cranehil.model.crane import load_crane
+    from cranehil.rig.plant.as_built import as_built
+    from cranehil.tools.identify import identify
+
+    crane = load_crane("hmf680")
+    return {seed: identify(crane, built=as_built(None, seed)) for seed in (1, 2, 3)}
+
+
+@pytest.mark.slow
+def test_the_data_sheets_estimate_is_within_10_percent_of_every_crane_as_built(envelope):
+    """What the controller schedules its gains on (Münzer §2.5, from the nominal crane) against the FFT of the
+    crane as built, over the envelope: stiffnesses, masses and oil spread by their tolerances."""
+    for seed, rows in envelope.items():
+        worst = max(rows, key=lambda r: abs(r.error))
+        assert abs(worst.error) < 0.10, (seed, worst)
+    one, two = ([r.measured_hz for r in envelope[seed]] for seed in (1, 2))
+    assert max(abs(a / b - 1.0) for a, b in zip(one, two, strict=True)) > 0.02   # the cranes do differ
+
+
+@pytest.mark.slow
+def test_the_envelopes_frequencies_are_the_thesiss_where_the_thesis_measured(envelope):
+    """The thesis measured 0.95-3.8 Hz. The grid reaches beyond its tests: below 0.95 Hz only long and loaded
+    (the extension out at 4.5 m or more with 200 kg or more: short cylinder lever arms, a heavy tip), above
+    3.8 Hz only fully retracted (2 m): everywhere else within the thesis's range."""
+    for rows in envelope.values():
+        freqs = [r.measured_hz for r in rows]
+        assert 0.5 < min(freqs) and max(freqs) < 6.5
+        for r in rows:
+            if r.measured_hz < 0.95:
+                assert r.extension_m >= 4.5 and r.load_kg >= 200, r
+            elif r.measured_hz > 3.8:
+                assert r.extension_m == 2.0, r
+        inside = [r for r in rows if r.extension_m == 4.5 and r.load_kg < 400]
+        assert all(0.95 <= r.measured_hz <= 3.8 for r in inside)
