@@ -5,6 +5,7 @@ import pytest
 from cranehil.gateway.deflection import DeflectionEstimator
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.plant.as_built import as_built
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
@@ -12,15 +13,22 @@ CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 STRUCTURE = CRANE.structure
 
 
-@pytest.mark.parametrize("load_kg", [100.0, 200.0, 400.0])
-@pytest.mark.parametrize("extension_m", [3.0, 5.0, 7.0])
-def test_estimate_from_strain_matches_the_plants_deflection_within_5_cm_at_the_tip(load_kg, extension_m):
-    plant = CranePlant(CRANE, load_kg=load_kg)
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("load_kg", [100.0, 400.0])
+@pytest.mark.parametrize("extension_m", [3.0, 7.0])
+def test_the_data_sheets_estimate_from_strain_is_within_a_fifth_of_the_true_bend_of_cranes_as_built(
+        seed, load_kg, extension_m):
+    """The estimator knows the nominal EI and gauge factor; the crane's own differ by their spread (tolerance 1)."""
+    built = as_built(None, seed)
+    crane = built.crane(CRANE)
+    plant = CranePlant(crane, load_kg=load_kg, physics=built.physics(crane))
     plant.reset({"slew": 0.0, "shoulder": 0.3, "elbow": -0.5, "extension": extension_m})
     estimator = DeflectionEstimator(STRUCTURE.strain_per_torque_um_m_per_n_m, STRUCTURE.extension_ei_n_m2)
-    estimate = estimator.raw(plant.strain(), extension_m)
-    assert plant.deflection() < 0  # the beam sags
-    assert abs(estimate - plant.deflection()) * extension_m < 0.05
+    estimate, true = estimator.raw(plant.strain(), extension_m), plant.deflection()
+    assert true < -0.002   # the beam sags, by more than 1.4 cm at the tip
+    assert abs(estimate - true) < 0.2 * abs(true)
+    assert abs(estimate - true) * extension_m < 0.02   # at the tip
+    assert estimate != pytest.approx(true, rel=1e-6)   # the crane is not its data sheet
 
 
 def test_the_filter_is_slow_against_the_structure():
