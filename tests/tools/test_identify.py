@@ -58,7 +58,7 @@ def test_the_envelopes_frequencies_are_the_thesiss_where_the_thesis_measured(env
     3.8 Hz only fully retracted (2 m): everywhere else within the thesis's range."""
     for rows in envelope.values():
         freqs = [r.measured_hz for r in rows]
-        assert 0.5 < min(freqs) and max(freqs) < 6.5
+        assert min(freqs) > 0.5 and max(freqs) < 6.5
         for r in rows:
             if r.measured_hz < 0.95:
                 assert r.extension_m >= 4.5 and r.load_kg >= 200, r
