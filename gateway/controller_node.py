@@ -71,13 +71,16 @@ class ControllerNode(Node):
 
     def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 1.0,
                  kp_per_s: float = KP_PER_S, ki_per_s2: float = KI_PER_S2,
-                 kp_per_s_per_hz: float = KP_PER_S_PER_HZ, flow_sharing: bool = True):
-        """`flow_sharing=False` leaves the pump's saturation to decide (Münzer app. E's comparison only)."""
+                 kp_per_s_per_hz: float = KP_PER_S_PER_HZ, flow_sharing: bool = True, frequency_scale: float = 1.0):
+        """`flow_sharing=False` leaves the pump's saturation to decide (Münzer app. E's comparison only);
+        `frequency_scale` is what identification found the crane's natural frequency to be against the data
+        sheet's estimate (`cranehil identify --write-model`)."""
         super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
         self.crane = crane
         self.modes = modes.ModeMachine()
         self.max_accel_m_s2 = max_accel_m_s2  # the cap; the ramp rule usually asks for less
         self.flow_sharing = flow_sharing
+        self.frequency_scale = frequency_scale
         self.ramp = VelocityRamp(max_accel_m_s2)
         self.levers = LeverRamp(JOINTS)
         self.slew_rate = 0.0
@@ -215,7 +218,8 @@ class ControllerNode(Node):
         load = settings["LoadMass"] if settings is not None else 0.0
         self._cycle += 1
         if self._cycle % ESTIMATE_EVERY == 1 or not self.natural_frequency_hz:  # the filter is seconds slow
-            f1 = estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"], q["extension"], load)[0]
+            f1 = self.frequency_scale * estimate_hz(self.crane, self.structure, q["shoulder"], q["elbow"],
+                                                    q["extension"], load)[0]
             self.natural_frequency_hz = self.frequency.update(f1, ESTIMATE_EVERY * self.period_s)
             kp, ki = position_gains(self.natural_frequency_hz, *self.position_gains)
             for loop in self.loops.values():

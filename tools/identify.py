@@ -86,3 +86,8 @@ def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: fl
         if progress:
             progress()
     return rows
+
+
+def frequency_scale(rows: list[Identified]) -> float:
+    """The factor between measured and estimated frequency that fits every test best (geometric mean)."""
+    return float(np.exp(np.mean([math.log(r.measured_hz / r.estimate_hz) for r in rows])))

@@ -10,9 +10,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.model.crane import load_crane
+from cranehil.model.identified import IdentifiedModel
+from cranehil.rig.operator.scenario import apply_override
 from cranehil.rig.plant.as_built import as_built
-from cranehil.runtime.config import Config
-from cranehil.tools.identify import GRID, identify
+from cranehil.runtime.config import Config, ConfigError
+from cranehil.tools.identify import GRID, frequency_scale, identify
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -43,15 +45,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tolerance", type=float, default=1.0,
                    help="the plant as built: the spread's width (0: the data sheet exactly; default 1)")
     p.add_argument("--seed", type=int, default=1, help="which crane of the spread (default 1)")
+    p.add_argument("--plant", action="append", default=[], metavar="KEY=VALUE",
+                   help="a deviation of the plant as built, as under a scenario's [plant] table, e.g. "
+                        "structure.extension_ei_scale=0.8 (repeatable)")
+    p.add_argument("--write-model", type=Path, metavar="JSON",
+                   help="write the fitted frequency factor for the controller (a scenario's controller_model)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.write_model is not None and not args.write_model.parent.is_dir():
+        raise ConfigError(f"--write-model {args.write_model}: no folder {args.write_model.parent}")
     crane = load_crane(args.crane)
     grid, total = grid_of(args, GRID)
-    built = as_built(Config({"tolerance": args.tolerance}, "--tolerance", "plant"), args.seed)
+    table: dict = {"tolerance": args.tolerance}
+    for assignment in args.plant:
+        apply_override(table, assignment)
+    built = as_built(Config(table, "--plant", "plant"), args.seed)
     with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar:
         rows = identify(crane, grid, args.seconds, progress=bar.update, built=built)
     if args.json:
@@ -67,6 +79,8 @@ def main(args: argparse.Namespace) -> int:
               f"{worst.elbow_deg:.0f}°, {worst.extension_m:.1f} m, {worst.load_kg:.0f} kg")
     if args.plot:
         _plot(rows, args.plot)
+    if args.write_model:
+        IdentifiedModel(frequency_scale(rows), len(rows), crane.name).write(args.write_model)
     return 0
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
+from cranehil.model.identified import load_identified
 from cranehil.rig.operator.path_metrics import MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
@@ -91,7 +92,8 @@ def bundled_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
-def _apply_override(data: dict, assignment: str) -> None:
+def apply_override(data: dict, assignment: str) -> None:
+    """`key=value` (dotted keys into tables, the value as TOML or else a string) into `data`."""
     key, sep, raw = assignment.partition("=")
     if not sep or not key:
         raise ConfigError(f"override {assignment!r} must look like key=value")
@@ -198,11 +200,12 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     path = base.source
     data = base.data
     for assignment in overrides or []:
-        _apply_override(data, assignment)
+        apply_override(data, assignment)
     cfg = Config(data, str(path))
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
                      "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
-                     "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator"})
+                     "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator",
+                     "controller_model"})
     seed = int(cfg.number("seed", minimum=0))
     start = cfg.section("start")
     steps = _steps(cfg)
@@ -230,7 +233,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         bounds={**_default_bounds(segments), **{k: bounds_cfg.number(k) for k in bounds_cfg.keys()}},  # noqa: SIM118
         text=text,
         overrides=tuple(overrides or ()),
-        controller=_controller(cfg),
+        controller={**_controller(cfg), **_identified(cfg)},
         plant=as_built(cfg.section("plant") if "plant" in cfg else None, seed),
         valve_store=_valve_store(cfg),
         operator=_operator(cfg),
@@ -238,6 +241,13 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
 
 
 OPERATORS = ("timed", "seek")
+
+
+def _identified(cfg: Config) -> dict[str, float]:
+    """What identification wrote for the controller's model (`cranehil identify --write-model`), if named."""
+    if "controller_model" not in cfg:
+        return {}
+    return {"frequency_scale": load_identified(Path(cfg.get("controller_model", str))).frequency_scale}
 
 
 def _valve_store(cfg: Config) -> Path | None:

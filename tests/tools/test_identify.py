@@ -1,5 +1,6 @@
 """Frequency identification: a known oscillation is found by the peak picker; the command's table over a small
-grid stays within 10 % of the estimate, and it writes its plot."""
+grid stays within 10 % of the estimate, and it writes its plot; over the envelope the data sheet's estimate
+fits cranes as built and the FFT the thesis's range; what it writes for the controller fits a softer crane."""
 
 import json
 import math
@@ -66,3 +67,32 @@ def test_the_envelopes_frequencies_are_the_thesiss_where_the_thesis_measured(env
                 assert r.extension_m == 2.0, r
         inside = [r for r in rows if r.extension_m == 4.5 and r.load_kg < 400]
         assert all(0.95 <= r.measured_hz <= 3.8 for r in inside)
+
+
+SOFT = ["structure.extension_ei_scale=0.8", "structure.shoulder_stiffness_scale=0.8",
+        "structure.bulk_modulus_scale=0.8"]
+
+
+@pytest.mark.slow
+def test_what_identification_writes_makes_the_scheduled_gains_fit_a_crane_20_percent_softer(tmp_path, capsys):
+    """Beams and oil 20 % softer than the data sheet: the crane rings lower than the controller estimates.
+    Identified and written, the frequency factor moves the schedule (position gains, damping) to the crane,
+    and the shoulder steps fully extended ring less; no step rings more."""
+    model = tmp_path / "model.json"
+    plant = [arg for key in SOFT for arg in ("--plant", key)]
+    assert main(["identify", "--tolerance", "0", *plant, "--write-model", str(model), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    scale = json.loads(model.read_text())["frequency_scale"]
+    assert 0.85 < scale < 0.95   # softer: lower, by less than √0.8 as masses and geometry stay
+    assert scale == pytest.approx(float(np.exp(np.mean([math.log(r["measured_hz"] / r["estimate_hz"])
+                                                          for r in rows]))), rel=1e-9)
+    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.system.assembly import RunOptions, run_scenario
+
+    soft = ["plant.tolerance=0", "gain_scheduling=true", *(f"plant.{key}" for key in SOFT)]
+    runs = {name: run_scenario(load_scenario("shoulder-steps", soft + extra), RunOptions(out=tmp_path / f"{name}.mcap"))
+            ["residual_oscillations_m"] for name, extra in (("data sheet", []),
+                                                           ("identified", [f"controller_model='{model}'"]))}
+    before, after = runs["data sheet"], runs["identified"]
+    assert sum(after[4:]) < 0.9 * sum(before[4:])   # fully extended, where the crane is softest
+    assert all(a < 1.05 * b for a, b in zip(after, before, strict=True))
