@@ -53,7 +53,7 @@ from .flow_sharing import sharing_factor
 from .gain_schedule import DampingSchedule, FrequencyFilter, pressure_loop_cap
 from .joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ, JointLoop, position_gains
 from .manual import LeverRamp, lever_rate
-from .setpoint import VelocityRamp, ramp_time_s
+from .setpoint import MAX_ACCEL_M_S2, VelocityRamp, ramp_time_s
 from .supervision import SensorPlausibility, valve_faulted
 
 STARTUP_GRACE_S = 1.0  # sensors and valves not yet heard from are not a fault during start-up
@@ -69,7 +69,7 @@ PLAUSIBLE_RATE = {"slew": 1.0, "shoulder": 1.0, "elbow": 1.5, "extension": 1.5} 
 class ControllerNode(Node):
     period_s = 0.02
 
-    def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = 1.0,
+    def __init__(self, crane: CraneSpec, codecs: dict[str, Codec], *, max_accel_m_s2: float = MAX_ACCEL_M_S2,
                  kp_per_s: float = KP_PER_S, ki_per_s2: float = KI_PER_S2,
                  kp_per_s_per_hz: float = KP_PER_S_PER_HZ, flow_sharing: bool = True, frequency_scale: float = 1.0):
         """`flow_sharing=False` leaves the pump's saturation to decide (Münzer app. E's comparison only);

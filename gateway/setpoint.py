@@ -37,6 +37,7 @@ class VelocityRamp:
         return self.vx == 0.0 and self.vy == 0.0
 
 
+MAX_ACCEL_M_S2 = 1.0   # the acceleration cap of the thesis's tests (m/s²), where the ramp rule allows more
 MIN_RAMP_TIME_S = 0.1  # before the first frequency estimate, and for very stiff cranes
 
 

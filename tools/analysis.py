@@ -104,10 +104,10 @@ def _metrics(out: Analysis, sc: Scenario | None) -> None:
         out.scenario = sc.name
         x0, y0 = tool["ToolX"][0], tool["ToolY"][0]
         sx, sy = sc.start_xy
-        err = PathError([(x - sx + x0, y - sy + y0) for x, y in sc.waypoints])
+        err = PathError(points=[(x - sx + x0, y - sy + y0) for x, y in sc.waypoints])
         moving = tool["t"] >= sc.lead_in_s
         for x, y in zip(tool["ToolX"][moving], tool["ToolY"][moving], strict=True):
-            err.add(x, y)
+            err.add_point(x, y)
         m["path_error_rms_m"], m["path_error_max_m"] = err.rms_m, err.max_m
         m["load_kg"] = sc.load_kg
     elif ref is not None:

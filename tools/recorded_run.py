@@ -1,12 +1,15 @@
 """What a rig run recorded about itself: its scenario (attached TOML and the run's --set overrides) on the crane
 file it attached and with the deviations its plant was built with (the `as_built` metadata; none in a
 recording made before the rig had them), so a re-simulation rebuilds the crane the run had, whatever the
-files on disk and the spread's table say now."""
+files on disk and the spread's table say now; the valves load the parameter sets the run's valves had
+(its `valve-store/` attachments, written to a folder of their own), not what a store holds today."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import tempfile
+import tomllib
 from pathlib import Path
 
 from mcap.reader import make_reader
@@ -14,6 +17,7 @@ from mcap.reader import make_reader
 from cranehil.model.crane import CraneSpec, crane_from_text, load_crane
 from cranehil.rig.operator.scenario import Scenario, scenario_from_text
 from cranehil.rig.plant.as_built import AsBuilt
+from cranehil.rig.system.assembly import STORE_PREFIX
 
 
 def recorded_scenario(path: str | Path) -> Scenario | None:
@@ -37,6 +41,22 @@ def recorded_scenario(path: str | Path) -> Scenario | None:
 
     for name, data in attached.items():
         if name.startswith("scenario-") and name.endswith(".toml"):
-            scenario = scenario_from_text(data.decode(), f"{name} (attached to {path})", overrides, attached_crane)
+            text = data.decode()
+            store = _recorded_store(attached) if _names_a_store(text, overrides) else None
+            sets = [*overrides, f"valve_store='{store}'"] if store is not None else overrides
+            scenario = scenario_from_text(text, f"{name} (attached to {path})", sets, attached_crane)
             return dataclasses.replace(scenario, plant=built)
     return None
+
+
+def _names_a_store(text: str, overrides: list[str]) -> bool:
+    return "valve_store" in tomllib.loads(text) or any(o.partition("=")[0].strip() == "valve_store" for o in overrides)
+
+
+def _recorded_store(attached: dict[str, bytes]) -> Path:
+    """A new folder holding the valves' committed sets as the recording attached them."""
+    folder = Path(tempfile.mkdtemp(prefix="cranehil-recorded-valves-"))
+    for name, data in attached.items():
+        if name.startswith(STORE_PREFIX):
+            (folder / name[len(STORE_PREFIX):]).write_bytes(data)
+    return folder

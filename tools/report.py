@@ -42,8 +42,9 @@ def write_report(a: Analysis, out_dir: Path, title: str) -> list[Path]:
 
     def path_plot(ax):
         ax.plot(tool["ToolX"], tool["ToolY"], label="tool centre (true)")
-        if ref is not None:
-            ax.plot(ref["ToolRefX"], ref["ToolRefY"], "--", label="reference")
+        if ref is not None:   # the controller sends (0, 0) until its reference starts where the tool is
+            started = (ref["ToolRefX"] != 0.0) | (ref["ToolRefY"] != 0.0)
+            ax.plot(ref["ToolRefX"][started], ref["ToolRefY"][started], "--", label="reference")
         ax.set(xlabel="radius x (m)", ylabel="height y (m)", title="tool-centre path")
         ax.set_aspect("equal", adjustable="datalim")
     pngs.append(_figure("path", out_dir, path_plot))

@@ -40,39 +40,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     kinds = p.add_subparsers(dest="what", metavar="WHAT", required=True)
     flow = kinds.add_parser("flow", help="dead-band and cubic per direction, written to the valve")
     flow.add_argument("--valve", required=True, choices=JOINTS, help="the joint whose valve to calibrate")
-    flow.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
+    flow.add_argument("--crane", help="crane set (bundled name or TOML path; default hmf680)")
     flow.add_argument("--scenario", help="calibrate on this scenario's crane as built (bundled name or TOML path)")
     flow.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                       help="override a key of --scenario, e.g. --set plant.valves.elbow.flow_scale=1.2")
-    flow.add_argument("--store", type=Path, help="folder where the emulated valves keep their committed sets")
+    flow.add_argument("--store", type=Path, help="folder where the emulated valves keep their committed sets "
+                                                 "(default: the scenario's valve_store, if it names one)")
     flow.add_argument("--bus", help="machine bus with the valve on it; without it the valve is emulated")
-    flow.add_argument("--seed", type=int, default=1, help="sensor noise seed of the emulated crane")
+    flow.add_argument("--seed", type=int, help="sensor noise seed of the emulated crane (default 1)")
     flow.add_argument("--no-write", action="store_true", help="measure and fit only; leave the valve as it was")
     flow.add_argument("--json", action="store_true", help="print the result as one JSON object")
     flow.set_defaults(func=main)
 
 
-def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int]:
-    """The crane to calibrate on: the data sheet's exactly, or a scenario's as built; and the noise seed."""
+def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int, Path | None]:
+    """The crane to calibrate on (the data sheet's exactly, or a scenario's as built), the noise seed and the
+    valves' store."""
     if args.scenario is None:
         if args.overrides:
             raise ConfigError("--set needs --scenario: it overrides the scenario's keys")
-        return load_crane(args.crane), None, args.seed
+        return load_crane(args.crane or "hmf680"), None, 1 if args.seed is None else args.seed, args.store
+    if args.crane is not None or args.seed is not None:
+        raise ConfigError("--crane and --seed come from --scenario (use --set crane=... or --set seed=...)")
     scenario = load_scenario(args.scenario, args.overrides)
-    return scenario.crane, scenario.plant, scenario.seed
+    return scenario.crane, scenario.plant, scenario.seed, args.store or scenario.valve_store
 
 
 def main(args: argparse.Namespace) -> int:
     if args.bus is not None and (args.scenario or args.store):
         raise ConfigError("--scenario and --store are for an emulated crane; with --bus the valve is the real one")
-    crane, built, seed = _emulated(args)
+    crane, built, seed, store = _emulated(args)
     codecs = bus_codecs()
     tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
     emulated = args.bus is None   # an emulated crane in lockstep, or a real valve on the wall clock
     with bus_ports(args.bus or "virtual", "virtual", "calibrate", ("machine", "rig") if emulated else ("machine",)) \
             as ports:
         if emulated:
-            nodes = emulated_crane(crane, codecs, EMULATED_POSE, seed, built=built, valve_store=args.store)
+            nodes = emulated_crane(crane, codecs, EMULATED_POSE, seed, built=built, valve_store=store)
             runner = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs))
             run = runner.run_lockstep
         else:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 from cranehil.rig.operator.scenario import bundled_scenarios, load_scenario
@@ -26,6 +27,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
+def _finite(value):
+    """The result with every non-finite number as null, so that strict JSON readers (jq) take it."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return None if isinstance(value, float) and not math.isfinite(value) else value
+
+
 def main(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     if args.seed is not None:
@@ -34,12 +44,13 @@ def main(args: argparse.Namespace) -> int:
     result = run_scenario(scenario, RunOptions(args.bus, args.rig_bus, args.out, args.realtime))
     passed = all(result["passed"].values())
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(_finite(result), allow_nan=False))
         return 0 if passed else 1
     print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
           f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")
     for key, ok in result["passed"].items():
-        print(f"  {key:20s} {result[key]:.4f}  bound {scenario.bounds[key]:g}  {'pass' if ok else 'FAIL'}")
+        print(f"  {key:20s} {result.get(key, math.nan):.4f}  bound {scenario.bounds[key]:g}  "
+              f"{'pass' if ok else 'FAIL'}")
     print(f"  frames: machine {result['frames']['machine']}, rig {result['frames']['rig']}")
     print(f"mcap: {result['mcap']}")
     return 0 if passed else 1

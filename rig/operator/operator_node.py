@@ -20,10 +20,11 @@ import numpy as np
 
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.vocabulary import JOINT_LEVERS, DeadMan, OnOff, OperatorMode
+from cranehil.gateway.setpoint import MAX_ACCEL_M_S2
 from cranehil.model.structure import estimate_hz
 from cranehil.runtime.node import Node
 
-from .path_metrics import LegCheck, PathError, ReferenceTrajectory, Tracking, leg_metrics
+from .path_metrics import ErrorStats, LegCheck, PathError, ReferenceTrajectory, leg_metrics
 from .scenario import Scenario
 from .script import Running, Script
 
@@ -39,7 +40,7 @@ class OperatorNode(Node):
         self.path_error: PathError | None = None
         self.script: Script | None = None
         self.reference: ReferenceTrajectory | None = None
-        self.tracking = Tracking()
+        self.tracking = ErrorStats()
         self.legs: list[LegCheck] = []
         self.running: Running | None = None
         self._sent = (0.0, 0.0)   # the tool-centre velocity last commanded (m/s)
@@ -68,8 +69,9 @@ class OperatorNode(Node):
         tool = (truth["ToolX"], truth["ToolY"])
         if self.script is None:  # the path starts where the (sagging) tool centre really is
             self.script = Script(self.scenario, tool)
-            self.path_error = PathError(self.script.corners)
-            self.reference = ReferenceTrajectory(*tool, self.scenario.controller.get("max_accel_m_s2", 1.0))
+            self.path_error = PathError(points=self.script.corners)
+            self.reference = ReferenceTrajectory(*tool, self.scenario.controller.get("max_accel_m_s2",
+                                                                                     MAX_ACCEL_M_S2))
         previous, self.running = self.running, self.script.update(now, tool)
         if now < self.scenario.lead_in_s:
             return
@@ -78,7 +80,7 @@ class OperatorNode(Node):
         self._last_tool = tool
         current = self.running
         if current is None or current.segment.lever is None:
-            self.path_error.add(*tool)
+            self.path_error.add_point(*tool)
             self._track(previous, current, tool)
         elif current.segment.settling and now >= current.start_s + RELEASE_S:
             self._settling.setdefault(current.start_s, []).append(tool[1])
@@ -87,7 +89,7 @@ class OperatorNode(Node):
         """The tracking error against the reference trajectory and the legs' direction and progress."""
         if previous is not None and previous.segment.lever is not None:
             self.reference.move_to(*tool)
-        if current is not None and current.segment.leg is not None and (previous is None or previous is not current):
+        if current is not None and current.segment.leg is not None and previous is not current:
             seg = current.segment
             speed = math.hypot(seg.vx_m_s, seg.vy_m_s)
             self.legs.append(LegCheck(tool, (seg.vx_m_s / speed, seg.vy_m_s / speed), speed * seg.duration_s))

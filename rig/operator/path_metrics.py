@@ -1,4 +1,8 @@
-"""Path-following metrics: distance from the tool centre to the reference polyline, RMS and maximum."""
+"""Path-following metrics: distance to the path's polyline and to the reference trajectory at the same
+instant (RMS and maximum), and each leg's direction at its start, heading under way and progress.
+
+The reference trajectory is built here from the sources' rule (Bak & Hansen's ramp), not with the
+controller's own set-point code: the judge must not share what it judges."""
 
 from __future__ import annotations
 
@@ -21,23 +25,33 @@ def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) 
 
 
 @dataclass
-class PathError:
-    points: list[tuple[float, float]]
+class ErrorStats:
+    """RMS and maximum of a distance (m) sampled every tick."""
+
     samples: int = 0
     sum_sq: float = 0.0
     max_m: float = 0.0
-    trace: list[float] = field(default_factory=list)
 
-    def add(self, x: float, y: float) -> float:
-        d = distance_to_polyline(x, y, self.points)
+    def add(self, error_m: float) -> None:
         self.samples += 1
-        self.sum_sq += d * d
-        self.max_m = max(self.max_m, d)
-        return d
+        self.sum_sq += error_m * error_m
+        self.max_m = max(self.max_m, error_m)
 
     @property
     def rms_m(self) -> float:
         return math.sqrt(self.sum_sq / self.samples) if self.samples else math.nan
+
+
+@dataclass
+class PathError(ErrorStats):
+    """The distance to the polyline through `points`."""
+
+    points: list[tuple[float, float]] = field(default_factory=list)
+
+    def add_point(self, x: float, y: float) -> float:
+        d = distance_to_polyline(x, y, self.points)
+        self.add(d)
+        return d
 
 
 DIRECTION_SPAN_M = 0.03   # a leg's direction at its start is judged over its first 3 cm of motion ...
@@ -59,7 +73,7 @@ class ReferenceTrajectory:
 
     def start_motion(self, speed_m_s: float, natural_frequency_hz: float) -> None:
         """A move from rest at `speed_m_s` begins where the crane's lowest natural frequency is as given."""
-        ramp_s = max(6.0 / (2.0 * math.pi * natural_frequency_hz), 0.1)
+        ramp_s = max(6.0 / (2.0 * math.pi * natural_frequency_hz), 0.1) if natural_frequency_hz > 0 else 0.1
         self.accel_m_s2 = min(self.max_accel_m_s2, speed_m_s / ramp_s)
 
     def advance(self, vx: float, vy: float, dt_s: float) -> tuple[float, float]:
@@ -105,24 +119,6 @@ class LegCheck:
         """The angle between a displacement and the leg's direction."""
         cos = (dx * self.direction[0] + dy * self.direction[1]) / math.hypot(dx, dy)
         return math.degrees(math.acos(max(-1.0, min(1.0, cos))))
-
-
-@dataclass
-class Tracking:
-    """Distance of the true tool centre from the reference trajectory at the same instant (m)."""
-
-    samples: int = 0
-    sum_sq: float = 0.0
-    max_m: float = 0.0
-
-    def add(self, error_m: float) -> None:
-        self.samples += 1
-        self.sum_sq += error_m * error_m
-        self.max_m = max(self.max_m, error_m)
-
-    @property
-    def rms_m(self) -> float:
-        return math.sqrt(self.sum_sq / self.samples) if self.samples else math.nan
 
 
 def leg_metrics(legs: list[LegCheck]) -> dict[str, float]:

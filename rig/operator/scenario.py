@@ -3,7 +3,11 @@
 A path scenario gives `[path]` legs relative to the start (`[dx, dy]`, or
 `[dx, dy, speed]` for a leg at its own speed), a speed and a pause at each
 corner; the operator commands each leg as a velocity step (as in the thesis's
-tests) and stops between legs. A step scenario adds `[steps]`: at the start
+tests; `operator = "seek"`: until the tool reaches the leg's end) and stops
+between legs. `[plant]` says how the run's crane differs from its data sheet
+(`rig/plant/as_built.py`), `valve_store` where the valves' committed sets are,
+`controller_model` what identification wrote for the controller, `[controller]`
+its gains. A step scenario adds `[steps]`: at the start
 and after every leg the operator switches to manual mode and steps one joint's
 lever (up, rest, down, rest), for the residual oscillation after each release.
 `[bounds]` gives the pass limits of the metrics. Any key may be overridden
@@ -74,7 +78,7 @@ class Scenario:
     bounds: dict[str, float]
     text: str
     overrides: tuple[str, ...] = ()   # the --set assignments applied on top of `text`
-    controller: dict[str, float] = field(default_factory=dict)   # the controller's gains, where not its own
+    controller: dict[str, float | bool] = field(default_factory=dict)   # the controller's keyword arguments
     plant: AsBuilt = field(default_factory=AsBuilt)   # how the run's crane differs from the data sheet
     valve_store: Path | None = None   # the folder whose committed parameter sets the emulated valves load
     operator: str = "timed"           # "timed" velocity steps (the thesis's tests) or "seek" each leg's end

@@ -24,7 +24,8 @@ deviation by name, which overrides the draw:
     gain = 1.0
 
 Each draw is normal with the standard deviation in `SPREAD` times the
-tolerance, cut at 2.5 sigma (a part outside that is scrapped at inspection).
+tolerance, truncated at 2.5 sigma (a part outside that is scrapped at
+inspection: it is drawn again); a factor never goes below `MIN_FACTOR`.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from . import dynamics
 from .physics import PlantPhysics, load_physics
 
 CUT_SIGMA = 2.5
+MIN_FACTOR = 0.1   # a wide tolerance must not turn friction negative or a beam into nothing
 SEED_STREAM = 0xA5B1   # the draw's own random stream, apart from the sensors' noise
 
 # One standard deviation of each factor (1 + sigma·z) or offset, for a production loader crane of this size.
@@ -152,7 +154,11 @@ def as_built(table: Config | None, seed: int) -> AsBuilt:
     rng = np.random.default_rng([seed, SEED_STREAM])
 
     def draw(sigma: float, centre: float) -> float:
-        return centre + sigma * tolerance * float(np.clip(rng.standard_normal(), -CUT_SIGMA, CUT_SIGMA))
+        z = rng.standard_normal()
+        while abs(z) > CUT_SIGMA:
+            z = rng.standard_normal()
+        value = centre + sigma * tolerance * float(z)
+        return max(value, MIN_FACTOR) if centre == 1.0 else value
 
     valves = _valves(_sub(table, "valves"), draw)
     sensors = _sensors(_sub(table, "sensors"), draw)

@@ -1,2 +1,2 @@
-"""A rig wired together: the buses with their codecs, a scenario's nodes in one process, or one per node under a
+"""A rig wired together: both buses opened by name, a scenario's nodes in one process, or one per node under a
 supervisor."""

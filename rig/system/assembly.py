@@ -65,9 +65,12 @@ def run_metadata(scenario: Scenario) -> dict[str, str]:
             "as_built": json.dumps(scenario.plant.as_dict())}   # the truth the valves and controller do not know
 
 
+STORE_PREFIX = "valve-store/"   # the attachments that hold the valves' committed sets
+
+
 def attachments(scenario: Scenario) -> list[Attachment]:
     """The protocol, the nominal crane, the scenario and what the valves believe (their committed sets)."""
-    stored = [Attachment(f"valve-store/{path.name}", "application/json", path.read_bytes())
+    stored = [Attachment(f"{STORE_PREFIX}{path.name}", "application/json", path.read_bytes())
               for path in (valve_store_files(scenario.valve_store) if scenario.valve_store else [])]
     return [Attachment("crane.dbc", "text/plain", MACHINE_DBC.read_bytes()),
             Attachment("rig.dbc", "text/plain", RIG_DBC.read_bytes()),

@@ -1,4 +1,5 @@
-"""The rig's two buses opened by name, with their codecs: the machine bus (crane.dbc) and the rig I/O bus (rig.dbc).
+"""The rig's two buses opened by name: the machine bus (crane.dbc) and the rig I/O bus (rig.dbc); their codecs
+are `cranehil.dbc.codec.bus_codecs()`.
 
 A bare `virtual` becomes the channel `PREFIX-machine` or `PREFIX-rig`, so the
 two roles never share an embedded bus by accident. If the second bus cannot be

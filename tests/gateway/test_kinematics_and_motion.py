@@ -52,6 +52,16 @@ def test_flow_sharing_keeps_direction_and_respects_pump_and_sections(demands):
     assert sharing_factor(demands, rated, pump) <= k  # the default keeps headroom for the feedback
 
 
+def test_the_feedback_of_a_lagging_joint_is_served_first_and_a_leading_ones_costs_nothing():
+    demands, rated, pump = {"elbow": 2e-4, "extension": 2e-4}, {"elbow": 4e-4, "extension": 4e-4}, 5e-4
+    assert sharing_factor(demands, rated, pump, headroom=1.0) == 1.0
+    lagging = sharing_factor(demands, rated, pump, {"extension": 3e-4}, headroom=1.0)
+    assert lagging == pytest.approx((5e-4 - 3e-4) / 4e-4)   # what the pump has left, shared by the feed-forward
+    leading = sharing_factor(demands, rated, pump, {"extension": -1e-4}, headroom=1.0)
+    assert leading == 1.0   # it asks for less oil, not more
+    assert sharing_factor({"elbow": 0.0}, rated, pump, {"elbow": 9e-4}) == 1.0   # nothing to scale: no 0/0
+
+
 def test_ramp_keeps_direction_and_bounds_acceleration():
     ramp = VelocityRamp(0.2)
     out = [ramp.update(0.3, 0.4, 0.02) for _ in range(200)]

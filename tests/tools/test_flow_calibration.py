@@ -100,7 +100,9 @@ def test_a_steeper_extension_valve_is_found_stored_and_its_crane_drives_the_rect
                                                                                                   capsys):
     """The extension spool gives 25 % more flow with a 25 % wider dead-band than its data sheet: calibrated on
     the scenario's crane, the store holds the steeper curve, and the rectangle driven with it turns and lags
-    like the crane whose valve matches its data sheet; uncalibrated it does not."""
+    like the crane whose valve matches its data sheet; uncalibrated it does not. (Uncalibrated it still meets
+    the rectangle's bounds: the joint loops close around the valve and absorb most of a wrong flow gain, so
+    the heading and the tracking are where it shows.)"""
     store = tmp_path / "store"
     assert main(["calibrate", "flow", "--valve", "extension", "--scenario", "rectangle", *STEEP,
                  "--store", str(store), "--json"]) == 0

@@ -127,3 +127,23 @@ def test_the_plant_is_rebuilt_from_the_crane_file_the_recording_carries(tmp_path
     crane.write_text(nominal.replace("extension_mass_kg = 450.0", light))
     assert resimulate(out, "plant").passed
     assert recorded_scenario(out).crane.structure.extension_mass_kg == 650.0
+
+
+def test_the_valves_load_the_sets_the_recording_carries_when_the_store_is_gone(tmp_path):
+    """A run whose extension valve had a committed set 20 % steeper than its data sheet; the store is then
+    deleted: the re-simulation gives the valves the attached sets and reproduces."""
+    import shutil
+
+    from cranehil.firmware_sim.param_store import ParamStore
+    from cranehil.firmware_sim.parameters import factory_defaults
+    from cranehil.model.crane import load_crane
+
+    store = tmp_path / "store"
+    store.mkdir()
+    values = factory_defaults(load_crane("hmf680").joint("extension"))
+    values.update({k: 1.2 * values[k] for k in ("FlowCoefExtend1", "FlowCoefExtend2", "FlowCoefRetract1")})
+    ParamStore(store / "valve-extension.json").commit(values, 1)
+    out = tmp_path / "stored.mcap"
+    run_scenario(load_scenario("line", [*SHORT, f"valve_store='{store}'"]), RunOptions(out=out))
+    shutil.rmtree(store)
+    assert resimulate(out, "plant").passed

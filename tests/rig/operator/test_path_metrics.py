@@ -6,10 +6,10 @@ import math
 import pytest
 
 from cranehil.rig.operator.path_metrics import (
+    ErrorStats,
     LegCheck,
     PathError,
     ReferenceTrajectory,
-    Tracking,
     distance_to_polyline,
     leg_metrics,
 )
@@ -24,9 +24,9 @@ def test_distance_to_a_polyline_is_to_its_nearest_segment(point, distance):
 
 
 def test_path_error_rms_and_max():
-    err = PathError(SQUARE)
+    err = PathError(points=SQUARE)
     for y in (0.1, -0.3, 0.0):
-        err.add(0.5, y)
+        err.add_point(0.5, y)
     assert (err.rms_m, err.max_m) == (pytest.approx(math.sqrt((0.01 + 0.09) / 3)), pytest.approx(0.3))
 
 
@@ -72,7 +72,7 @@ def test_a_crane_that_did_not_move_fails_every_leg_metric():
 
 
 def test_tracking_is_the_distance_at_the_same_instant():
-    tr = Tracking()
+    tr = ErrorStats()
     for e in (0.01, 0.03):
         tr.add(e)
     assert (tr.rms_m, tr.max_m) == (pytest.approx(math.sqrt(0.0005)), 0.03)

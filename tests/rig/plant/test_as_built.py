@@ -36,8 +36,9 @@ def test_the_draw_is_seeded_and_as_wide_as_documented():
     assert as_built(None, 3) != as_built(None, 4)
     flows = np.array([as_built(None, seed).valves["elbow"].flow_scale for seed in range(600)])
     assert flows.mean() == pytest.approx(1.0, abs=0.006)
-    assert flows.std() == pytest.approx(SPREAD["flow_scale"], rel=0.12)   # the cut at 2.5 sigma narrows it ~5 %
+    assert flows.std() == pytest.approx(0.95 * SPREAD["flow_scale"], rel=0.08)   # truncated at 2.5 sigma: -5 %
     assert np.abs(flows - 1.0).max() <= CUT_SIGMA * SPREAD["flow_scale"] + 1e-12
+    assert min(as_built(_plant_table(tolerance=3.0), seed).structure["friction_scale"] for seed in range(300)) > 0
     doubled = np.array([as_built(_plant_table(tolerance=2.0), seed).valves["elbow"].flow_scale
                         for seed in range(600)])
     assert doubled.std() == pytest.approx(2 * flows.std(), rel=1e-9)
@@ -70,12 +71,14 @@ def test_bad_deviations_are_refused_naming_the_key(key, message):
 
 
 def test_the_plant_is_built_as_built_while_valves_and_controller_keep_the_data_sheet(tmp_path):
-    scenario = load_scenario("line", ["plant.valves.extension.flow_scale=1.25", "plant.structure.mass_scale=1.1"])
+    scenario = load_scenario("line", ["plant.tolerance=0", "plant.valves.extension.flow_scale=1.25",
+                                      "plant.structure.mass_scale=1.1"])
     nodes, _, _ = build_nodes(scenario, bus_codecs(), tmp_path / "x.mcap", record=False)
     plant = next(n for n in nodes if n.name == "Plant")
     valve = next(n for n in nodes if n.name == "Valve3")
     controller = next(n for n in nodes if n.name == "Controller")
-    assert plant.crane.joint("extension").flow != NOMINAL.joint("extension").flow
+    assert plant.crane.joint("extension").flow.retract.coefficients == pytest.approx(
+        tuple(1.25 * c for c in NOMINAL.joint("extension").flow.retract.coefficients))
     assert plant.crane.structure.shoulder_mass_kg == pytest.approx(1.1 * NOMINAL.structure.shoulder_mass_kg)
     assert valve.params.flow_characteristic().constants() == pytest.approx(NOMINAL.joint("extension").flow.constants())
     assert controller.crane.structure == NOMINAL.structure
