@@ -4,12 +4,14 @@ Sends the operator command (tool-centre velocity in coordinated mode, or the
 levers in manual mode, dead-man pressed) and the settings (load mass,
 strategy, deflection compensation, gain scheduling, valve program), and reads
 the plant truth from the rig bus to measure while the script runs: the path
-error during coordinated motion and, at the end, how far the tool centre is
-from the path's last point, and the energy a load-sensing pump would have
-delivered; and after every lever step of a step scenario the residual
-oscillation of the tool centre's height. The reference path is
-anchored at the true tool centre when the run starts: with a load the crane
-sags below the nominal start point, and the path is about shape.
+error during coordinated motion, the tracking error against the reference
+trajectory its own commands make, each leg's direction, heading and progress
+and, at the end, how far the tool centre is from the path's last point, and
+the energy a load-sensing pump would have delivered; and after every lever
+step of a step scenario the residual oscillation of the tool centre's height.
+The reference path is anchored at the true tool centre when the run starts:
+with a load the crane sags below the nominal start point, and the path is
+about shape.
 """
 
 from __future__ import annotations
