@@ -41,7 +41,6 @@ class PlantNode(Node):
         """`crane` is the nominal data sheet; `built` how this crane differs from it (None: not at all)."""
         super().__init__("Plant", codecs)
         built = built or AsBuilt()
-        self.built = built
         self.crane = built.crane(crane)
         self.plant = CranePlant(self.crane, load_kg, physics=built.physics(self.crane), tick_s=self.period_s)
         self.plant.reset(initial)

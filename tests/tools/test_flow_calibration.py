@@ -12,7 +12,8 @@ from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.flow_characteristic import DirectionCurve
-from cranehil.rig.system.assembly import emulated_crane
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, emulated_crane, run_scenario
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
@@ -89,8 +90,6 @@ STEEP = ["--set", "plant.valves.extension.flow_scale=1.25", "--set", "plant.valv
 
 
 def _rectangle(tmp_path, *overrides: str) -> dict:
-    from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import RunOptions, run_scenario
     sets = [*STEEP[1::2], *overrides]
     return run_scenario(load_scenario("rectangle", sets), RunOptions(out=tmp_path / "r.mcap"))
 

@@ -9,7 +9,11 @@ import numpy as np
 import pytest
 
 from cranehil.cli import main
-from cranehil.tools.identify import lowest_peak_hz
+from cranehil.model.crane import load_crane
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.plant.as_built import as_built
+from cranehil.rig.system.assembly import RunOptions, run_scenario
+from cranehil.tools.identify import identify, lowest_peak_hz
 
 
 def test_the_lowest_clear_peak_is_found_between_bins():
@@ -33,10 +37,6 @@ def test_the_command_over_a_small_grid(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def envelope() -> dict[int, list]:
     """The impulse tests over the whole grid on three cranes as built (tolerance 1)."""
-    from cranehil.model.crane import load_crane
-    from cranehil.rig.plant.as_built import as_built
-    from cranehil.tools.identify import identify
-
     crane = load_crane("hmf680")
     return {seed: identify(crane, built=as_built(None, seed)) for seed in (1, 2, 3)}
 
@@ -86,9 +86,6 @@ def test_what_identification_writes_makes_the_scheduled_gains_fit_a_crane_20_per
     assert 0.85 < scale < 0.95   # softer: lower, by less than √0.8 as masses and geometry stay
     assert scale == pytest.approx(float(np.exp(np.mean([math.log(r["measured_hz"] / r["estimate_hz"])
                                                           for r in rows]))), rel=1e-9)
-    from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import RunOptions, run_scenario
-
     soft = ["plant.tolerance=0", "gain_scheduling=true", *(f"plant.{key}" for key in SOFT)]
     runs = {name: run_scenario(load_scenario("shoulder-steps", soft + extra), RunOptions(out=tmp_path / f"{name}.mcap"))
             ["residual_oscillations_m"] for name, extra in (("data sheet", []),

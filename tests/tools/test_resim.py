@@ -2,6 +2,7 @@
 re-run on every change, and bad input is refused by name."""
 
 import json
+import shutil
 from pathlib import Path
 
 import can
@@ -9,7 +10,9 @@ import pytest
 
 from cranehil import cli
 from cranehil.dbc.codec import machine_codec
-from cranehil.model.crane import CRANE_DIR
+from cranehil.firmware_sim.param_store import ParamStore
+from cranehil.firmware_sim.parameters import factory_defaults
+from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.system.assembly import RunOptions, run_scenario
@@ -132,12 +135,6 @@ def test_the_plant_is_rebuilt_from_the_crane_file_the_recording_carries(tmp_path
 def test_the_valves_load_the_sets_the_recording_carries_when_the_store_is_gone(tmp_path):
     """A run whose extension valve had a committed set 20 % steeper than its data sheet; the store is then
     deleted: the re-simulation gives the valves the attached sets and reproduces."""
-    import shutil
-
-    from cranehil.firmware_sim.param_store import ParamStore
-    from cranehil.firmware_sim.parameters import factory_defaults
-    from cranehil.model.crane import load_crane
-
     store = tmp_path / "store"
     store.mkdir()
     values = factory_defaults(load_crane("hmf680").joint("extension"))
