@@ -81,7 +81,7 @@ class ControllerNode(Node):
         self.max_accel_m_s2 = max_accel_m_s2  # the cap; the ramp rule usually asks for less
         self.flow_sharing = flow_sharing
         self.frequency_scale = frequency_scale
-        self.ramp = VelocityRamp(max_accel_m_s2)
+        self.ramp = VelocityRamp(self.period_s)
         self.levers = LeverRamp(JOINTS)
         self.slew_rate = 0.0
         self.motion_speed = 0.0  # m/s
@@ -253,8 +253,7 @@ class ControllerNode(Node):
         # each take one ramp time
         speed = math.hypot(*target)
         self.motion_speed = max(self.motion_speed, speed) if not self.ramp.stopped or speed > 0 else 0.0
-        self.ramp.max_accel_m_s2 = min(self.max_accel_m_s2, max(self.motion_speed, 1e-3) / self.ramp_time_s)
-        vx, vy = self.ramp.update(*target, self.period_s)
+        vx, vy = self.ramp.update(*target, max(self.ramp_time_s, self.motion_speed / self.max_accel_m_s2))
         slew_target = op["SlewRate"] if op is not None else 0.0
         step = MAX_SLEW_ACCEL * self.period_s
         self.slew_rate += min(max(slew_target - self.slew_rate, -step), step)

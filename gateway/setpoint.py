@@ -1,44 +1,89 @@
-"""Set-point generation: the operator's tool-centre velocity, rate-limited to an acceleration bound.
+"""Set-point generation: the operator's tool-centre velocity through linear ramps that keep its displacement.
 
-Bak & Hansen's rule for the ramp time, t_r ≥ 6/ω_n, sets the bound: reaching
-the nominal speed v_nom takes t_r, so |a| ≤ v_nom / t_r (the controller takes
-v_nom as the fastest speed asked for since the crane was last at rest, so
-starting and stopping each take t_r, and caps |a| at 1 m/s² as the thesis's
-tests). The limiter acts on the
-velocity vector as a whole, so the direction of travel is kept while ramping.
+Bak & Hansen's rule for the ramp time, t_r ≥ 6/ω_n: reaching a speed from rest,
+and stopping, each take t_r, so the velocity step excites the lowest mode
+little. The ramp is a moving average: the reference position is the
+operator's commanded position (the integral of the commanded velocity)
+averaged over the last t_r, so a velocity step becomes a linear ramp over
+t_r, a change of direction a straight blend between the two velocities, and
+once the command has been still for t_r the reference stands exactly where
+the command put it, whatever t_r did meanwhile. A rate limiter with the live
+t_r does not: a motion that starts where the crane is stiff (short ramp) and
+stops where it is soft (long ramp) runs v·Δt_r/2 further than commanded, and
+out-and-back strokes creep outwards by that much each (1.4 cm a round trip on
+the line scenario). A window that changes at a rate ṫ_r bends the velocity by
+only ṫ_r·v/2; the window is fractional (the oldest sample weighted by what is
+left of it), so it changes smoothly. The controller also caps the
+acceleration at 1 m/s² as the thesis's tests by lengthening the window.
 """
 
 from __future__ import annotations
 
 import math
 
+MAX_ACCEL_M_S2 = 1.0   # the acceleration cap of the thesis's tests (m/s²), where the ramp rule allows more
+MIN_RAMP_TIME_S = 0.1  # before the first frequency estimate, and for very stiff cranes
+MAX_RAMP_TIME_S = 10.0  # the longest window the ramp keeps history for (s): ω_n ≥ 0.1 rad/s
+
 
 class VelocityRamp:
-    def __init__(self, max_accel_m_s2: float):
-        self.max_accel_m_s2 = max_accel_m_s2
-        self.vx = 0.0
-        self.vy = 0.0
+    """The ramped tool-centre velocity (m/s) for a commanded one, one call per control cycle of `dt_s`."""
 
-    def update(self, target_x: float, target_y: float, dt_s: float) -> tuple[float, float]:
-        dx, dy = target_x - self.vx, target_y - self.vy
-        dist = math.hypot(dx, dy)
-        step = self.max_accel_m_s2 * dt_s
-        if dist > step:
-            dx, dy = dx * step / dist, dy * step / dist
-        self.vx += dx
-        self.vy += dy
-        return self.vx, self.vy
+    def __init__(self, dt_s: float):
+        self.dt_s = dt_s
+        self._size = math.ceil(MAX_RAMP_TIME_S / dt_s) + 2
+        self.reset()
 
     def reset(self) -> None:
+        """At rest where the command is; the history is anchored there (positions relative to it, m)."""
         self.vx = self.vy = 0.0
+        self._positions = [(0.0, 0.0)] * self._size   # commanded positions, a ring indexed by sample
+        self._sums = [(0.0, 0.0)] * self._size        # their running sums
+        self._sample = 0
+        self._command = self._reference = (0.0, 0.0)
+        self._still = 0   # samples since the command was last non-zero
 
     @property
     def stopped(self) -> bool:
         return self.vx == 0.0 and self.vy == 0.0
 
+    def update(self, target_x: float, target_y: float, ramp_s: float) -> tuple[float, float]:
+        """One cycle towards the commanded velocity (m/s) with the ramp time `ramp_s` (s)."""
+        if target_x == 0.0 and target_y == 0.0 and self.stopped:
+            if self._sample:
+                self.reset()
+            return 0.0, 0.0
+        self._still = self._still + 1 if target_x == 0.0 and target_y == 0.0 else 0
+        self._record(target_x, target_y)
+        window = min(max(ramp_s / self.dt_s, 1.0), self._size - 2.0)
+        whole = int(window)
+        if self._still > whole:   # the window holds nothing but the command's end point
+            self.reset()
+            return 0.0, 0.0
+        rx, ry = self._average(window, whole)
+        self.vx = (rx - self._reference[0]) / self.dt_s
+        self.vy = (ry - self._reference[1]) / self.dt_s
+        self._reference = (rx, ry)
+        return self.vx, self.vy
 
-MAX_ACCEL_M_S2 = 1.0   # the acceleration cap of the thesis's tests (m/s²), where the ramp rule allows more
-MIN_RAMP_TIME_S = 0.1  # before the first frequency estimate, and for very stiff cranes
+    def _record(self, vx: float, vy: float) -> None:
+        cx, cy = self._command[0] + vx * self.dt_s, self._command[1] + vy * self.dt_s
+        self._command = (cx, cy)
+        sx, sy = self._sums[self._sample % self._size]
+        self._sample += 1
+        self._positions[self._sample % self._size] = (cx, cy)
+        self._sums[self._sample % self._size] = (sx + cx, sy + cy)
+
+    def _at(self, ring: list[tuple[float, float]], sample: int) -> tuple[float, float]:
+        return ring[sample % self._size] if sample > 0 else (0.0, 0.0)   # before the motion: the anchor
+
+    def _average(self, window: float, whole: int) -> tuple[float, float]:
+        """The commanded position averaged over the last `window` samples (the oldest one weighted fractionally)."""
+        now_x, now_y = self._at(self._sums, self._sample)
+        old_x, old_y = self._at(self._sums, self._sample - whole)
+        edge_x, edge_y = self._at(self._positions, self._sample - whole)
+        part = window - whole
+        return (now_x - old_x + part * edge_x) / window, (now_y - old_y + part * edge_y) / window
 
 
 def ramp_time_s(natural_frequency_hz: float) -> float:

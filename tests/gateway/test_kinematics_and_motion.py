@@ -62,13 +62,36 @@ def test_the_feedback_of_a_lagging_joint_is_served_first_and_a_leading_ones_cost
     assert sharing_factor({"elbow": 0.0}, rated, pump, {"elbow": 9e-4}) == 1.0   # nothing to scale: no 0/0
 
 
-def test_ramp_keeps_direction_and_bounds_acceleration():
-    ramp = VelocityRamp(0.2)
-    out = [ramp.update(0.3, 0.4, 0.02) for _ in range(200)]
-    acc = [math.hypot(b[0] - a[0], b[1] - a[1]) / 0.02 for a, b in itertools.pairwise(out)]
-    assert max(acc) <= 0.2 + 1e-9
-    assert all(abs(vx * 0.4 - vy * 0.3) < 1e-12 for vx, vy in out)
-    assert out[-1] == pytest.approx((0.3, 0.4))
+def run_ramp(ramp: VelocityRamp, command: tuple[float, float], cycles: int, ramp_s) -> list[tuple[float, float]]:
+    """`ramp_s`: the ramp time (s), or a function of the cycle's index."""
+    pick = ramp_s if callable(ramp_s) else (lambda _: ramp_s)
+    return [ramp.update(*command, pick(i)) for i in range(cycles)]
+
+
+def test_a_velocity_step_becomes_a_straight_linear_ramp_over_the_ramp_time():
+    ramp, dt, t_r = VelocityRamp(0.02), 0.02, 0.4
+    out = run_ramp(ramp, (0.3, 0.4), 100, t_r)
+    speeds = [math.hypot(*v) for v in out]
+    acc = [(b - a) / dt for a, b in itertools.pairwise([0.0, *speeds])]
+    assert max(acc) == pytest.approx(0.5 / t_r) and min(acc) > -1e-9   # |a| = v/t_r (Bak & Hansen), no overshoot
+    assert speeds[round(t_r / dt) - 2] < 0.5 - 1e-6 and speeds[round(t_r / dt)] == pytest.approx(0.5)
+    assert all(abs(vx * 0.4 - vy * 0.3) < 1e-12 for vx, vy in out)   # the direction is kept while ramping
     assert ramp_time_s(1.0) == pytest.approx(6 / (2 * math.pi))  # t_r = 6/ω_n
     assert ramp_time_s(0.5) == pytest.approx(2 * ramp_time_s(1.0))
     assert ramp_time_s(0.0) == ramp_time_s(100.0) == MIN_RAMP_TIME_S
+
+
+def test_the_ramp_keeps_the_commanded_stroke_while_the_ramp_time_changes():
+    """0.1 m/s for 20 s is 2 m whatever the ramp did: the line scenario's estimate takes t_r from 0.29 s at the
+    start to 0.43 s at the far end, where a rate limiter on the live t_r runs 7 mm long (and the way back 7 mm
+    short), so out-and-back strokes crept outwards 1.4 cm a round trip."""
+    dt, moving, stopped = 0.02, 1000, 100
+    for start, end in ((0.29, 0.43), (0.43, 0.29)):
+        ramp = VelocityRamp(dt)
+        ramp_s = lambda i, a=start, b=end: a + (b - a) * min(i / moving, 1.0)   # noqa: E731
+        out = run_ramp(ramp, (0.1, 0.0), moving, ramp_s)
+        out += [ramp.update(0.0, 0.0, ramp_s(moving + i)) for i in range(stopped)]
+        assert sum(vx for vx, _ in out) * dt == pytest.approx(2.0, abs=1e-9)
+        assert ramp.stopped and out[-1] == (0.0, 0.0)   # at rest, exactly, once the window has passed
+        steepest = max(abs(b[0] - a[0]) for a, b in itertools.pairwise(out)) / dt
+        assert steepest <= 0.1 / min(start, end) * 1.06   # |a| ≤ v/t_r; a shrinking window adds a few %

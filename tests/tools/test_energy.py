@@ -37,3 +37,13 @@ def test_the_command_costs_each_run_and_ranks_the_strategies(capsys):
             assert 5e3 < row["energy_j"] < 1e5 and row["path_error_rms_m"] < 0.03   # 2 m lift: ~20 kJ
     energies = [r["energy_j"] for r in out["ranking"]]
     assert energies == sorted(energies) and out["ranking"][0]["thesis_j"] > 8e5
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the telescope's holding valve: retracting it takes 45-65 bar of pilot "
+                                       "pressure, so the strategy that moves it most is not the cheapest here")
+def test_elbow_and_extension_is_the_cheapest_strategy_as_in_the_thesis(capsys):
+    """Münzer §6.4: elbow+extension 878 kJ, then minimum norm in joint space, in actuator space, minimum force."""
+    assert main(["energy", "--workers", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ranking"][0]["strategy"] == "ElbowExtension"

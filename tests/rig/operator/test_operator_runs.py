@@ -1,5 +1,5 @@
 """The operator on the rig: a stalled crane fails, the seeking operator reaches a flow-limited line's end where the
-timed one falls short, and `cranehil run --json` exits 1 when a bound fails."""
+timed one falls short, `cranehil run --json` exits 1 when a bound fails, and out-and-back strokes do not creep."""
 
 import json
 import subprocess
@@ -43,3 +43,13 @@ def test_run_json_exits_1_when_a_bound_fails(tmp_path):
     assert ok.returncode == 0, ok.stderr
     assert failing.returncode == 1, failing.stderr
     assert json.loads(failing.stdout)["passed"]["path_error_max_m"] is False
+
+
+@pytest.mark.slow
+def test_ten_round_trips_on_the_line_come_back_to_the_start(tmp_path):
+    """2 m out and back ten times on the as-built crane: the tool centre ends within 2 cm of where it began (a
+    ramp that lost or gained stroke with the live ramp time ended 14 cm out)."""
+    legs = ", ".join(["[2.0, 0.0], [-2.0, 0.0]"] * 10)
+    result = _run(tmp_path, "line", f"path.legs_m=[{legs}]", "bounds.end_error_m=0.02")
+    assert result["end_error_m"] < 0.02 and result["passed"]["end_error_m"]
+    assert result["leg_shortfall_max"] < 0.02   # and every stroke was a whole one
