@@ -10,13 +10,15 @@ from . import (
     bench_recorder,
     bench_replay,
     bench_rig,
+    bench_sweep,
     bench_up,
     bench_valve,
 )
 
 BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "controller": bench_controller.main,
            "plant": bench_plant.main, "rig": bench_rig.main, "recorder": bench_recorder.main,
-           "replay": bench_replay.main, "decode": bench_decode.main, "up": bench_up.main}
+           "replay": bench_replay.main, "decode": bench_decode.main, "up": bench_up.main,
+           "sweep": bench_sweep.main}
 
 
 def main(argv: list[str]) -> int:

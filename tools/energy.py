@@ -11,15 +11,14 @@ same kinds of motion: radial, vertical, diagonal and a stepped path.
 
 from __future__ import annotations
 
-import os
-import tempfile
+import functools
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from cranehil.tools.batch import batch
 
 START_M = (5.0, -0.5)
 SPEED_M_S = 0.2
@@ -54,24 +53,25 @@ def runs(strategies: tuple[str, ...] = STRATEGIES, paths: tuple[str, ...] = tupl
     return [Run(s, p, r) for s in strategies for p in paths for r in (False, True)]
 
 
-def run_one(run: Run, out_dir: str) -> tuple[Run, float, float]:
-    """(run, pump energy J, path error RMS m)."""
+def run_one(run: Run, out_dir: str | None = None) -> tuple[Run, float, float]:
+    """(run, pump energy J, path error RMS m), recorded (in this process) into `out_dir` if given."""
+    out = Path(out_dir) / f"{run.strategy}-{run.name}.mcap" if out_dir else None
     result = run_scenario(load_scenario("line", run.overrides()),
-                          RunOptions(out=Path(out_dir) / f"{run.strategy}-{run.name}.mcap"))
+                          RunOptions(out=out, record=out is not None, writer_process=False))
     return run, float(result["pump_energy_j"]), float(result["path_error_rms_m"])
 
 
-def compare(plan: list[Run], out_dir: Path | None = None, workers: int | None = None,
+def compare(plan: list[Run], out_dir: Path | None = None, workers: int | None = None, scheduler: str | None = None,
             progress: Callable[[Run], None] | None = None) -> dict[str, dict[str, tuple[float, float]]]:
-    """strategy → run name → (energy J, path error RMS m), the runs spread over the CPU's cores."""
+    """strategy → run name → (energy J, path error RMS m), one Dask task a run (`tools/batch`)."""
+    outcomes = batch(functools.partial(run_one, out_dir=str(out_dir) if out_dir else None), plan, workers=workers,
+                     scheduler=scheduler, progress=(lambda o: progress(plan[o.index])) if progress else None)
+    failed = [o for o in outcomes if o.error is not None]
+    if failed:
+        raise RuntimeError(f"{plan[failed[0].index].strategy} {plan[failed[0].index].name}: {failed[0].error}")
     table: dict[str, dict[str, tuple[float, float]]] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        target = str(out_dir or tmp)
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            for run, energy, rms in pool.map(run_one, plan, [target] * len(plan)):
-                table.setdefault(run.strategy, {})[run.name] = (energy, rms)
-                if progress:
-                    progress(run)
+    for run, energy, rms in (o.value for o in outcomes):
+        table.setdefault(run.strategy, {})[run.name] = (energy, rms)
     return table
 
 

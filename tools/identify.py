@@ -7,7 +7,8 @@ Each test starts the plant at rest at the configuration, kicks both beams
 (an initial angular velocity), records the strain gauge for `seconds` at the
 rig's 10 ms and takes the lowest clear peak of its windowed, zero-padded
 spectrum (parabolic interpolation between bins). Plain computation over the
-plant model; `cranehil identify` prints the table and can plot it.
+plant model, one Dask task a test (`tools/batch`); `cranehil identify` prints
+the table and can plot it.
 """
 
 from __future__ import annotations
@@ -18,12 +19,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from distributed import Client
 
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import estimate_hz
 from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.plant.dynamics import ALPHA_D, BETA_D
+from cranehil.tools.batch import batch
 
 SAMPLE_S = 0.01
 GRID = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
@@ -68,24 +71,47 @@ def impulse_response_hz(plant: CranePlant, seconds: float = 10.0) -> float:
     return lowest_peak_hz(strain, SAMPLE_S)
 
 
+@dataclass(frozen=True)
+class ImpulseTest:
+    """One test of the envelope grid, as a worker gets it: the data sheet, the crane as built, the pose and load."""
+
+    crane: CraneSpec
+    built: AsBuilt
+    shoulder_deg: float
+    elbow_deg: float
+    extension_m: float
+    load_kg: float
+    seconds: float
+
+
+def impulse_test(test: ImpulseTest) -> Identified:
+    """Kick the crane as built at rest at the test's pose; its strain's lowest peak next to the data sheet's
+    estimate there."""
+    q = {"slew": 0.0, "shoulder": math.radians(test.shoulder_deg), "elbow": math.radians(test.elbow_deg),
+         "extension": test.extension_m}
+    true_crane = test.built.crane(test.crane)
+    plant = CranePlant(true_crane, load_kg=test.load_kg, physics=test.built.physics(true_crane))
+    plant.reset(q)
+    estimate = estimate_hz(test.crane, test.crane.structure, q["shoulder"], q["elbow"], q["extension"],
+                           test.load_kg)[0]
+    return Identified(test.shoulder_deg, test.elbow_deg, test.extension_m, test.load_kg,
+                      impulse_response_hz(plant, test.seconds), estimate)
+
+
 def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: float = 10.0,
-             progress: Callable[[], None] | None = None, built: AsBuilt | None = None) -> list[Identified]:
-    """Impulse tests of `crane` as `built` (None: the data sheet exactly) against the data sheet's estimate."""
+             progress: Callable[[], None] | None = None, built: AsBuilt | None = None,
+             client: Client | None = None) -> list[Identified]:
+    """Impulse tests of `crane` as `built` (None: the data sheet exactly) against the data sheet's estimate, one
+    Dask task each (on `client`'s cluster, or on a local one for the call)."""
     grid = grid or GRID
-    structure = crane.structure
     built = built or AsBuilt()
-    true_crane = built.crane(crane)
-    rows = []
-    for a, b, l2, load in itertools.product(grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"],
-                                            grid["load_kg"]):
-        q = {"slew": 0.0, "shoulder": math.radians(a), "elbow": math.radians(b), "extension": l2}
-        plant = CranePlant(true_crane, load_kg=load, physics=built.physics(true_crane))
-        plant.reset(q)
-        estimate = estimate_hz(crane, structure, q["shoulder"], q["elbow"], l2, load)[0]
-        rows.append(Identified(a, b, l2, load, impulse_response_hz(plant, seconds), estimate))
-        if progress:
-            progress()
-    return rows
+    tests = [ImpulseTest(crane, built, a, b, l2, load, seconds) for a, b, l2, load in itertools.product(
+        grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"], grid["load_kg"])]
+    outcomes = batch(impulse_test, tests, client=client, progress=(lambda _: progress()) if progress else None)
+    failed = [o for o in outcomes if o.error is not None]
+    if failed:
+        raise RuntimeError(f"{len(failed)} impulse tests failed, the first: {failed[0].error}")
+    return [o.value for o in outcomes]
 
 
 def frequency_scale(rows: list[Identified]) -> float:

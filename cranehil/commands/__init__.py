@@ -14,9 +14,10 @@ from . import (
     resim,
     run,
     stability,
+    sweep,
     up,
     valve,
 )
 
 COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, resim, export, analyze, protocol,
-            energy, stability)
+            energy, stability, sweep)

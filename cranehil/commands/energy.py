@@ -16,7 +16,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--strategy", action="append", choices=STRATEGIES, help="only these (repeatable)")
     p.add_argument("--path", action="append", choices=sorted(PATHS), help="only these paths (repeatable)")
     p.add_argument("--out", type=Path, help="keep the runs' MCAP files in this folder")
-    p.add_argument("--workers", type=int, help="processes to run in parallel (default: one per core)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="a local Dask cluster of this many processes (default: one per "
+                                                   "core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(func=main)
 
@@ -26,7 +29,7 @@ def main(args: argparse.Namespace) -> int:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     with tqdm(total=len(plan), unit="run", disable=args.json) as bar:
-        table = compare(plan, args.out, args.workers, progress=lambda run: bar.update())
+        table = compare(plan, args.out, args.workers, args.scheduler, progress=lambda run: bar.update())
     ranked = ranking(table)
     if args.json:
         print(json.dumps({"runs": {s: {r: {"energy_j": e, "path_error_rms_m": p} for r, (e, p) in rows.items()}

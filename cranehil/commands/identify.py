@@ -14,6 +14,7 @@ from cranehil.model.identified import IdentifiedModel
 from cranehil.rig.operator.scenario import apply_override
 from cranehil.rig.plant.as_built import as_built
 from cranehil.runtime.config import Config, ConfigError
+from cranehil.tools.batch import dask_client
 from cranehil.tools.identify import GRID, frequency_scale, identify
 
 
@@ -52,6 +53,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write the fitted frequency factor for the controller (a scenario's controller_model)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="a local Dask cluster of this many processes (default: one per "
+                                                   "core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.set_defaults(func=main)
 
 
@@ -64,8 +69,9 @@ def main(args: argparse.Namespace) -> int:
     for assignment in args.plant:
         apply_override(table, assignment)
     built = as_built(Config(table, "--plant", "plant"), args.seed)
-    with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar:
-        rows = identify(crane, grid, args.seconds, progress=bar.update, built=built)
+    with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar, \
+            dask_client(args.workers, args.scheduler) as client:
+        rows = identify(crane, grid, args.seconds, progress=bar.update, built=built, client=client)
     if args.json:
         print(json.dumps([{**r.__dict__, "error": r.error} for r in rows]))
     else:

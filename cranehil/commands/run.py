@@ -9,6 +9,7 @@ from pathlib import Path
 
 from cranehil.rig.operator.scenario import bundled_scenarios, load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from cranehil.runtime.strict_json import finite
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,15 +28,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _finite(value):
-    """The result with every non-finite number as null, so that strict JSON readers (jq) take it."""
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_finite(v) for v in value]
-    return None if isinstance(value, float) and not math.isfinite(value) else value
-
-
 def main(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     if args.seed is not None:
@@ -44,7 +36,7 @@ def main(args: argparse.Namespace) -> int:
     result = run_scenario(scenario, RunOptions(args.bus, args.rig_bus, args.out, args.realtime))
     passed = all(result["passed"].values())
     if args.json:
-        print(json.dumps(_finite(result), allow_nan=False))
+        print(json.dumps(finite(result), allow_nan=False))
         return 0 if passed else 1
     print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
           f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")

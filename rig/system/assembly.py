@@ -46,6 +46,8 @@ class RunOptions:
     rig_bus: str | None = "virtual"
     out: Path | None = None
     realtime: bool = False
+    record: bool = True          # False: no recorder and no file (a run inside a sweep that keeps no MCAP)
+    writer_process: bool = True  # False: the recorder writes in the run's own process (a sweep's worker)
 
 
 def git_revision() -> str:
@@ -108,9 +110,10 @@ def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str
 
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
                 record: bool = True, controller_options: dict[str, float] | None = None,
-                ) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+                writer_process: bool = True) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
-    `controller_options` are the controller's keyword arguments (gains), for re-simulation."""
+    `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
+    `writer_process` the recorder writes in this process."""
     crane = scenario.crane
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -131,7 +134,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         return [plant, *valves, controller, operator], operator, None
     out.parent.mkdir(parents=True, exist_ok=True)
     recorder = RecorderNode(codecs, out, attachments=attachments(scenario),
-                            metadata=run_metadata(scenario), sim_time=not realtime)
+                            metadata=run_metadata(scenario), sim_time=not realtime, background=writer_process)
     return [plant, *valves, controller, operator, recorder], operator, recorder
 
 
@@ -152,18 +155,18 @@ def run_nodes(nodes: list[Node], duration_s: float, options: RunOptions,
 def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     codecs = bus_codecs()
     out = options.out or default_out(scenario)
-    nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime)
-    assert recorder is not None
+    nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime, options.record,
+                                            writer_process=options.writer_process)
     stats = run_nodes(nodes, scenario.duration_s, options,
-                      lambda: operator.done or recorder.error is not None)
-    if recorder.error is not None:
+                      lambda: operator.done or (recorder is not None and recorder.error is not None))
+    if recorder is not None and recorder.error is not None:
         raise recorder.error
     metrics = operator.metrics()
     passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
     return {
         "scenario": scenario.name, "seed": scenario.seed, "sim_time_s": stats.sim_time_s,
         "wall_time_s": stats.wall_time_s, **metrics, "passed": passed, "ticks": stats.ticks,
-        "frames": dict(recorder.frames), "mcap": str(out),
+        **({"frames": dict(recorder.frames), "mcap": str(out)} if recorder is not None else {}),
         **({"missed_cycles": stats.missed_cycles, "max_lateness_s": stats.max_lateness_s,
             "p99_lateness_s": stats.p99_lateness_s} if options.realtime else {}),
     }

@@ -35,10 +35,10 @@ def test_the_command_over_a_small_grid(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def envelope() -> dict[int, list]:
+def envelope(dask_cluster) -> dict[int, list]:
     """The impulse tests over the whole grid on three cranes as built (tolerance 1)."""
     crane = load_crane("hmf680")
-    return {seed: identify(crane, built=as_built(None, seed)) for seed in (1, 2, 3)}
+    return {seed: identify(crane, built=as_built(None, seed), client=dask_cluster) for seed in (1, 2, 3)}
 
 
 @pytest.mark.slow
