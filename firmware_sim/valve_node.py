@@ -2,7 +2,7 @@
 
 Machine bus: Auxiliary Valve Commands (factory program) or joint velocity
 references (joint velocity program), both with rolling counter and checksum
-checked; gain-scheduled damping; parameter get / set / commit and the
+checked; gain-scheduled damping (metering and at rest); parameter get / set / commit and the
 service-unlock exchange; address claim. It sends Estimated and Measured Flow,
 its status, its converted analog inputs and DM1. Rig bus: the spool reference
 to the plant's physical spool out, the actual spool position and the two
@@ -88,6 +88,7 @@ class ValveNode(Node):
             "FunctionInstance": n, "Function": NAME_FUNCTION, "VehicleSystem": 0, "VehicleSystemInstance": 0,
             "IndustryGroup": NAME_INDUSTRY_GROUP, "ArbitraryAddressCapable": 0})
         self.damping = DampingUnit(self.period_s)
+        self._rest_direction = 1   # the gains' direction at rest: that of the last correction
         self.scheduled_damping: dict[int, DampingGains] = {}
         self.watchdog = CommandWatchdog(self.params.values["CommandTimeout"])
         self.monitor = SpoolMonitor()
@@ -305,8 +306,7 @@ class ValveNode(Node):
                 cmd = self._avc.values
                 self.state = int(cmd["ValveState"])
                 base = self.factory.spool_reference(cmd["PortFlowCommandExt"], self.state)
-            correction = self.damping.output(self.force, 1 if base >= 0 else -1) if base else 0.0
-            self.spool_reference = min(max(base + correction, -1.0), 1.0)
+            self.spool_reference = min(max(base + self._damping_correction(base), -1.0), 1.0)
         else:
             self.factory.reset()
             self.joint_program.reset()
@@ -315,6 +315,18 @@ class ValveNode(Node):
             self.state = ValveState.Floating if failsafe_float else ValveState.Blocked
             self.spool_reference = 0.0
         self.diagnostics.update()
+
+    def _damping_correction(self, base: float) -> float:
+        """The damping unit's spool correction. Metering, it is added to the spool reference `base`; at rest
+        (`base` 0, the spool in its dead-band) it is a flow demand of its own, through the dead-band compensator
+        (and its hysteresis), so the valve still meters the small flows that damp the structure's ringing
+        after the lever is let go. Gains of zero (the factory default) leave the spool where the command puts it."""
+        if base:
+            return self.damping.output(self.force, 1 if base > 0 else -1)
+        demand = self.damping.output(self.force, self._rest_direction)   # fraction of the rated flow
+        self._rest_direction = 1 if demand > 0 else -1
+        compensator = self.factory.compensator
+        return compensator.spool(demand * compensator.rated_flow_m3s)
 
     @property
     def mode(self) -> int:

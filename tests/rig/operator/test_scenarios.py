@@ -90,8 +90,9 @@ def test_shoulder_steps_scheduled_damping_leaves_less_ringing_fully_extended(tmp
     assert all(results["on"]["passed"].values()), results["on"]
     on, off, fixed = (results[k]["residual_oscillations_m"] for k in ("on", "off", "fixed"))
     assert len(on) == len(off) == len(fixed) == 6   # up and down at three extensions
-    # fully extended: the position gains that follow the natural frequency take out most of the ringing
-    # (the stability check's low-frequency corners), the scheduled damping some more
+    # fully extended: the position gains that follow the natural frequency take out much of the ringing
+    # (the stability check's low-frequency corners), and the scheduled damping, which keeps metering the small
+    # flows that damp it once the lever is let go, a third of what is left; and it helps at every extension
     assert max(off[4:]) < 0.8 * max(fixed[4:])
-    assert max(on[4:]) < 0.97 * max(off[4:])
-    assert all(a < 1.1 * b for a, b in zip(on, off, strict=True))   # and never make it worse
+    assert max(on[4:]) < 0.7 * max(off[4:])
+    assert all(a < 0.9 * b for a, b in zip(on, off, strict=True))
