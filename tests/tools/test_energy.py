@@ -40,8 +40,10 @@ def test_the_command_costs_each_run_and_ranks_the_strategies(capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the telescope's holding valve: retracting it takes 45-65 bar of pilot "
-                                       "pressure, so the strategy that moves it most is not the cheapest here")
+@pytest.mark.xfail(strict=True, reason="the telescope costs most here: retracting it at speed takes ~65 bar (viscous "
+                                       "friction, the piston side's oil out through the meter-out at 1.8x the "
+                                       "flow in), extending it the regeneration's holding valve; and the thesis's "
+                                       "paths (fig. 6.4) are not given, so these are not its runs")
 def test_elbow_and_extension_is_the_cheapest_strategy_as_in_the_thesis(capsys):
     """Münzer §6.4: elbow+extension 878 kJ, then minimum norm in joint space, in actuator space, minimum force."""
     assert main(["energy", "--workers", "2", "--json"]) == 0
