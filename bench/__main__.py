@@ -3,6 +3,7 @@
 import sys
 
 from . import (
+    bench_cli,
     bench_codec,
     bench_controller,
     bench_decode,
@@ -18,7 +19,7 @@ from . import (
 BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "controller": bench_controller.main,
            "plant": bench_plant.main, "rig": bench_rig.main, "recorder": bench_recorder.main,
            "replay": bench_replay.main, "decode": bench_decode.main, "up": bench_up.main,
-           "sweep": bench_sweep.main}
+           "sweep": bench_sweep.main, "cli": bench_cli.main}
 
 
 def main(argv: list[str]) -> int:

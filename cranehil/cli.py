@@ -1,4 +1,5 @@
-"""The `cranehil` command: one entry point, one module per subcommand under `cranehil.commands`."""
+"""The `cranehil` command: one entry point, one module per subcommand under `cranehil.commands`, imported only
+when that command runs (the others are listed by their one-line help)."""
 
 from __future__ import annotations
 
@@ -7,22 +8,36 @@ import logging
 import signal
 import sys
 
-from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.recording.mcap_layout import RecordingError
-from cranehil.runtime.busspec import BusSpecError
-from cranehil.runtime.config import ConfigError
-from cranehil.runtime.lockstep import LockstepTimeout
-
-from .commands import COMMANDS
+from .commands import SUMMARIES, load
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _requested(argv: list[str]) -> str | None:
+    """The command named on the command line (the first word that is one), if any."""
+    return next((word for word in argv if word in SUMMARIES), None)
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cranehil", description=__doc__.split("\n")[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug output")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in COMMANDS:
-        module.register(sub)
+    wanted = _requested(argv)
+    for name, text in SUMMARIES.items():
+        if name == wanted:
+            load(name).register(sub)
+        else:
+            sub.add_parser(name, help=text)
     return parser
+
+
+def _bad_input(exc: BaseException) -> bool:
+    """Whether `exc` is one of the errors that mean bad input (exit 2), not a bug."""
+    from cranehil.dbc.errors import ProtocolError
+    from cranehil.rig.recording.mcap_layout import RecordingError
+    from cranehil.runtime.busspec import BusSpecError
+    from cranehil.runtime.config import ConfigError
+    from cranehil.runtime.lockstep import LockstepTimeout
+    return isinstance(exc, ConfigError | BusSpecError | ProtocolError | LockstepTimeout | RecordingError | ValueError
+                      | OSError)
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -30,18 +45,21 @@ def _terminate(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(argv).parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)  # SIGTERM ends a command as Ctrl-C does
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, BusSpecError, ProtocolError, LockstepTimeout, RecordingError, ValueError, OSError) as exc:
-        print(f"cranehil {args.command}: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"cranehil {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        if not _bad_input(exc):
+            raise
+        print(f"cranehil {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -1,23 +1,40 @@
-"""The subcommands of `cranehil`, one module each; each has `register(subparsers)`."""
+"""The subcommands of `cranehil`: one module each (`register(subparsers)`, `main(args)`), imported only when run.
 
-from . import (
-    analyze,
-    calibrate,
-    energy,
-    export,
-    identify,
-    monitor,
-    node,
-    protocol,
-    recover,
-    replay,
-    resim,
-    run,
-    stability,
-    sweep,
-    up,
-    valve,
-)
+`cranehil --help` lists the commands from `SUMMARIES` without importing any of
+them; `cranehil COMMAND ...` imports that command's module alone, and the
+module imports what its work needs inside `main`, so that `--help` stays fast.
+"""
 
-COMMANDS = (run, up, node, monitor, valve, calibrate, identify, recover, replay, resim, export, analyze, protocol,
-            energy, stability, sweep)
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+SUMMARIES = {
+    "run": "run a scenario (lockstep, as fast as possible) and record it to MCAP",
+    "up": "run the rig with one process per node on real buses (vcan0, can0, slcan)",
+    "node": "run one rig node as its own process (cranehil up starts these)",
+    "monitor": "live view of a bus: signals by node, cycle times, staleness, load, faults",
+    "valve": "run one emulated smart valve (one process per valve)",
+    "calibrate": "calibrate a valve's flow characteristic (Münzer 3.3.1)",
+    "identify": "natural frequency from impulse tests over a grid, against the estimate",
+    "recover": "recover a recording that was cut short (killed recorder, full disk)",
+    "replay": "put a recording's frames back on a bus with their original timing",
+    "resim": "re-simulate a recording with the current controller and diff the outputs",
+    "export": "export a recording to BLF, ASC, candump log or CSV of decoded signals",
+    "analyze": "metrics, plots and an HTML report of a recording",
+    "protocol": "bus load and protocol reference of the DBC files",
+    "energy": "compare the redundancy strategies on energy over eight runs (Münzer 6.4)",
+    "stability": "robust stability of the coupled joint loops over the envelope (Kharitonov)",
+    "sweep": "run a scenario over grids, seeds or a random sample on a Dask cluster",
+}
+
+
+def summary(name: str) -> str:
+    """The command's one-line help, as `cranehil --help` lists it."""
+    return SUMMARIES[name]
+
+
+def load(name: str) -> ModuleType:
+    """The module of the command `name`."""
+    return importlib.import_module(f"{__name__}.{name}")

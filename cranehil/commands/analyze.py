@@ -8,13 +8,14 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.commands import summary
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.tools.analysis import analyze
 from cranehil.tools.report import write_report
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("analyze", help="metrics, plots and an HTML report of a recording")
+    p = sub.add_parser("analyze", help=summary("analyze"))
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--out", type=Path, help="folder for the PNGs and report.html (default: LOG's name + -report)")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")

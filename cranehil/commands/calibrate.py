@@ -17,6 +17,7 @@ import json
 import math
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import JOINTS, CraneSpec, load_crane
@@ -35,7 +36,7 @@ LIMIT_S = 900.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("calibrate", help="calibrate a valve's flow characteristic (Münzer 3.3.1)",
+    p = sub.add_parser("calibrate", help=summary("calibrate"),
                        description=__doc__.split("\n\n")[1])
     kinds = p.add_subparsers(dest="what", metavar="WHAT", required=True)
     flow = kinds.add_parser("flow", help="dead-band and cubic per direction, written to the valve")

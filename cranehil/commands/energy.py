@@ -8,11 +8,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.commands import summary
 from cranehil.tools.energy import PATHS, STRATEGIES, THESIS_KJ, compare, ranking, runs
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("energy", help="compare the redundancy strategies on energy over eight runs (Münzer 6.4)")
+    p = sub.add_parser("energy", help=summary("energy"))
     p.add_argument("--strategy", action="append", choices=STRATEGIES, help="only these (repeatable)")
     p.add_argument("--path", action="append", choices=sorted(PATHS), help="only these paths (repeatable)")
     p.add_argument("--out", type=Path, help="keep the runs' MCAP files in this folder")

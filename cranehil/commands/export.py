@@ -7,6 +7,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.commands import summary
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.tools.export import export
 
@@ -24,7 +25,7 @@ def selection(args: argparse.Namespace) -> FrameFilter:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("export", help="export a recording to BLF, ASC, candump log or CSV of decoded signals")
+    p = sub.add_parser("export", help=summary("export"))
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--to", type=Path, required=True, metavar="FILE", help="x.blf, x.asc, x.log (candump) or x.csv")
     add_filters(p)

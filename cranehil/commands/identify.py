@@ -9,6 +9,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.commands import summary
 from cranehil.model.crane import load_crane
 from cranehil.model.identified import IdentifiedModel
 from cranehil.rig.operator.scenario import apply_override
@@ -39,7 +40,7 @@ def grid_of(args: argparse.Namespace, grid: dict[str, tuple[float, ...]]) -> tup
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("identify", help="natural frequency from impulse tests over a grid, against the estimate")
+    p = sub.add_parser("identify", help=summary("identify"))
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
     add_grid_options(p, GRID)
     p.add_argument("--seconds", type=float, default=10.0, help="strain record after each impulse")

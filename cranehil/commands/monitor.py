@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 
+from cranehil.commands import summary
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.tools.bus_monitor import BusMonitor
@@ -14,7 +15,7 @@ CLEAR = "\x1b[H\x1b[2J"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("monitor", help="live view of a bus: signals by node, cycle times, staleness, load, faults")
+    p = sub.add_parser("monitor", help=summary("monitor"))
     p.add_argument("--bus", required=True, help="e.g. socketcan:vcan0, socketcan:can0, slcan:/dev/ttyACM0@250000")
     p.add_argument("--dbc", choices=("machine", "rig"), default="machine", help="which protocol the bus carries")
     p.add_argument("--refresh", type=float, default=0.5, help="seconds between screens")

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.node_process import NODE_NAMES, serve_node
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("node", help="run one rig node as its own process (cranehil up starts these)")
+    p = sub.add_parser("node", help=summary("node"))
     p.add_argument("name", choices=NODE_NAMES)
     p.add_argument("scenario", metavar="SCENARIO")
     p.add_argument("--bus", required=True, help="machine bus, e.g. socketcan:vcan0")

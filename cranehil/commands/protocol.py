@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
+from cranehil.commands import summary
 from cranehil.dbc.busload import bus_load, format_report
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.dbc.reference import REFERENCE_PATH, render_reference
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("protocol", help="bus load and protocol reference of the DBC files")
+    p = sub.add_parser("protocol", help=summary("protocol"))
     verbs = p.add_subparsers(dest="verb", metavar="VERB", required=True)
     load = verbs.add_parser("busload", help="worst-case bus load of the cyclic traffic")
     load.set_defaults(func=busload)

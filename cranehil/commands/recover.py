@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.tools.recover import recover
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("recover", help="recover a recording that was cut short (killed recorder, full disk)")
+    p = sub.add_parser("recover", help=summary("recover"))
     p.add_argument("source", type=Path, metavar="IN.mcap")
     p.add_argument("target", type=Path, nargs="?", metavar="OUT.mcap", help="default: IN-recovered.mcap")
     p.set_defaults(func=main)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.tools.replay import replay
@@ -13,7 +14,7 @@ from .export import add_filters, selection
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("replay", help="put a recording's frames back on a bus with their original timing")
+    p = sub.add_parser("replay", help=summary("replay"))
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--to-bus", dest="machine_bus", default="virtual", metavar="SPEC",
                    help="where the machine bus's frames go (default: virtual)")

@@ -15,13 +15,14 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.commands import summary
 from cranehil.rig.recording.log_reader import LogError, LogFrames
 from cranehil.runtime.clock import TICK_S
 from cranehil.tools.resim import MODES, ResimError, controller_options, resimulate
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("resim", help="re-simulate a recording with the current controller and diff the outputs")
+    p = sub.add_parser("resim", help=summary("resim"))
     p.add_argument("log", type=Path, help="a recording made by `cranehil run` or `cranehil up` (or on the rig)")
     p.add_argument("--mode", choices=MODES, default="plant",
                    help="plant: rebuild the recorded scenario and close the loop; sensors: feed the recorded "

@@ -7,13 +7,13 @@ import json
 import math
 from pathlib import Path
 
-from cranehil.rig.operator.scenario import bundled_scenarios, load_scenario
-from cranehil.rig.system.assembly import RunOptions, run_scenario
+from cranehil.commands import summary
+from cranehil.rig.operator.bundled import bundled_scenarios
 from cranehil.runtime.strict_json import finite
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run a scenario (lockstep, as fast as possible) and record it to MCAP",
+    p = sub.add_parser("run", help=summary("run"),
                        description="Run a scenario in one process. SCENARIO is a bundled name "
                                    f"({', '.join(bundled_scenarios())}) or a path to a TOML file.")
     p.add_argument("scenario", metavar="SCENARIO")
@@ -29,6 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.system.assembly import RunOptions, run_scenario
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")

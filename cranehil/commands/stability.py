@@ -16,6 +16,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from cranehil.commands import summary
 from cranehil.gateway.gain_schedule import DampingSchedule
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
 from cranehil.model.crane import load_crane
@@ -26,7 +27,7 @@ from .identify import add_grid_options, grid_of
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("stability", help="robust stability of the coupled joint loops over the envelope (Kharitonov)")
+    p = sub.add_parser("stability", help=summary("stability"))
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
     add_grid_options(p, ENVELOPE)
     p.add_argument("--estimation-error", type=float, default=0.2,

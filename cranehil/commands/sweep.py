@@ -7,12 +7,13 @@ import json
 import sys
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.strict_json import finite
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("sweep", help="run a scenario over grids, seeds or a random sample on a Dask cluster",
+    p = sub.add_parser("sweep", help=summary("sweep"),
                        description="The cartesian product of the grids, the random sample and the seeds, each run "
                                    "a Dask task; one row per run in DIR/results.csv and .parquet, a plot per swept "
                                    "key and DIR/index.html. Exit 1 if any run failed its bounds or crashed.")

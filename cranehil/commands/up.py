@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import default_out
@@ -47,7 +48,7 @@ def emulated_nodes(spec: str) -> list[str]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("up", help="run the rig with one process per node on real buses (vcan0, can0, slcan)",
+    p = sub.add_parser("up", help=summary("up"),
                        description=__doc__.split("\n\n")[1])
     p.add_argument("scenario", metavar="SCENARIO")
     p.add_argument("--bus", required=True,

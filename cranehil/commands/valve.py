@@ -11,6 +11,7 @@ import argparse
 import math
 from pathlib import Path
 
+from cranehil.commands import summary
 from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.model.crane import JOINTS, load_crane
@@ -20,7 +21,7 @@ from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("valve", help="run one emulated smart valve (one process per valve)",
+    p = sub.add_parser("valve", help=summary("valve"),
                        description=__doc__.split("\n")[0])
     p.add_argument("--name", required=True, choices=JOINTS, help="which joint's valve section")
     p.add_argument("--crane", default="hmf680", help="crane parameter set: bundled name or TOML path")

@@ -32,8 +32,7 @@ from cranehil.rig.operator.path_metrics import MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
 
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-
+from .bundled import SCENARIO_DIR
 
 SEEK_TIMEOUT = 3.0   # a sought leg that takes this many times its scripted time is given up
 
@@ -90,10 +89,6 @@ class Scenario:
             return self.lead_in_s + sum(s.duration_s * (SEEK_TIMEOUT if s.leg is not None else 1.0)
                                         for s in self.segments) + self.settle_s
         return self.lead_in_s + sum(s.duration_s for s in self.segments) + self.settle_s
-
-
-def bundled_scenarios() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
 def apply_override(data: dict, assignment: str) -> None:

@@ -40,10 +40,10 @@ def test_the_command_costs_each_run_and_ranks_the_strategies(capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the telescope costs most here: retracting it at speed takes ~65 bar (viscous "
-                                       "friction, the piston side's oil out through the meter-out at 1.8x the "
-                                       "flow in), extending it the regeneration's holding valve; and the thesis's "
-                                       "paths (fig. 6.4) are not given, so these are not its runs")
+@pytest.mark.xfail(strict=True, reason="on these paths and start poses elbow+extension comes 3rd (the telescope costs "
+                                       "most: ~65 bar retracting it at speed), and 3rd too under the thesis's own "
+                                       "energy model (ideal valves, infinite pilot ratio); its paths and starts "
+                                       "(fig. 6.4, chosen to make the shoulder move) are not given")
 def test_elbow_and_extension_is_the_cheapest_strategy_as_in_the_thesis(capsys):
     """Münzer §6.4: elbow+extension 878 kJ, then minimum norm in joint space, in actuator space, minimum force."""
     assert main(["energy", "--workers", "2", "--json"]) == 0

@@ -6,7 +6,8 @@ import itertools
 
 import pytest
 
-from cranehil.rig.operator.scenario import bundled_scenarios, load_scenario
+from cranehil.rig.operator.bundled import bundled_scenarios
+from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.runtime.config import ConfigError
 
