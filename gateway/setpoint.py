@@ -32,35 +32,37 @@ class VelocityRamp:
     def __init__(self, dt_s: float):
         self.dt_s = dt_s
         self._size = math.ceil(MAX_RAMP_TIME_S / dt_s) + 2
+        self._positions = [(0.0, 0.0)] * self._size   # commanded positions, a ring indexed by sample
+        self._sums = [(0.0, 0.0)] * self._size        # their running sums
         self.reset()
 
     def reset(self) -> None:
-        """At rest where the command is; the history is anchored there (positions relative to it, m)."""
+        """At rest where the command is; the history is anchored there (positions relative to it, m). The rings
+        keep their old entries: a motion reads only samples it wrote itself, or the anchor before them."""
         self.vx = self.vy = 0.0
-        self._positions = [(0.0, 0.0)] * self._size   # commanded positions, a ring indexed by sample
-        self._sums = [(0.0, 0.0)] * self._size        # their running sums
         self._sample = 0
         self._command = self._reference = (0.0, 0.0)
         self._still = 0   # samples since the command was last non-zero
 
     @property
     def stopped(self) -> bool:
-        return self.vx == 0.0 and self.vy == 0.0
+        """At rest: the command still for a whole window and the reference on it (a velocity that passes
+        through zero in a reversal is not a stop)."""
+        return self._sample == 0
 
     def update(self, target_x: float, target_y: float, ramp_s: float) -> tuple[float, float]:
         """One cycle towards the commanded velocity (m/s) with the ramp time `ramp_s` (s)."""
-        if target_x == 0.0 and target_y == 0.0 and self.stopped:
-            if self._sample:
-                self.reset()
+        idle = target_x == 0.0 and target_y == 0.0
+        if idle and (self._sample == 0 or (self._still and self._reference == self._command)):
+            self.reset()   # the window has passed and the last step was taken
             return 0.0, 0.0
-        self._still = self._still + 1 if target_x == 0.0 and target_y == 0.0 else 0
+        self._still = self._still + 1 if idle else 0
         self._record(target_x, target_y)
         window = min(max(ramp_s / self.dt_s, 1.0), self._size - 2.0)
         whole = int(window)
-        if self._still > whole:   # the window holds nothing but the command's end point
-            self.reset()
-            return 0.0, 0.0
-        rx, ry = self._average(window, whole)
+        # once the window holds nothing but the command's end point, the reference is on it (a window that shrank
+        # on the way there takes the rest in this step)
+        rx, ry = self._command if self._still > whole else self._average(window, whole)
         self.vx = (rx - self._reference[0]) / self.dt_s
         self.vy = (ry - self._reference[1]) / self.dt_s
         self._reference = (rx, ry)
@@ -69,7 +71,7 @@ class VelocityRamp:
     def _record(self, vx: float, vy: float) -> None:
         cx, cy = self._command[0] + vx * self.dt_s, self._command[1] + vy * self.dt_s
         self._command = (cx, cy)
-        sx, sy = self._sums[self._sample % self._size]
+        sx, sy = self._at(self._sums, self._sample)
         self._sample += 1
         self._positions[self._sample % self._size] = (cx, cy)
         self._sums[self._sample % self._size] = (sx + cx, sy + cy)

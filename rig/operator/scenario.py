@@ -177,6 +177,8 @@ def _controller(cfg: Config) -> dict[str, float | bool]:
     table = cfg.section("controller")
     table.check_known({*CONTROLLER_KEYS, "flow_sharing"})
     out: dict[str, float | bool] = {k: table.number(k, minimum=0.0) for k in table.keys() if k != "flow_sharing"}  # noqa: SIM118
+    if out.get("max_accel_m_s2", 1.0) <= 0.0:
+        raise ConfigError(f"{cfg.source}: [controller] key 'max_accel_m_s2' must be above 0 m/s²")
     if "flow_sharing" in table:
         out["flow_sharing"] = table.get("flow_sharing", bool)
     return out

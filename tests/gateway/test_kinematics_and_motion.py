@@ -95,3 +95,19 @@ def test_the_ramp_keeps_the_commanded_stroke_while_the_ramp_time_changes():
         assert ramp.stopped and out[-1] == (0.0, 0.0)   # at rest, exactly, once the window has passed
         steepest = max(abs(b[0] - a[0]) for a, b in itertools.pairwise(out)) / dt
         assert steepest <= 0.1 / min(start, end) * 1.06   # |a| ≤ v/t_r; a shrinking window adds a few %
+
+
+def test_a_reversal_is_not_a_stop_and_a_stroke_is_kept_whatever_the_window_does_while_stopping():
+    """Through a reversal the velocity passes zero (exactly, with an even window) without the crane being at rest;
+    and a window that shrinks during the stop still ends the reference on the commanded point."""
+    dt = 0.02
+    ramp = VelocityRamp(dt)
+    out = run_ramp(ramp, (0.1, 0.0), 100, 0.4) + run_ramp(ramp, (-0.1, 0.0), 10, 0.4)
+    assert any(vx == 0.0 for vx, _ in out[100:]) and not ramp.stopped   # zero speed mid-blend: still moving
+    out += run_ramp(ramp, (0.0, 0.0), 40, 0.4)
+    assert sum(vx for vx, _ in out) * dt == pytest.approx(0.1 * 100 * dt - 0.1 * 10 * dt, abs=1e-9)
+    assert ramp.stopped
+    ramp = VelocityRamp(dt)
+    out = run_ramp(ramp, (0.2, 0.0), 100, 0.5)
+    out += run_ramp(ramp, (0.0, 0.0), 40, lambda i: max(0.5 - 0.05 * i, 0.1))   # t_r falls 0.5 -> 0.1 s
+    assert sum(vx for vx, _ in out) * dt == pytest.approx(0.4, abs=1e-9) and ramp.stopped
