@@ -154,6 +154,8 @@ class ValveNode(Node):
         compensator = DeadbandCompensator(self.params.flow_characteristic(), self.joint.rated_flow_m3s,
                                           v["HysteresisBand"])
         self.compensator = compensator
+        self._rest_compensator = DeadbandCompensator(compensator.flow, compensator.rated_flow_m3s,
+                                                     v["HysteresisBand"])   # its own hysteresis for damping at rest
         self.factory = FactoryProgram(compensator)
         self.joint_program = JointVelocityProgram(self.joint, compensator, v["JointKp"], v["JointKi"])
         self.program = int(v["ActiveProgram"])
@@ -311,6 +313,7 @@ class ValveNode(Node):
             self.factory.reset()
             self.joint_program.reset()
             self.damping.reset()
+            self._rest_compensator.reset()
             failsafe_float = int(self.params.values["FailSafeState"]) == FailSafeMode.Float
             self.state = ValveState.Floating if failsafe_float else ValveState.Blocked
             self.spool_reference = 0.0
@@ -318,15 +321,21 @@ class ValveNode(Node):
 
     def _damping_correction(self, base: float) -> float:
         """The damping unit's spool correction. Metering, it is added to the spool reference `base`; at rest
-        (`base` 0, the spool in its dead-band) it is a flow demand of its own, through the dead-band compensator
-        (and its hysteresis), so the valve still meters the small flows that damp the structure's ringing
-        after the lever is let go. Gains of zero (the factory default) leave the spool where the command puts it."""
+        (`base` 0, the spool in its dead-band, the port blocked) it is a flow demand of its own, through a
+        dead-band compensator with its own hysteresis, so the valve still meters the small flows that damp the
+        structure's ringing after the lever is let go. None with a faulty force input or a floating port;
+        gains of zero (the factory default, and what the controller sends while it holds everything) leave the
+        spool where the command puts it."""
+        if self.sensor_fault or self.state == ValveState.Floating:
+            self.damping.reset()
+            self._rest_compensator.reset()
+            return 0.0
         if base:
+            self._rest_compensator.reset()
             return self.damping.output(self.force, 1 if base > 0 else -1)
         demand = self.damping.output(self.force, self._rest_direction)   # fraction of the rated flow
         self._rest_direction = 1 if demand > 0 else -1
-        compensator = self.factory.compensator
-        return compensator.spool(demand * compensator.rated_flow_m3s)
+        return self._rest_compensator.spool(demand * self._rest_compensator.rated_flow_m3s)
 
     @property
     def mode(self) -> int:

@@ -56,6 +56,8 @@ from .manual import LeverRamp, lever_rate
 from .setpoint import MAX_ACCEL_M_S2, VelocityRamp, ramp_time_s
 from .supervision import SensorPlausibility, valve_faulted
 
+HOLDING_MODES = (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration)   # every valve blocked
+ZERO_GAIN_TAU_S = 0.1   # the damping filter's time constant sent with a zero gain (any would do)
 STARTUP_GRACE_S = 1.0  # sensors and valves not yet heard from are not a fault during start-up
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
 MAX_SLEW_ACCEL = 0.2  # rad/s², the slew rate's ramp in coordinated mode
@@ -315,6 +317,8 @@ class ControllerNode(Node):
             last = self._damping_turn[joint]
             direction = DampingDirection.Extend if last == DampingDirection.Retract else DampingDirection.Retract
             self._damping_turn[joint] = direction
+            if self.mode in HOLDING_MODES:   # everything blocked: the valves must not damp (move) at rest either
+                return {"Direction": direction, "DampGain": 0.0, "DampTau": ZERO_GAIN_TAU_S}
             f = self.natural_frequency_hz
             if joint == "shoulder":  # extending the shoulder cylinder raises, retracting lowers
                 piston_m3 = chamber_volumes(self.crane, self.structure, "shoulder", self._shoulder_angle)[0]

@@ -1,10 +1,13 @@
-"""The valve on the buses: command time-out to the cycle in lockstep, counter/checksum rejection, DM1."""
+"""The valve on the buses: command time-out to the cycle in lockstep, counter/checksum rejection, DM1, damping at
+rest."""
+
+import math
 
 import can
 import pytest
 
 from cranehil.dbc import dm1
-from cranehil.dbc.vocabulary import Fmi, ValveMode
+from cranehil.dbc.vocabulary import Fmi, ValveMode, ValveState
 from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.node import Node
@@ -85,3 +88,43 @@ def test_bad_checksum_or_frozen_counter_never_drives_the_spool(corrupt):
     assert valve.subscription("machine", AVC).rejected >= 15
     assert commander.status.values["FaultSequence"] == 1
     assert dm1.dtc_of(commander.dm1_log[-1][1].values).spn == dm1.SPN_COMMAND_SEQUENCE
+
+
+class RingingBeam(Node):
+    """The controller's side (a blocked port, scheduled damping gains) and the plant's (a centred spool, a fixed
+    position, a piston pressure ringing 20 bar about 60 bar at 1.5 Hz) of one valve at rest."""
+
+    period_s = 0.01
+
+    def __init__(self, state: int, gain: float, shorted: bool = False):
+        super().__init__("Controller", CODECS, 0x20)
+        self.state, self.gain, self.shorted = state, gain, shorted
+        self._turn = 0
+        self.every("machine", AVC, lambda now: {"PortFlowCommand": 0, "ValveState": self.state, "FailSafeMode": 0,
+                                                "PortFlowCommandExt": 0})
+        self.every("machine", f"ValveDamping_{VALVE}", self._damping)
+        self.every("rig", f"ValveInputs_{VALVE}", self._inputs)
+
+    def _damping(self, now):
+        self._turn ^= 1
+        return {"Direction": self._turn, "DampGain": self.gain, "DampTau": 0.3}
+
+    def _inputs(self, now):
+        ringing = math.sin(2 * math.pi * 1.5 * now)
+        volts = 0.5 + 4.0 * (60e5 + 20e5 * ringing) / 40e6   # the 0-400 bar transducer's 0.5-4.5 V
+        if self.shorted:   # the force wire shorted to the supply: implausible volts that still move
+            volts = 5.2 + 0.2 * ringing
+        return {"SpoolPosition": 0.0, "AnalogInput1": 2.5, "AnalogInput2": volts}
+
+
+@pytest.mark.parametrize(("state", "gain", "shorted", "damps"), [
+    (ValveState.Blocked, 7e-8, False, True),     # held, with the controller's gains: it meters against the ringing
+    (ValveState.Blocked, 0.0, False, False),     # the factory's zero gains: the spool stays centred
+    (ValveState.Floating, 7e-8, False, False),   # a floating port is left alone
+    (ValveState.Blocked, 7e-8, True, False),     # a faulty force input damps nothing
+])
+def test_damping_at_rest_meters_only_a_held_port_with_gains_and_a_sound_force_input(state, gain, shorted, damps):
+    _, trace = run(RingingBeam(state, gain, shorted), duration_s=3.0, timeout_s=0.5)
+    spools = [s for t, _, s in trace if t > 1.0]
+    assert (max(spools) > 0.1 and min(spools) < -0.1) is damps   # both ways, past the dead-band
+    assert damps or all(s == 0.0 for s in spools)
