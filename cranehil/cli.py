@@ -56,10 +56,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cranehil {args.command}: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:
-        if not _bad_input(exc):
-            raise
-        print(f"cranehil {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        if _bad_input(exc):
+            print(f"cranehil {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        from cranehil.tools.batch import BatchFailed
+        if isinstance(exc, BatchFailed):   # it ran, and runs failed
+            print(f"cranehil {args.command}: {exc}", file=sys.stderr)
+            return 1
+        raise
 
 
 if __name__ == "__main__":

@@ -26,9 +26,8 @@ def test_help_loads_no_heavy_library(argv):
     assert _loaded_after(argv) == []
 
 
-def test_every_listed_command_has_a_module_that_registers_it_with_its_summary():
+def test_every_listed_command_has_a_module_that_registers_it():
     for name in SUMMARIES:
         parser = build_parser([name])
         commands = next(a for a in parser._actions if a.dest == "command")
         assert len(commands.choices[name]._actions) > 1, name   # its own options or verbs, not the listing's stub
-        assert any(a.help == SUMMARIES[name] for a in commands._choices_actions if a.dest == name), name

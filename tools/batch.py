@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import dask
-from distributed import Client, LocalCluster, as_completed
+from distributed import Client, Future, LocalCluster, as_completed
 
 # The workers' statistical profiler samples the running task's stack every 10 ms, which takes the GIL from a run
 # (~10 % of its time): off for the local cluster (an external cluster's workers are configured by its owner).
@@ -46,10 +46,16 @@ class SchedulerUnreachable(OSError):
     """The scheduler address given does not answer."""
 
 
+class BatchFailed(RuntimeError):
+    """Runs of a batch that must all succeed (a table of them) raised."""
+
+
 @contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
     """A client of a running scheduler at `scheduler`, or of a LocalCluster of `workers` processes (default:
     one per core) that lives as long as the context."""
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: must be at least 1")
     if scheduler:
         try:
             client = Client(scheduler, timeout="10s")
@@ -58,13 +64,19 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         with client:
             yield client
         return
-    logging.getLogger("distributed").setLevel(logging.getLogger().getEffectiveLevel())   # as quiet as the command
-    with dask.config.set(WORKER_CONFIG), \
-            LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                         host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
-                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster, \
-            Client(cluster) as client:
-        yield client
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.getLogger().getEffectiveLevel())   # as quiet as the command
+    try:
+        # no dashboard, and the scheduler's HTTP server on a free loopback port, not on 8787
+        with dask.config.set(WORKER_CONFIG), \
+                LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                             host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster, \
+                Client(cluster) as client:
+            yield client
+    finally:
+        quiet.setLevel(level)
 
 
 def _guarded(fn: Callable[[Any], Any], index: int, item: Any) -> Outcome:
@@ -80,7 +92,8 @@ def _guarded(fn: Callable[[Any], Any], index: int, item: Any) -> Outcome:
 def batch(fn: Callable[[Any], Any], items: Sequence[Any], *, workers: int | None = None,
           scheduler: str | None = None, progress: Callable[[Outcome], None] | None = None,
           client: Client | None = None) -> list[Outcome]:
-    """`fn(item)` for every item on the cluster (or on `client`'s); `progress` is called as each one finishes."""
+    """`fn(item)` for every item on the cluster (or on `client`'s); `progress` is called as each one finishes.
+    Whatever ends the batch early (Ctrl-C, a progress callback that raises) cancels the runs not finished."""
     if client is None:
         with dask_client(workers, scheduler) as own:
             return batch(fn, items, progress=progress, client=own)
@@ -94,13 +107,23 @@ def batch(fn: Callable[[Any], Any], items: Sequence[Any], *, workers: int | None
             if progress:
                 progress(outcome)
     except KeyboardInterrupt:
-        client.cancel(futures)
         raise BatchInterrupted([done[i] for i in sorted(done)]) from None
+    finally:
+        client.cancel([f for f in futures if not f.done()])
     return [done[i] for i in range(len(items))]
 
 
-def _outcome(future, index: int) -> Outcome:
+def values(outcomes: list[Outcome], name: Callable[[int], str]) -> list[Any]:
+    """The outcomes' values, for a batch whose every run must succeed; `name(index)` says which run failed."""
+    failed = [o for o in outcomes if o.error is not None]
+    if failed:
+        raise BatchFailed(f"{len(failed)} of {len(outcomes)} runs failed; {name(failed[0].index)}: "
+                          f"{failed[0].error}")
+    return [o.value for o in outcomes]
+
+
+def _outcome(future: Future, index: int) -> Outcome:
     if future.status == "finished":
         return future.result()
-    exc = future.exception()   # the worker died (KilledWorker) or the task could not be run at all
-    return Outcome(index, error=f"{type(exc).__name__}: {exc}")
+    exc = future.exception() if future.status == "error" else None   # the worker died, or it could not run
+    return Outcome(index, error=f"{type(exc).__name__}: {exc}" if exc else f"not run ({future.status})")

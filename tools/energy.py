@@ -18,7 +18,7 @@ from pathlib import Path
 
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from cranehil.tools.batch import batch
+from cranehil.tools.batch import batch, values
 
 START_M = (5.0, -0.5)
 SPEED_M_S = 0.2
@@ -66,11 +66,8 @@ def compare(plan: list[Run], out_dir: Path | None = None, workers: int | None = 
     """strategy → run name → (energy J, path error RMS m), one Dask task a run (`tools/batch`)."""
     outcomes = batch(functools.partial(run_one, out_dir=str(out_dir) if out_dir else None), plan, workers=workers,
                      scheduler=scheduler, progress=(lambda o: progress(plan[o.index])) if progress else None)
-    failed = [o for o in outcomes if o.error is not None]
-    if failed:
-        raise RuntimeError(f"{plan[failed[0].index].strategy} {plan[failed[0].index].name}: {failed[0].error}")
     table: dict[str, dict[str, tuple[float, float]]] = {}
-    for run, energy, rms in (o.value for o in outcomes):
+    for run, energy, rms in values(outcomes, lambda i: f"{plan[i].strategy} {plan[i].name}"):
         table.setdefault(run.strategy, {})[run.name] = (energy, rms)
     return table
 

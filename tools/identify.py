@@ -17,16 +17,19 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from distributed import Client
 
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import estimate_hz
 from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.plant.dynamics import ALPHA_D, BETA_D
-from cranehil.tools.batch import batch
+from cranehil.tools.batch import batch, values
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 SAMPLE_S = 0.01
 GRID = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
@@ -108,10 +111,8 @@ def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: fl
     tests = [ImpulseTest(crane, built, a, b, l2, load, seconds) for a, b, l2, load in itertools.product(
         grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"], grid["load_kg"])]
     outcomes = batch(impulse_test, tests, client=client, progress=(lambda _: progress()) if progress else None)
-    failed = [o for o in outcomes if o.error is not None]
-    if failed:
-        raise RuntimeError(f"{len(failed)} impulse tests failed, the first: {failed[0].error}")
-    return [o.value for o in outcomes]
+    return values(outcomes, lambda i: f"the impulse test at shoulder {tests[i].shoulder_deg}°, elbow "
+                                      f"{tests[i].elbow_deg}°, {tests[i].extension_m} m, {tests[i].load_kg} kg")
 
 
 def frequency_scale(rows: list[Identified]) -> float:

@@ -103,7 +103,7 @@ class SweepRun:
 
     scenario: str
     overrides: tuple[str, ...]
-    params: dict[str, str]
+    params: dict[str, str]    # the seed and the swept keys' values
     mcap: str | None = None   # where to keep its recording; None: record nothing
 
 
@@ -118,7 +118,7 @@ def plan_runs(plan: SweepPlan, mcap_dir: Path | None = None) -> list[SweepRun]:
         except ConfigError as exc:
             raise ConfigError(f"sweep run {i} ({', '.join(f'{k}={v}' for k, v in point.items())}): {exc}") from exc
         mcap = str(mcap_dir / f"run-{i:04d}-seed{scenario.seed}.mcap") if mcap_dir else None
-        runs.append(SweepRun(plan.scenario, overrides, point, mcap))
+        runs.append(SweepRun(plan.scenario, overrides, {"seed": str(scenario.seed), **point}, mcap))
     return runs
 
 
@@ -129,6 +129,12 @@ def run_point(run: SweepRun) -> dict:
                          writer_process=False)
     result = run_scenario(scenario, options)
     metrics = {k: v for k, v in result.items() if k not in HOUSEKEEPING}
-    return {"params": {"seed": str(scenario.seed), **run.params}, "metrics": metrics, "passed": result["passed"],
-            "ok": all(result["passed"].values()), "error": None, "wall_time_s": result["wall_time_s"],
-            "mcap": run.mcap}
+    return row(run, metrics, result["passed"], wall_time_s=result["wall_time_s"])
+
+
+def row(run: SweepRun, metrics: dict, passed: dict[str, bool], *, error: str | None = None,
+        wall_time_s: float | None = None) -> dict:
+    """One run's row of the table: the same fields whether it ran (`metrics`, `passed`) or crashed (`error`)."""
+    return {"params": dict(run.params), "metrics": metrics, "passed": passed,
+            "ok": error is None and all(passed.values()), "error": error, "wall_time_s": wall_time_s,
+            "mcap": run.mcap if error is None else None}

@@ -79,6 +79,17 @@ def _scalar_metrics(rows: list[dict]) -> list[str]:
     return [k for k in keys if any(math.isfinite(r["metrics"].get(k, math.nan)) for r in rows)]
 
 
+def _worst_over_seeds(rows: list[dict], metric: str, key: str, others: list[str]) -> dict[tuple, dict[str, float]]:
+    """combination of the `others` keys' values → `key`'s value → the largest finite `metric` over the seeds."""
+    worst: dict[tuple, dict[str, float]] = defaultdict(dict)
+    for r in rows:
+        value = r["metrics"].get(metric, math.nan)
+        group, x = tuple(r["params"].get(k, "") for k in others), r["params"][key]
+        if math.isfinite(value):
+            worst[group][x] = max(worst[group].get(x, -math.inf), value)
+    return worst
+
+
 def plot_key(rows: list[dict], key: str, keys: list[str], path: Path) -> None:
     """Every scalar metric against `key`, worst over seeds, one line per combination of the other `keys`."""
     import matplotlib
@@ -90,17 +101,10 @@ def plot_key(rows: list[dict], key: str, keys: list[str], path: Path) -> None:
     values = list(dict.fromkeys(r["params"][key] for r in ran))
     numeric = all(_number(v) is not None for v in values)
     xs = {v: (_number(v) if numeric else float(i)) for i, v in enumerate(values)}
-    cols = min(3, max(1, len(metrics)))
-    fig, axes = plt.subplots(math.ceil(len(metrics) / cols) or 1, cols, figsize=(4.5 * cols, 3.2 * math.ceil(
-        max(len(metrics), 1) / cols)), squeeze=False)
+    cols, rows_n = min(3, max(1, len(metrics))), max(1, math.ceil(len(metrics) / 3))
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.5 * cols, 3.2 * rows_n), squeeze=False)
     for ax, metric in zip(axes.flat, metrics, strict=False):
-        worst: dict[tuple, dict[str, float]] = defaultdict(dict)
-        for r in ran:
-            value = r["metrics"].get(metric, math.nan)
-            group, x = tuple(r["params"].get(k, "") for k in others), r["params"][key]
-            if math.isfinite(value):
-                worst[group][x] = max(worst[group].get(x, -math.inf), value)
-        for group, points in list(worst.items())[:MAX_LINES]:
+        for group, points in list(_worst_over_seeds(ran, metric, key, others).items())[:MAX_LINES]:
             order = sorted(points, key=xs.get)
             label = ", ".join(f"{k}={v}" for k, v in zip(others, group, strict=True)) or None
             ax.plot([xs[x] for x in order], [points[x] for x in order], "o-", label=label)
@@ -108,8 +112,8 @@ def plot_key(rows: list[dict], key: str, keys: list[str], path: Path) -> None:
         ax.set_xlabel(key)
         if not numeric:
             ax.set_xticks(list(xs.values()), values, fontsize=7)
-        if others and ax is axes.flat[0]:
-            ax.legend(fontsize=6)
+    if others and metrics:
+        axes.flat[0].legend(fontsize=6)
     for ax in list(axes.flat)[len(metrics):]:
         ax.set_visible(False)
     fig.tight_layout()

@@ -7,6 +7,7 @@ module imports what its work needs inside `main`, so that `--help` stays fast.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 from types import ModuleType
 
@@ -38,3 +39,11 @@ def summary(name: str) -> str:
 def load(name: str) -> ModuleType:
     """The module of the command `name`."""
     return importlib.import_module(f"{__name__}.{name}")
+
+
+def cluster_options(parser: argparse.ArgumentParser) -> None:
+    """`--workers N | --scheduler ADDRESS`: where a command's batch of runs goes (`tools/batch`)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="a local Dask cluster of N single-threaded worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cranehil.commands import summary
+from cranehil.commands import cluster_options, summary
 from cranehil.tools.energy import PATHS, STRATEGIES, THESIS_KJ, compare, ranking, runs
 
 
@@ -17,10 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--strategy", action="append", choices=STRATEGIES, help="only these (repeatable)")
     p.add_argument("--path", action="append", choices=sorted(PATHS), help="only these paths (repeatable)")
     p.add_argument("--out", type=Path, help="keep the runs' MCAP files in this folder")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="a local Dask cluster of this many processes (default: one per "
-                                                   "core)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    cluster_options(p)
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(func=main)
 

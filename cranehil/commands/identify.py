@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cranehil.commands import summary
+from cranehil.commands import cluster_options, summary
 from cranehil.model.crane import load_crane
 from cranehil.model.identified import IdentifiedModel
 from cranehil.rig.operator.scenario import apply_override
@@ -54,10 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write the fitted frequency factor for the controller (a scenario's controller_model)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write measured against estimated frequency")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="a local Dask cluster of this many processes (default: one per "
-                                                   "core)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    cluster_options(p)
     p.set_defaults(func=main)
 
 

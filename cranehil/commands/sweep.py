@@ -6,10 +6,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from cranehil.commands import summary
+from cranehil.commands import cluster_options, summary
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.strict_json import finite
+
+if TYPE_CHECKING:
+    from cranehil.tools.sweep import SweepPlan
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,17 +33,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="draw the key uniformly in [LOW, HIGH] (repeatable; with --samples)")
     p.add_argument("--samples", type=int, default=0, metavar="N", help="random draws (with --random)")
     p.add_argument("--sample-seed", type=int, default=0, metavar="S", help="seed of the random sample (default 0)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="a local cluster of N single-threaded worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    cluster_options(p)
     p.add_argument("--out", type=Path, metavar="DIR", help="results folder (default out/sweep-<scenario>)")
     p.add_argument("--keep-mcap", action="store_true", help="record every run into DIR/runs/")
     p.add_argument("--json", action="store_true", help='print {"runs": [...], "summary": {...}}')
     p.set_defaults(func=main)
 
 
-def _plan(args: argparse.Namespace):
+def _plan(args: argparse.Namespace) -> tuple[SweepPlan, list[str]]:
     from cranehil.tools.sweep import SEED_MAX, SweepPlan, parse_grid, parse_range, parse_seeds
     if args.seeds is not None and not 1 <= args.seeds <= SEED_MAX:
         raise ConfigError(f"--seeds {args.seeds}: must be at least 1")
@@ -47,7 +48,7 @@ def _plan(args: argparse.Namespace):
         raise ConfigError("--random needs --samples N (N >= 1)")
     if args.samples and not args.random:
         raise ConfigError("--samples needs at least one --random KEY=LOW:HIGH")
-    if args.workers is not None and args.workers < 1:
+    if args.workers is not None and args.workers < 1:   # before the plan's every run is loaded
         raise ConfigError(f"--workers {args.workers}: must be at least 1")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out}: exists and is not a folder")
@@ -67,11 +68,10 @@ def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from cranehil.tools.batch import BatchInterrupted, batch
-    from cranehil.tools.sweep import plan_runs, run_point
+    from cranehil.tools.sweep import plan_runs, row, run_point
     plan, keys = _plan(args)
     out = args.out or Path("out") / f"sweep-{Path(args.scenario).stem}"
     runs = plan_runs(plan, out / "runs" if args.keep_mcap else None)   # every run checked before any starts
-    (out / "runs" if args.keep_mcap else out).mkdir(parents=True, exist_ok=True)
     failed = 0
     with tqdm(total=len(runs), unit="run", disable=args.json, file=sys.stderr) as bar:
         def progress(outcome) -> None:
@@ -84,7 +84,7 @@ def main(args: argparse.Namespace) -> int:
             interrupted = False
         except BatchInterrupted as stop:
             outcomes, interrupted = stop.outcomes, True
-    rows = [o.value if o.error is None else _error_row(runs[o.index], o.error) for o in outcomes]
+    rows = [o.value if o.error is None else row(runs[o.index], {}, {}, error=o.error) for o in outcomes]
     totals = _report(rows, keys, out, args)
     if interrupted:
         print(f"cranehil sweep: interrupted; the {len(rows)} runs finished are in {out}", file=sys.stderr)
@@ -92,14 +92,10 @@ def main(args: argparse.Namespace) -> int:
     return 0 if totals["passed"] == len(runs) else 1
 
 
-def _error_row(run, error: str) -> dict:
-    return {"params": dict(run.params), "metrics": {}, "passed": {}, "ok": False, "error": error,
-            "wall_time_s": None, "mcap": None}
-
-
 def _report(rows: list[dict], keys: list[str], out: Path, args: argparse.Namespace) -> dict:
     from cranehil.tools.sweep_report import plot_key, summary, write_page, write_tables
     totals = summary(rows)
+    out.mkdir(parents=True, exist_ok=True)
     tables = write_tables(rows, out)
     images = []
     for key in keys:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 
-def finite(value):
+def finite(value: object) -> object:
     """`value` (nested dicts and lists) with every NaN and infinity as None."""
     if isinstance(value, dict):
         return {k: finite(v) for k, v in value.items()}

@@ -39,11 +39,14 @@ def test_the_command_costs_each_run_and_ranks_the_strategies(capsys):
     assert energies == sorted(energies) and out["ranking"][0]["thesis_j"] > 8e5
 
 
+THESIS_ORDER_MISSED = ("on these paths and start poses elbow+extension comes 3rd (the telescope costs most: ~65 bar "
+                       "retracting it at speed), and 3rd too under the thesis's own energy model (ideal valves, "
+                       "infinite pilot ratio); its paths and starts (fig. 6.4, chosen to make the shoulder move) are "
+                       "not given")
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="on these paths and start poses elbow+extension comes 3rd (the telescope costs "
-                                       "most: ~65 bar retracting it at speed), and 3rd too under the thesis's own "
-                                       "energy model (ideal valves, infinite pilot ratio); its paths and starts "
-                                       "(fig. 6.4, chosen to make the shoulder move) are not given")
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=THESIS_ORDER_MISSED)
 def test_elbow_and_extension_is_the_cheapest_strategy_as_in_the_thesis(capsys):
     """Münzer §6.4: elbow+extension 878 kJ, then minimum norm in joint space, in actuator space, minimum force."""
     assert main(["energy", "--workers", "2", "--json"]) == 0

@@ -3,6 +3,7 @@ rows from a scheduler and workers started here as from the local cluster."""
 
 import csv
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -31,8 +32,9 @@ def test_a_two_by_two_grid_with_two_seeds_is_eight_runs_each_with_its_parameters
     plan = SweepPlan("line", grid={"load_kg": ["0", "200"], "path.speed_m_s": ["0.1", "0.2"]}, seeds=[1, 2])
     runs = plan_runs(plan)
     assert len(runs) == 8
-    assert {tuple(r.params.values()) for r in runs} == {(a, b, s) for a in ("0", "200") for b in ("0.1", "0.2")
-                                                         for s in ("1", "2")}
+    assert sorted(tuple(sorted(r.params.items())) for r in runs) == sorted(
+        (("load_kg", a), ("path.speed_m_s", b), ("seed", s)) for a in ("0", "200") for b in ("0.1", "0.2")
+        for s in ("1", "2"))
     assert all(f"load_kg={r.params['load_kg']}" in r.overrides and f"seed={r.params['seed']}" in r.overrides
                for r in runs)
 
@@ -91,6 +93,7 @@ def test_a_run_that_raises_is_a_row_with_its_error_and_the_others_run(tmp_path, 
     good, bad = rows
     assert good["ok"] and good["error"] is None and Path(good["mcap"]).stat().st_size > 10_000
     assert not bad["ok"] and "outside its range" in bad["error"] and bad["metrics"] == {}
+    assert bad.keys() == good.keys() and bad["params"] == {"seed": "1", "start.x_m": "30.0"}   # the same columns
 
 
 def _free_port() -> int:
@@ -109,7 +112,6 @@ def test_a_scheduler_and_workers_started_here_give_the_local_clusters_rows(tmp_p
                                "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         sweep = ["sweep", "line", *SHORT, "--grid", "load_kg=0,300", "--seed-list", "4,9", "--json"]
-        time.sleep(1.0)
         assert main([*sweep, "--scheduler", address, "--out", str(tmp_path / "remote")]) == 0
         remote = json.loads(capsys.readouterr().out)["runs"]
         assert main([*sweep, "--workers", "2", "--out", str(tmp_path / "local")]) == 0
@@ -127,7 +129,7 @@ def test_a_scheduler_and_workers_started_here_give_the_local_clusters_rows(tmp_p
 def test_an_unreachable_scheduler_is_bad_input(tmp_path, capsys):
     address = f"tcp://127.0.0.1:{_free_port()}"
     assert main(["sweep", "line", *SHORT, "--scheduler", address, "--out", str(tmp_path / "s")]) == 2
-    assert address in capsys.readouterr().err
+    assert address in capsys.readouterr().err and not (tmp_path / "s").exists()
 
 
 @pytest.mark.slow
@@ -135,11 +137,13 @@ def test_ctrl_c_cancels_the_rest_and_keeps_the_rows_finished(tmp_path):
     out, log = tmp_path / "sweep", tmp_path / "stderr.txt"
     with log.open("w") as err:
         sweep = subprocess.Popen([sys.executable, "-m", "cranehil", "sweep", "line", "--seeds", "40", "--workers",
-                                  "2", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=err)
+                                  "2", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=err,
+                                 start_new_session=True)
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and sweep.poll() is None and "4/40" not in log.read_text():
             time.sleep(0.2)   # until the progress bar shows four runs done
-        sweep.send_signal(signal.SIGINT)
+        assert "4/40" in log.read_text(), log.read_text()[-2000:]
+        os.killpg(sweep.pid, signal.SIGINT)   # as Ctrl-C does: the whole process group, workers included
         sweep.wait(120)
     assert sweep.returncode == 130, log.read_text()[-2000:]
     rows = list(csv.DictReader((out / "results.csv").open()))
