@@ -21,10 +21,21 @@ from mcap.reader import make_reader
 from cranehil.dbc import MACHINE_DBC
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from tests.vcan.vm import IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
 pytestmark = [pytest.mark.vcan,
-              pytest.mark.skipif(not HAVE_VCAN, reason="no vcan0/vcan1 (make test runs these in a VM)")]
+              pytest.mark.skipif(not HAVE_VCAN and not os.environ.get(IN_GUEST),
+                                 reason="no vcan0/vcan1 (make test runs these in a VM)")]
+
+
+def need(tool: str) -> None:
+    """Skip where `tool` is missing, except in the test VM, which must have everything: there it fails."""
+    if shutil.which(tool) is None:
+        message = f"{tool} not installed (can-utils)"
+        if os.environ.get(IN_GUEST):
+            pytest.fail(f"{message} in the test VM: tests/vcan/vm.py installs it on the host")
+        pytest.skip(message)
 SHORT = ["path.legs_m=[[0.1, 0.0]]", "path.pause_s=0", "lead_in_s=0.5", "settle_s=0.3"]
 
 
@@ -91,8 +102,8 @@ def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
     assert summary is not None and summary.statistics.message_count > 100
 
 
-@pytest.mark.skipif(shutil.which("candump") is None, reason="can-utils not installed")
 def test_candump_log_decodes_with_our_dbc(tmp_path):
+    need("candump")
     log = tmp_path / "candump.log"
     with open(log, "w") as f:
         dump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=f)
@@ -114,8 +125,8 @@ def test_candump_log_decodes_with_our_dbc(tmp_path):
     assert len(decoded) > 0.9 * len(lines)  # all but the frames from other senders' addresses (cantools #736)
 
 
-@pytest.mark.skipif(shutil.which("cangen") is None, reason="can-utils not installed")
 def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
+    need("cangen")
     from cranehil.dbc.codec import bus_codecs
     from cranehil.dbc.vocabulary import ValveMode
     from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings

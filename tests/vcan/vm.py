@@ -31,7 +31,9 @@ KERNEL_PACKAGE = "linux-image-6.1.0-58-amd64"
 KERNEL_VERSION = "6.1.0-58-amd64"
 MODULES = ["virtio_ring", "virtio", "virtio_pci_legacy_dev", "virtio_pci_modern_dev", "virtio_pci", "netfs",
            "fscache", "9pnet", "9pnet_virtio", "9p", "overlay", "can", "can-raw", "can-dev", "vcan"]
-HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-static", "cpio": "cpio"}
+HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-static", "cpio": "cpio",
+                 "candump": "can-utils"}   # the guest runs the host's root: what the tests call must be on it
+IN_GUEST = "CRANEHIL_IN_VM"   # set in the guest: there a test that lacks a tool fails instead of skipping
 KERNEL_LINE = re.compile(rb"^\s*\[\s*\d+\.\d+\]")
 CACHE = Path(os.environ.get("CRANEHIL_VM_CACHE", Path.home() / ".cache" / "cranehil-vm"))
 
@@ -127,6 +129,7 @@ def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> 
     _ensure_host_tools()
     kernel_root = _ensure_kernel()
     keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV")}
+    keep[IN_GUEST] = "1"
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
         _initramfs(kernel_root, command, os.getcwd(), keep, t / "initrd.gz")
