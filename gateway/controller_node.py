@@ -11,11 +11,12 @@ Auxiliary Valve Command per valve (valves in the factory program) or send the
 joint rates as joint velocity references (valves running the joint velocity
 program, which close their own loops). Losing the operator or releasing the
 dead-man ramps to a stop; a fault (stale or implausible sensors, a faulted or
-lost valve) blocks every valve at once and raises DM1, except that during the
+lost valve) blocks every valve at once (their damping gains sent as zero, so
+they hold still) and raises DM1, except that during the
 first second sensors and valves never heard from, and valves that report
 faults (their inputs not yet seen), are still starting up: blocked, no fault. In
-calibration mode the controller sends the valves nothing and leaves them to
-the calibration tool.
+calibration mode the controller sends the valves no commands (only zero
+damping gains) and leaves them to the calibration tool.
 """
 
 from __future__ import annotations
