@@ -43,13 +43,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _plan(args: argparse.Namespace) -> tuple[SweepPlan, list[str]]:
     from cranehil.tools.sweep import SEED_MAX, SweepPlan, parse_grid, parse_range, parse_seeds
     if args.seeds is not None and not 1 <= args.seeds <= SEED_MAX:
-        raise ConfigError(f"--seeds {args.seeds}: must be at least 1")
+        raise ConfigError(f"--seeds {args.seeds}: must be in 1..{SEED_MAX}")
     if args.random and args.samples < 1:
         raise ConfigError("--random needs --samples N (N >= 1)")
     if args.samples and not args.random:
         raise ConfigError("--samples needs at least one --random KEY=LOW:HIGH")
-    if args.workers is not None and args.workers < 1:   # before the plan's every run is loaded
-        raise ConfigError(f"--workers {args.workers}: must be at least 1")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out}: exists and is not a folder")
     grid = [parse_grid(g) for g in args.grid]
@@ -93,8 +91,9 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _report(rows: list[dict], keys: list[str], out: Path, args: argparse.Namespace) -> dict:
-    from cranehil.tools.sweep_report import plot_key, summary, write_page, write_tables
-    totals = summary(rows)
+    from cranehil.tools.sweep_report import plot_key, write_page, write_tables
+    from cranehil.tools.sweep_report import summary as totals_of  # not the command's help summary
+    totals = totals_of(rows)
     out.mkdir(parents=True, exist_ok=True)
     tables = write_tables(rows, out)
     images = []
