@@ -1,4 +1,5 @@
-"""Gain scheduling: the fits reproduce the thesis's tables, and the controller sends the scheduled gains."""
+"""Gain scheduling: the fits reproduce their tables (the thesis's; the elbow's tuned on this rig), and the
+controller sends the scheduled gains."""
 
 import math
 
@@ -31,7 +32,7 @@ from .test_controller_node import (
 )
 
 
-@pytest.mark.parametrize(("table", "rel"), [(SHOULDER_RAISING, 0.05), (SHOULDER_LOWERING, 0.05), (ELBOW, 0.2)])
+@pytest.mark.parametrize(("table", "rel"), [(SHOULDER_RAISING, 0.05), (SHOULDER_LOWERING, 0.05), (ELBOW, 1e-6)])
 def test_second_order_fits_reproduce_the_table_points(table, rel):
     fit = Fit.of(table)
     for f, tau, k in table:
@@ -49,7 +50,7 @@ def test_more_flexible_means_more_damping_gain_and_a_longer_filter():
     s = DampingSchedule(4.17e-4)
     stiff, soft = s.shoulder(3.5, raising=True), s.shoulder(1.2, raising=True)
     assert soft[0] > stiff[0] and soft[1] > stiff[1]
-    assert s.elbow_gains(1.0)[0] > s.elbow_gains(2.7)[0]
+    assert s.elbow_gains(1.0)[1] > s.elbow_gains(2.7)[1]
 
 
 def test_the_frequency_filter_is_at_least_five_periods_slow():

@@ -1,6 +1,6 @@
 """Bundled scenarios load, overrides apply, bad files fail naming the key; on the rig the thesis's paths with 0, 200
-and 400 kg, the operator's task, the shoulder steps with and without gain scheduling and Villa Escusol's Usewood
-test meet their bounds."""
+and 400 kg, the operator's task, the shoulder and elbow steps with and without gain scheduling and Villa Escusol's
+Usewood test meet their bounds."""
 
 import itertools
 
@@ -60,12 +60,12 @@ def test_triangle_meets_its_bounds(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "load"), list(itertools.product(("rectangle", "triangle"), (0, 200, 400))))
 def test_the_thesis_paths_with_their_loads(tmp_path, name, load):
-    """Münzer §7.2 ran both paths with 0, 200 and 400 kg. Empty, the scenario's own bounds (2 cm RMS, 5 cm worst);
-    loaded, with gain scheduling on, no worse than the thesis's skilled operator, who held 10 cm along a line."""
+    """Münzer §7.2 ran both paths with 0, 200 and 400 kg; with gain scheduling on, every load within the empty
+    path's bounds (2 cm RMS, 5 cm worst). With the thesis's elbow damping table the over-centre valve that lowers
+    400 kg rings at 1.7 Hz and the triangle leaves its path by 7-9 cm."""
     result = run_scenario(load_scenario(name, [f"load_kg={load}", "gain_scheduling=true"]),
                           RunOptions(out=tmp_path / "p.mcap"))
-    rms, worst = (0.02, 0.05) if load == 0 else (0.03, 0.10)
-    assert result["path_error_rms_m"] < rms and result["path_error_max_m"] < worst, result
+    assert result["path_error_rms_m"] < 0.02 and result["path_error_max_m"] < 0.05, result
     assert result["end_error_m"] < 0.03, result
 
 
@@ -93,7 +93,23 @@ def test_shoulder_steps_scheduled_damping_leaves_less_ringing_fully_extended(tmp
     assert len(on) == len(off) == len(fixed) == 6   # up and down at three extensions
     # fully extended: the position gains that follow the natural frequency take out much of the ringing
     # (the stability check's low-frequency corners), and the scheduled damping, which keeps metering the small
-    # flows that damp it once the lever is let go, a third of what is left; and it helps at every extension
+    # flows that damp it once the lever is let go, most of what is left; and it helps at every extension
     assert max(off[4:]) < 0.8 * max(fixed[4:])
-    assert max(on[4:]) < 0.7 * max(off[4:])
+    assert max(on[4:]) < 0.3 * max(off[4:])
     assert all(a < 0.9 * b for a, b in zip(on, off, strict=True))
+
+
+@pytest.mark.slow
+def test_elbow_steps_scheduled_strain_damping_takes_out_most_of_the_ringing(tmp_path):
+    """Münzer §3.4.2 (fig. 3.24): strain feedback damps the elbow in both directions. Undamped, the over-centre
+    valve lowering at full extension rings (about 10 cm); the scheduled damping (tuned on this rig, see
+    `gain_schedule.ELBOW`) leaves under 1 cm anywhere, under a fifth of the undamped ringing in all and less at
+    every step. The thesis's own table left 2.1 cm at 4.5 m and 0.4x of the ringing in all."""
+    sets = ['steps.joint="elbow"']
+    on, off = (run_scenario(load_scenario("shoulder-steps", [*sets, f"gain_scheduling={flag}"]),
+                            RunOptions(out=tmp_path / f"e-{flag}.mcap"))["residual_oscillations_m"]
+               for flag in ("true", "false"))
+    assert len(on) == len(off) == 6
+    assert max(off) > 0.05
+    assert max(on) < 0.01 and sum(on) < 0.2 * sum(off), (on, off)
+    assert all(a < 0.7 * b for a, b in zip(on, off, strict=True)), (on, off)
