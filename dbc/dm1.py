@@ -18,6 +18,7 @@ SPN_SENSOR = 520195               # sensor stale or out of range (FMI 9 stale, F
 SPN_PARAMETERS = 520196           # stored parameter set invalid (FMI 13, OutOfCalibration)
 SPN_OPERATOR_INPUT = 520197       # operator input lost or invalid (FMI 9)
 SPN_VALVE = 520198                # a valve reports a fault (FMI 31, ConditionExists)
+SPN_HYDRAULIC = 520199            # pressure lost at a cylinder port: a burst hose (FMI 1, BelowNormal)
 
 LAMP_OFF, LAMP_ON = 0, 1
 

@@ -77,30 +77,9 @@ class ValveNode(Node):
         self.joint = joint
         self.settings = settings
         self.rng = np.random.default_rng([settings.seed, n])
-        self.params = ValveParameters(parameter_defs(codecs["machine"], n), factory_defaults(joint))
+        self._defs = parameter_defs(codecs["machine"], n)
         self.store = ParamStore(settings.store_path) if settings.store_path else None
-        if settings.program is not None:
-            self.params.defaults["ActiveProgram"] = self.params.values["ActiveProgram"] = settings.program
-        self.param_fault = self._load_parameters()
-        self.access = ServiceAccess(self.rng)
-        self.claim = AddressClaim(settings.source_address, {
-            "IdentityNumber": settings.identity, "ManufacturerCode": NAME_MANUFACTURER, "EcuInstance": 0,
-            "FunctionInstance": n, "Function": NAME_FUNCTION, "VehicleSystem": 0, "VehicleSystemInstance": 0,
-            "IndustryGroup": NAME_INDUSTRY_GROUP, "ArbitraryAddressCapable": 0})
-        self.damping = DampingUnit(self.period_s)
-        self._rest_direction = 1   # the gains' direction at rest: that of the last correction
-        self.scheduled_damping: dict[int, DampingGains] = {}
-        self.watchdog = CommandWatchdog(self.params.values["CommandTimeout"])
-        self.monitor = SpoolMonitor()
-        self._apply_parameters()
-        self.spool_reference = 0.0
-        self.spool_position = 0.0
-        self.position: float | None = None
-        self.force = 0.0
-        self.voltages = (0.0, 0.0)
-        self.rate_estimate = 0.0
-        self.state = ValveState.Blocked
-        self.sequence_fault = False
+        self._power_up()
         machine = codecs["machine"]
         self._estimated_max_pct = tuple(signal_range(machine, f"AuxValveEstimatedFlow_{n}", f"{d}EstimatedFlow").maximum
                                         for d in ("Extend", "Retract"))
@@ -129,6 +108,42 @@ class ValveNode(Node):
         self.every("machine", f"ValveStatus_{n}", self._status)
         self.every("machine", f"ValveAnalogInputs_{n}", self._analog_inputs)
         self.diagnostics = Dm1Reporter(self, self.dtcs)
+
+    def _power_up(self) -> None:
+        """The state the valve boots into: the committed parameters (or the defaults), nothing else kept."""
+        settings, n = self.settings, self.settings.number
+        self.params = ValveParameters(self._defs, factory_defaults(self.joint))
+        if settings.program is not None:
+            self.params.defaults["ActiveProgram"] = self.params.values["ActiveProgram"] = settings.program
+        self.param_fault = self._load_parameters()
+        self.access = ServiceAccess(self.rng)
+        self.claim = AddressClaim(settings.source_address, {
+            "IdentityNumber": settings.identity, "ManufacturerCode": NAME_MANUFACTURER, "EcuInstance": 0,
+            "FunctionInstance": n, "Function": NAME_FUNCTION, "VehicleSystem": 0, "VehicleSystemInstance": 0,
+            "IndustryGroup": NAME_INDUSTRY_GROUP, "ArbitraryAddressCapable": 0})
+        self.damping = DampingUnit(self.period_s)
+        self._rest_direction = 1   # the gains' direction at rest: that of the last correction
+        self.scheduled_damping: dict[int, DampingGains] = {}
+        self.watchdog = CommandWatchdog(self.params.values["CommandTimeout"])
+        self.monitor = SpoolMonitor()
+        self._apply_parameters()
+        self.spool_reference = 0.0
+        self.spool_position = 0.0
+        self.position: float | None = None
+        self.force = 0.0
+        self.voltages = (0.0, 0.0)
+        self.rate_estimate = 0.0
+        self.state = ValveState.Blocked
+        self.sequence_fault = False
+
+    def restart(self) -> None:
+        """A power cycle: what was in RAM (uncommitted parameters, damping gains, the last commands and their
+        counters) is gone; the valve boots with its committed set and claims its address again."""
+        super().restart()
+        self._power_up()
+        for sub in self.subscriptions():
+            sub.values, sub.rx_time, sub.source = None, None, None
+            sub.sequences.clear()
 
     # -- parameters -------------------------------------------------------------
 

@@ -1,7 +1,8 @@
 """The central controller on the machine bus: decode operator and sensors, run the laws, command valves.
 
-Every 20 ms: supervise (operator input fresh and valid, sensors fresh and
-plausible, valves healthy), step the mode machine (off, manual, coordinated,
+Every 20 ms: supervise (operator input fresh and valid, sensors fresh,
+plausible and agreeing with the valves' analog inputs of the same joints,
+the cylinders' hoses whole, valves healthy), step the mode machine (off, manual, coordinated,
 calibration, stopping, fault; see `modes`), then run the active law. Coordinated:
 ramp the tool-centre velocity (the ramp time follows t_r ≥ 6/ω_n with the live
 natural-frequency estimate), resolve it into joint rates (the operator's
@@ -55,7 +56,7 @@ from .gain_schedule import DampingSchedule, FrequencyFilter, pressure_loop_cap
 from .joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ, JointLoop, position_gains
 from .manual import LeverRamp, lever_rate
 from .setpoint import MAX_ACCEL_M_S2, VelocityRamp, ramp_time_s
-from .supervision import SensorPlausibility, valve_faulted
+from .supervision import Agreement, SensorPlausibility, valve_faulted
 
 HOLDING_MODES = (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration)   # every valve blocked
 ZERO_GAIN_TAU_S = 0.1   # the damping filter's time constant sent with a zero gain (any would do)
@@ -67,6 +68,17 @@ FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
 LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
 PLAUSIBLE_MARGIN = {"slew": 0.2, "shoulder": 0.15, "elbow": 0.15, "extension": 0.3}  # rad or m beyond the stops
 PLAUSIBLE_RATE = {"slew": 1.0, "shoulder": 1.0, "elbow": 1.5, "extension": 1.5}     # rad/s or m/s
+# A joint's CAN sensor against the valve's analog input of it, compared as each analog frame arrives (their
+# samples at most about 30 ms apart: 1.5 mrad at 0.05 rad/s, 6 mm at 0.2 m/s; the analog input resolves 0.16 mrad
+# and 0.3 mm): a disagreement of more than this (rad or m) for 0.3 s is a stuck, drifting or offset sensor.
+AGREEMENT = {"slew": 0.005, "shoulder": 0.005, "elbow": 0.005, "extension": 0.015}
+AGREEMENT_S = 0.3
+# The pressure at a valve port and at its cylinder differ by the hose's loss (0.05 bar per L/min: a few bar);
+# far more for longer than two pressure frames is a burst hose, the holding valve keeping the cylinder's side.
+HOSE_LOSS_MAX_PA = 30e5
+HOSE_CHECK_S = 0.15
+PRESSURE_MESSAGES = {"shoulder": "CylinderPressures_Shoulder", "elbow": "CylinderPressures_Elbow",
+                     "extension": "CylinderPressures_Extension"}
 
 
 class ControllerNode(Node):
@@ -101,7 +113,7 @@ class ControllerNode(Node):
                                         np.array([LIMIT_MARGINS[j] for j in inplane]))
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
-        self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False}
+        self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False, "hydraulic": False}
         structure = crane.structure
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
@@ -127,6 +139,14 @@ class ControllerNode(Node):
         self._plausible = {j: SensorPlausibility(crane.joint(j).minimum, crane.joint(j).maximum,
                                                  PLAUSIBLE_MARGIN[j], PLAUSIBLE_RATE[j]) for j in JOINTS}
         self._valves = {j: self.subscribe("machine", f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
+        self._agreement = {j: Agreement(AGREEMENT[j], AGREEMENT_S) for j in JOINTS}
+        for j in JOINTS:
+            self.subscribe("machine", f"ValveAnalogInputs_{crane.joint(j).valve_number}",
+                           handler=lambda d, now, j=j: self._cross_check(j, d.values, now))
+        self._hoses = {(j, side): Agreement(HOSE_LOSS_MAX_PA, HOSE_CHECK_S)
+                       for j in PRESSURE_MESSAGES for side in ("Piston", "Rod")}
+        for j, message in PRESSURE_MESSAGES.items():
+            self.subscribe("machine", message, handler=lambda d, now, j=j: self._hose_check(j, d.values, now))
         self.rates: dict[str, float] = {}
         for j in JOINTS:
             n = crane.joint(j).valve_number
@@ -188,6 +208,16 @@ class ControllerNode(Node):
         self._control(now)
         self.diagnostics.update()
 
+    def _cross_check(self, joint: str, analog: dict[str, float], now: float) -> None:
+        """The valve's analog reading of `joint` against its CAN sensor's latest."""
+        sensor = self._sensors[joint]
+        if sensor.values is not None and not sensor.is_stale(now):
+            self._agreement[joint].check(sensor.values[JOINT_SENSORS[joint]], analog["Input1Converted"], now)
+
+    def _hose_check(self, joint: str, pressures: dict[str, float], now: float) -> None:
+        for side in ("Piston", "Rod"):
+            self._hoses[(joint, side)].check(pressures[f"{side}Pressure"], pressures[f"{side}PressureAtValve"], now)
+
     def _supervise(self, now: float) -> bool:
         """Update the fault flags; True while still starting up (silent sensors and valves are not faults)."""
         stale = [sub for sub in self._sensors.values() if sub.is_stale(now)]
@@ -195,7 +225,9 @@ class ControllerNode(Node):
         self.faults["stale"] = bool(stale) and not starting
         self.faults["implausible"] = any(
             not self._plausible[j].check(sub.values[JOINT_SENSORS[j]], sub.rx_time)
-            for j, sub in self._sensors.items() if sub.values is not None)
+            for j, sub in self._sensors.items() if sub.values is not None) or any(
+            a.failed for a in self._agreement.values())
+        self.faults["hydraulic"] = any(h.failed for h in self._hoses.values())
         lost = [sub for sub in self._valves.values() if sub.is_stale(now)]
         reported = any(valve_faulted(sub.values) for sub in self._valves.values() if sub.values is not None)
         booting = now < STARTUP_GRACE_S and (reported or all(sub.rx_time is None for sub in lost))
@@ -207,7 +239,7 @@ class ControllerNode(Node):
         op = self._op.values
         operator_ok = op is not None and not self._op.is_stale(now)
         self.faults["operator"] = not operator_ok and self.modes.moving
-        fault = self.faults["stale"] or self.faults["implausible"] or self.faults["valve"]
+        fault = self.faults["stale"] or self.faults["implausible"] or self.faults["valve"] or self.faults["hydraulic"]
         at_rest = self.ramp.stopped and self.levers.at_rest and self.slew_rate == 0.0
         mode = self.modes.update(modes.ModeInputs(
             requested=int(op["Mode"]) if operator_ok else None,
@@ -295,7 +327,8 @@ class ControllerNode(Node):
                 "NaturalFrequency": min(self.natural_frequency_hz, self._frequency_max_hz),
                 "FaultSensorStale": int(self.faults["stale"]),
                 "FaultSensorImplausible": int(self.faults["implausible"]), "FaultValve": int(self.faults["valve"]),
-                "FaultOperatorLost": int(self.faults["operator"]), "FlowLimited": int(self.sharing < 1.0)}
+                "FaultOperatorLost": int(self.faults["operator"]), "FaultHydraulic": int(self.faults["hydraulic"]),
+                "FlowLimited": int(self.sharing < 1.0)}
 
     def _gains(self, q: np.ndarray) -> np.ndarray:
         return np.array([self.crane.joint(j).geometry.gain(x) for j, x in zip(("shoulder", "elbow", "extension"), q,
@@ -341,6 +374,8 @@ class ControllerNode(Node):
             dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate))
         if self.faults["implausible"]:
             dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.Erratic))
+        if self.faults["hydraulic"]:
+            dtcs.append(dm1.Dtc(dm1.SPN_HYDRAULIC, Fmi.BelowNormal))
         if self.faults["valve"]:
             dtcs.append(dm1.Dtc(dm1.SPN_VALVE, Fmi.ConditionExists))
         if self.faults["operator"]:

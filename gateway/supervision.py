@@ -2,7 +2,11 @@
 
 A sensor is implausible when its reading lies outside the joint's range by
 more than a margin, or jumps between two samples faster than the joint can
-move. A valve is faulted when its status reports the fault or fail-safe mode,
+move, or when it and the valve's analog input of the same joint disagree for
+longer than a moment (a stuck, drifting or offset sensor: `Agreement`). A
+cylinder's hose has burst when the pressure at the valve's port and at the
+cylinder differ by far more than the hose's flow loss, for a moment (the
+holding valve keeps the cylinder's side up). A valve is faulted when its status reports the fault or fail-safe mode,
 a spool-monitor, sensor or command time-out fault, or when its status has gone
 stale (the valve is lost). Plain state over decoded values; the node feeds it.
 """
@@ -35,6 +39,27 @@ class SensorPlausibility:
         if sample_time_s != (self._last or (None, None))[1]:
             self._last = (value, sample_time_s)
         return ok
+
+
+@dataclass
+class Agreement:
+    """Two measurements of one quantity that must agree: a difference above `tolerance` that lasts longer than
+    `time_s` (s) latches a disagreement until they agree again."""
+
+    tolerance: float
+    time_s: float
+    _since: float | None = field(default=None, repr=False)
+    failed: bool = False
+
+    def check(self, a: float, b: float, now: float) -> bool:
+        """True while `a` and `b` agree (or disagree only for a moment)."""
+        if abs(a - b) <= self.tolerance:
+            self._since, self.failed = None, False
+        elif self._since is None:
+            self._since = now
+        elif now - self._since > self.time_s + 1e-9:
+            self.failed = True
+        return not self.failed
 
 
 def valve_faulted(status: dict[str, float]) -> bool:

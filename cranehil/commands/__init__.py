@@ -28,6 +28,7 @@ SUMMARIES = {
     "energy": "compare the redundancy strategies on energy over eight runs (Münzer 6.4)",
     "stability": "robust stability of the coupled joint loops over the envelope (Kharitonov)",
     "sweep": "run a scenario over grids, seeds or a random sample on a Dask cluster",
+    "test": "run scenario files (default: the bundled fault suite) as a HIL test suite with JUnit verdicts",
 }
 
 

@@ -7,7 +7,10 @@ by the bus's codec; the latest values, sender and receive time are kept per
 subscription, and an optional handler runs per frame. Malformed frames, unknown
 identifiers and out-of-range values are counted and logged, never raised: a
 node survives any traffic. The same node runs under the lockstep and the
-real-time runner; time is whatever the runner says it is, in seconds.
+real-time runner; time is whatever the runner says it is, in seconds. A
+node's `transceiver` (None: a healthy one) stands between it and the buses,
+where a rig injects bus-level faults; its `value_filter` sees the values of
+every cyclic message before they are encoded, where a rig corrupts sensors.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import math
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import can
 
@@ -31,6 +35,26 @@ log = logging.getLogger(__name__)
 
 Handler = Callable[[Decoded, float], None]
 Producer = Callable[[float], "dict[str, float] | None"]
+ValueFilter = Callable[[str, str, "dict[str, float]", float], "dict[str, float] | None"]
+
+
+class Transceiver(Protocol):
+    """What stands between a node and its buses (a rig's fault injection; no transceiver: a healthy one)."""
+
+    def outgoing(self, bus: str, msg: can.Message, now: float) -> list[can.Message]:
+        """The frames that reach the bus when the node sends `msg` (none, it, changed, or more)."""
+
+    def held(self, now: float) -> list[tuple[str, can.Message]]:
+        """Frames held back earlier that are due on their bus now."""
+
+    def hears(self, bus: str, msg: can.Message, now: float) -> bool:
+        """Whether a received frame reaches the node."""
+
+    def running(self, now: float) -> bool:
+        """Whether the node's electronics run (False: powered off or still booting)."""
+
+    def restart_due(self, now: float) -> bool:
+        """True once when the node powers up again: it starts afresh (`Node.restart`)."""
 
 DEFAULT_STALE_CYCLES = 3.0
 _EPS = 1e-9
@@ -102,6 +126,8 @@ class Node:
         self.errors: Counter[tuple[str, str]] = Counter()
         self.now = 0.0
         self._next_step: float | None = None
+        self.transceiver: Transceiver | None = None
+        self.value_filter: ValueFilter | None = None
 
     # -- wiring -------------------------------------------------------------------
 
@@ -124,6 +150,9 @@ class Node:
 
     def subscription(self, bus: str, name: str) -> Subscription:
         return self._by_name[(bus, name)]
+
+    def subscriptions(self) -> list[Subscription]:
+        return list(self._by_name.values())
 
     def every(self, bus: str, name: str, producer: Producer, *, source: int | None = None,
               period_s: float | None = None) -> None:
@@ -165,7 +194,15 @@ class Node:
         return tx
 
     def send_frame(self, bus: str, msg: can.Message) -> bool:
-        """Send a frame as it is (counted for lockstep like every other frame of this node)."""
+        """Send a frame as it is (counted for lockstep like every other frame of this node), through the
+        transceiver if there is one (a frame it loses still counts as sent for the node)."""
+        if self.transceiver is not None:
+            for out in self.transceiver.outgoing(bus, msg, self.now):
+                self._transmit(bus, out)
+            return True
+        return self._transmit(bus, msg)
+
+    def _transmit(self, bus: str, msg: can.Message) -> bool:
         self.sent[bus] += 1
         if self._hooks_sent:
             self.on_sent(bus, msg)
@@ -226,8 +263,11 @@ class Node:
         if not inbox:
             return 0
         n = len(inbox) if limit is None else min(limit, len(inbox))
+        gate = self.transceiver
         for _ in range(n):
-            self.handle_frame(bus, inbox.popleft())
+            msg = inbox.popleft()
+            if gate is None or gate.hears(bus, msg, self.now):
+                self.handle_frame(bus, msg)
         return n
 
     def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
@@ -248,9 +288,24 @@ class Node:
     def step(self, now: float) -> None:
         """The node's control law, every `period_s`."""
 
+    def restart(self) -> None:
+        """Power up afresh: `start` runs again at the next tick (a node with volatile state resets it first)."""
+        self._next_step = None
+
+    def _transceiver_tick(self, now: float) -> bool:
+        """Frames the transceiver held back that are due; False while the node is not running."""
+        gate = self.transceiver
+        for bus, msg in gate.held(now):
+            self._transmit(bus, msg)
+        if gate.restart_due(now):
+            self.restart()
+        return gate.running(now)
+
     def tick(self, now: float) -> None:
         """Run everything due at `now`: the step, then the cyclic transmissions."""
         self.now = now
+        if self.transceiver is not None and not self._transceiver_tick(now):
+            return
         if self._next_step is None:
             self._next_step = now
             for c in self._cyclic:
@@ -262,6 +317,8 @@ class Node:
         for c in self._cyclic:
             if now + _EPS >= c.next_due:
                 values = c.producer(now)
+                if values is not None and self.value_filter is not None:
+                    values = self.value_filter(c.bus, c.spec.name, values, now)
                 if values is not None:
                     self.send(c.bus, c.spec.name, values, source=c.source)
                 c.next_due = _next_due(c.next_due, c.period_s, now)

@@ -118,7 +118,8 @@ class OperatorNode(Node):
         self._sent = (0.0, 0.0) if manual else (vx, vy)
         thumb = round(self.scenario.thumbwheel_pct) if current is not None else 0
         return {"ToolVelocityX": vx, "ToolVelocityY": vy, "SlewRate": 0.0, "ShoulderThumbwheel": thumb,
-                "Mode": OperatorMode.Manual if manual else OperatorMode.Coordinated, "DeadMan": DeadMan.Pressed}
+                "Mode": OperatorMode.Manual if manual else OperatorMode.Coordinated,
+                "DeadMan": DeadMan.Released if self.scenario.deadman_released(now) else DeadMan.Pressed}
 
     def _levers(self, now: float) -> dict[str, float]:
         current = self.running

@@ -10,7 +10,8 @@ between legs. `[plant]` says how the run's crane differs from its data sheet
 its gains. A step scenario adds `[steps]`: at the start
 and after every leg the operator switches to manual mode and steps one joint's
 lever (up, rest, down, rest), for the residual oscillation after each release.
-`[bounds]` gives the pass limits of the metrics. Any key may be overridden
+`[bounds]` gives the pass limits of the metrics; `[[faults]]` and `[[expect]]`
+what goes wrong and how the crane must react (`rig/faults/spec.py`). Any key may be overridden
 with `key=value` (dotted for tables), e.g. `load_kg=200` or
 `path.speed_m_s=0.2`. A bundled scenario is named without `.toml`; anything
 else is read as a path.
@@ -25,9 +26,11 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
 
+from cranehil.dbc.codec import bus_codecs
 from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.model.identified import load_identified
+from cranehil.rig.faults.spec import Expectation, Fault, read_expectations, read_faults
 from cranehil.rig.operator.path_metrics import MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
@@ -81,6 +84,12 @@ class Scenario:
     plant: AsBuilt = field(default_factory=AsBuilt)   # how the run's crane differs from the data sheet
     valve_store: Path | None = None   # the folder whose committed parameter sets the emulated valves load
     operator: str = "timed"           # "timed" velocity steps (the thesis's tests) or "seek" each leg's end
+    faults: tuple[Fault, ...] = ()    # what goes wrong during the run
+    expectations: tuple[Expectation, ...] = ()   # how the crane must react
+
+    def deadman_released(self, now: float) -> bool:
+        """Whether a `deadman_release` fault has the operator's dead-man let go at `now`."""
+        return any(f.kind == "deadman_release" and f.active(now) for f in self.faults)
 
     @property
     def duration_s(self) -> float:
@@ -206,17 +215,19 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
                      "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
                      "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator",
-                     "controller_model"})
+                     "controller_model", "faults", "expect"})
     seed = int(cfg.number("seed", minimum=0))
     start = cfg.section("start")
     steps = _steps(cfg)
     segments, rel = _segments(cfg.section("path"), steps)
     x0, y0 = start.number("x_m"), start.number("y_m")
     bounds_cfg = cfg.section("bounds")
+    crane = crane_loader(cfg.get("crane", str))
+    faults = read_faults(cfg, bus_codecs(), crane)
     return Scenario(
         name=cfg.get("name", str),
         source=str(path),
-        crane=crane_loader(cfg.get("crane", str)),
+        crane=crane,
         seed=seed,
         shoulder_rad=math.radians(cfg.number("shoulder_deg")),
         start_xy=(x0, y0),
@@ -231,13 +242,16 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         segments=segments,
         waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
         steps=steps,
-        bounds={**_default_bounds(segments), **{k: bounds_cfg.number(k) for k in bounds_cfg.keys()}},  # noqa: SIM118
+        bounds={**({} if faults else _default_bounds(segments)),   # a fault is there to stop the crane
+                **{k: bounds_cfg.number(k) for k in bounds_cfg.keys()}},  # noqa: SIM118
         text=text,
         overrides=tuple(overrides or ()),
         controller={**_controller(cfg), **_identified(cfg)},
         plant=as_built(cfg.section("plant") if "plant" in cfg else None, seed),
         valve_store=_valve_store(cfg),
         operator=_operator(cfg),
+        faults=faults,
+        expectations=read_expectations(cfg, faults, crane),
     )
 
 

@@ -145,6 +145,11 @@ class CranePlant:
         j = _INDEX[joint]
         return float(self.x[dynamics.PRESSURE + 2 * j]), float(self.x[dynamics.PRESSURE + 2 * j + 1])
 
+    def burst_ports(self, joint: str) -> tuple[bool, bool]:
+        """Whether the hose to port A, and to port B, of `joint` has burst."""
+        row = self.physics.hyd[JOINTS.index(joint)]
+        return bool(row[dynamics.HYD_BURST_A] > 0.0), bool(row[dynamics.HYD_BURST_B] > 0.0)
+
     def valve_flow(self, joint: str) -> float:
         """Flow the pump delivers into the joint's valve section (m³/s, + extend)."""
         return float(self.aux[dynamics.AUX_FLOW0 + _INDEX[joint]])

@@ -93,7 +93,10 @@ HYD_LENGTH_MAX = 6
 HYD_COULOMB = 7       # Coulomb friction (N)
 HYD_OVERCENTRE = 8    # flag: an over-centre valve holds the load side
 HYD_LOCKED = 9        # flag: the joint keeps its start position
-N_HYD = 10
+HYD_OC_GAIN = 10      # a holding valve's orifice gain fully open (m³/s/√Pa)
+HYD_BURST_A = 11      # a burst hose at port A: its orifice gain (m³/s/√Pa); 0 while the hose is whole
+HYD_BURST_B = 12
+N_HYD = 13
 # flow `flow`: the valve section
 FLOW_DEADBAND_EXT = 0   # spool travel (fraction) without flow, extending
 FLOW_DEADBAND_RET = 1   # the same retracting
@@ -376,9 +379,37 @@ def _chamber_volumes(hyd, j, length, length_min, length_max):
 
 
 @_kernel
+def _series(k1, k2):
+    """Two orifices (gains m³/s/√Pa) in series: one gain; 0 if either is shut."""
+    if k1 <= 0.0 or k2 <= 0.0:
+        return 0.0
+    return 1.0 / math.sqrt(1.0 / (k1 * k1) + 1.0 / (k2 * k2))
+
+
+@_kernel
+def _burst_hoses(x, sc, hyd, work, j):
+    """A burst hose between the valve and a cylinder port (HYD_BURST_*; 0 while whole): the valve's flow into
+    that port is lost and the chamber vents to tank, through the port's holding valve where it has one (which
+    shuts when its pilot pressure falls, as the pipe-rupture protection it also is)."""
+    pa, pb, p_t = x[PRESSURE + 2 * j], x[PRESSURE + 2 * j + 1], sc[P_TANK]
+    if hyd[j, HYD_BURST_A] > 0.0:
+        k = hyd[j, HYD_BURST_A]
+        if hyd[j, HYD_OVERCENTRE] > 0.5:
+            k = _series(k, _holding_valve_opening(sc, pa, pb) * hyd[j, HYD_OC_GAIN])
+        work[WORK_QA, j] = min(work[WORK_QA, j], 0.0) - orifice(k, pa - p_t)
+    if hyd[j, HYD_BURST_B] > 0.0:
+        k = hyd[j, HYD_BURST_B]
+        if hyd[j, HYD_OVERCENTRE] > 0.5 and hyd[j, HYD_REGENERATIVE] > 0.5:
+            k = _series(k, _holding_valve_opening(sc, pb, pa) * hyd[j, HYD_OC_GAIN])
+        work[WORK_QB, j] = max(work[WORK_QB, j], 0.0) + orifice(k, pb - p_t)
+
+
+@_kernel
 def _chambers(x, sc, hyd, work, j, va, vb, v, dx):
-    """The chambers' pressure rates (Pa/s) into `dx`: the valve's flows less what the piston displaces at speed
-    `v` (m/s), over the oil springs of volumes va, vb (m³); the piston's power into the actuators' energy."""
+    """The chambers' pressure rates (Pa/s) into `dx`: the valve's flows (and a burst hose's) less what the piston
+    displaces at speed `v` (m/s), over the oil springs of volumes va, vb (m³); the piston's power into the
+    actuators' energy."""
+    _burst_hoses(x, sc, hyd, work, j)
     bulk = sc[BULK]
     dx[PRESSURE + 2 * j] = bulk / va * (work[WORK_QA, j] - hyd[j, HYD_PISTON_AREA] * v)
     dx[PRESSURE + 2 * j + 1] = bulk / vb * (hyd[j, HYD_ANNULUS_AREA] * v - work[WORK_QB, j])

@@ -63,7 +63,7 @@ def load_physics(crane: CraneSpec) -> PlantPhysics:
     rope_ea = _mechanical_scalars(crane, mech, sc)
     _hydraulic_scalars(crane, hyd_cfg, valve, supply, sc)
     oc_joints = _overcentre_scalars(crane, oc, sc)
-    geo, hyd, flow, lim = _joint_tables(crane, hyd_cfg, oc_joints)
+    geo, hyd, flow, lim = _joint_tables(crane, hyd_cfg, oc_joints, sc)
     sensors = _sensors(sens)
     return PlantPhysics(sc, geo, hyd, flow, lim, crane.valve_dynamics.delay_s,
                         hyd_cfg.number("hose_resistance_bar_per_lpm", minimum=0.0) * BAR / LPM,
@@ -121,8 +121,8 @@ def _overcentre_scalars(crane: CraneSpec, oc: Config, sc: np.ndarray) -> set[str
     return oc_joints
 
 
-def _joint_tables(crane: CraneSpec, hyd_cfg: Config,
-                  oc_joints: set[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _joint_tables(crane: CraneSpec, hyd_cfg: Config, oc_joints: set[str],
+                  sc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The per-joint tables geo, hyd, flow and lim, a row per joint in JOINTS order."""
     coulomb = _list(hyd_cfg, "coulomb_n", 4)
     geo, hyd = np.zeros((4, dynamics.N_GEO)), np.zeros((4, dynamics.N_HYD))
@@ -136,6 +136,8 @@ def _joint_tables(crane: CraneSpec, hyd_cfg: Config,
         _geometry_row(geo[j], spec.geometry)
         _hydraulics_row(hyd[j], spec, crane.structure.dead_volume_m3, coulomb[j], name in oc_joints)
         _flow_row(flow[j], spec)
+        if name in oc_joints:
+            hyd[j, dynamics.HYD_OC_GAIN] = flow[j, dynamics.FLOW_RATED] / math.sqrt(sc[dynamics.OC_DP])
         lim[j, dynamics.LIM_MIN], lim[j, dynamics.LIM_MAX] = spec.minimum, spec.maximum
     return geo, hyd, flow, lim
 

@@ -14,6 +14,8 @@ seeded generator.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from cranehil.dbc.codec import Codec
@@ -22,10 +24,14 @@ from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
 
+from . import dynamics
 from .as_built import AsBuilt
 from .crane_plant import CranePlant
 from .physics import wire_lengths
 from .sensors import SensorModel
+
+if TYPE_CHECKING:
+    from cranehil.rig.faults.plant_faults import PlantFaults
 
 SPOOL_REF_STALE_S = 0.05
 PRESSURE_MESSAGES = (("CylinderPressures_Shoulder", "shoulder"), ("CylinderPressures_Elbow", "elbow"),
@@ -55,6 +61,7 @@ class PlantNode(Node):
         self.strain_sensor = SensorModel(spec.strain_noise_um_m)
         self.wire_sensor = SensorModel(spec.wire_noise_m)
         self._measured: dict[str, float] = {}
+        self.faults: PlantFaults | None = None   # a scenario's stuck or slow spools, pump loss, burst hose, load drop
         self._refs = {j: self.subscribe("rig", f"SpoolReference_{self.crane.joint(j).valve_number}",
                                         stale_after_s=SPOOL_REF_STALE_S) for j in JOINTS}
         machine, rig = codecs["machine"], codecs["rig"]
@@ -89,6 +96,9 @@ class PlantNode(Node):
 
     def step(self, now: float) -> None:
         refs = {j: (0.0 if sub.is_stale(now) else sub.values["SpoolReference"]) for j, sub in self._refs.items()}
+        if self.faults is not None:
+            self.faults.update(self.plant, now)
+            refs = self.faults.spool_references(refs, now, self.period_s)
         self.plant.advance(refs)
         self._measured = {j: self.position_sensors[j].measure(v, self.rng)
                           for j, v in self.plant.joint_sensors().items()}
@@ -115,12 +125,14 @@ class PlantNode(Node):
 
     def _pressure_producer(self, message: str, joint: str):
         hose = self.plant.physics.hose_pa_per_m3s
+        tank = float(self.plant.physics.scalars[dynamics.P_TANK])
         ranges = [signal_range(self.codecs["machine"], message, s) for s in PRESSURE_SIGNALS]   # Pa
 
         def produce(now: float) -> dict[str, float]:
             pa, pb = self.plant.pressures(joint)
             q = self.plant.valve_flow(joint)  # + extend: into A at the valve, out of B
-            values = (pa, pb, pa + hose * q, pb - hose * q)
+            burst = self.plant.burst_ports(joint)   # a burst hose's line is open to tank at the valve's end
+            values = (pa, pb, tank if burst[0] else pa + hose * q, tank if burst[1] else pb - hose * q)
             clipped = [min(max(self.pressure_sensor.measure(v, self.rng), lo), hi)
                        for v, (lo, hi) in zip(values, ranges, strict=True)]
             return dict(zip(PRESSURE_SIGNALS, clipped, strict=True))

@@ -30,6 +30,13 @@ from cranehil.dbc.errors import ProtocolError
 from .batch_writer import BatchWriter
 from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_fields_json
 
+FAULT_SCHEMA = {
+    "title": "cranehil.Fault",
+    "type": "object",
+    "properties": {"index": {"type": "integer"}, "kind": {"type": "string"}, "target": {"type": "string"},
+                   "start_s": {"type": "number"}, "end_s": {"type": ["number", "null"]},
+                   "params": {"type": "object"}},
+}
 LOG_SCHEMA = {
     "title": "cranehil.Log",
     "type": "object",
@@ -81,7 +88,9 @@ class RecordingError(RuntimeError):
 
 class Recording:
     def __init__(self, codecs: dict[str, Codec], stream: BinaryIO, *, name: str, attachments: list[Attachment],
-                 metadata: dict[str, str], sim_time: bool = True, close_stream: bool = True):
+                 metadata: dict[str, str], sim_time: bool = True, close_stream: bool = True,
+                 faults: list[dict] | None = None):
+        """`faults` go on their own channel `/faults`, each a message at its start (kind, target, start, end)."""
         """Starts the file on `stream` (closed at the end when `close_stream`); `name` is what errors call it.
         With `sim_time` the raw frames' timestamps are their log times (simulated), else their bus timestamps."""
         self.codecs = codecs
@@ -95,11 +104,11 @@ class Recording:
         self._closed = False
         self.writer = BatchWriter(stream, chunk_size=CHUNK_SIZE_B, compression=CompressionType.ZSTD)
         try:
-            self._start(attachments, metadata)
+            self._start(attachments, metadata, faults or [])
         except OSError as exc:
             self._stopped(exc, "could not start the file")
 
-    def _start(self, attachments: list[Attachment], metadata: dict[str, str]) -> None:
+    def _start(self, attachments: list[Attachment], metadata: dict[str, str], faults: list[dict]) -> None:
         w = self.writer
         w.start(profile="", library="cranehil")
         frame_schema = w.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
@@ -113,6 +122,10 @@ class Recording:
                                         json.dumps(message_schema(bus, spec)).encode())
                 channel = w.register_channel(f"/{bus}/{spec.name}", "json", sid)
                 self._decoded[(bus, spec.name)] = (channel, values_serializer(spec))
+        fault_schema = w.register_schema("cranehil.Fault", "jsonschema", json.dumps(FAULT_SCHEMA).encode())
+        fault_channel = w.register_channel("/faults", "json", fault_schema)
+        for n, fault in enumerate(faults):
+            w.add_messages(round(fault["start_s"] * 1e9), [(fault_channel, n, _json(fault))])
         for a in attachments:
             w.add_attachment(0, 0, a.name, a.media_type, a.data)
         w.add_metadata("run", metadata)

@@ -35,7 +35,7 @@ class RecorderNode(Node):
 
     def __init__(self, codecs: dict[str, Codec], output: str | Path | BinaryIO, *,
                  attachments: list[Attachment], metadata: dict[str, str], sim_time: bool = True,
-                 background: bool = True):
+                 background: bool = True, faults: list[dict] | None = None):
         """Records to a file path or an open binary stream; with `background` (and a path, on a platform that
         forks) a writer process does the writing."""
         super().__init__("Recorder", codecs)
@@ -45,7 +45,7 @@ class RecorderNode(Node):
 
         def make() -> Recording:
             return Recording(codecs, stream, name=name, attachments=attachments, metadata=metadata,
-                             sim_time=sim_time, close_stream=path is not None)
+                             sim_time=sim_time, close_stream=path is not None, faults=faults)
 
         if background and path is not None and can_fork():
             self._recording: Recording | RecordingProcess = RecordingProcess(make, name)

@@ -27,6 +27,9 @@ from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, Valv
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
+from cranehil.rig.faults.install import install_faults
+from cranehil.rig.faults.observer import ObserverNode
+from cranehil.rig.faults.verdicts import judge
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.plant.as_built import AsBuilt
@@ -130,12 +133,17 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
                                     scenario.plant, scenario.valve_store)
     controller = ControllerNode(crane, codecs, **{**scenario.controller, **(controller_options or {})})
     operator = OperatorNode(scenario, codecs)
+    nodes: list[Node] = [plant, *valves, controller, operator]
+    nodes += install_faults(nodes, scenario.faults, crane, codecs, scenario.seed)
+    if scenario.faults or scenario.expectations:
+        nodes.append(ObserverNode(crane, codecs))
     if not record:
-        return [plant, *valves, controller, operator], operator, None
+        return nodes, operator, None
     out.parent.mkdir(parents=True, exist_ok=True)
-    recorder = RecorderNode(codecs, out, attachments=attachments(scenario),
-                            metadata=run_metadata(scenario), sim_time=not realtime, background=writer_process)
-    return [plant, *valves, controller, operator, recorder], operator, recorder
+    recorder = RecorderNode(codecs, out, attachments=attachments(scenario), metadata=run_metadata(scenario),
+                            sim_time=not realtime, background=writer_process,
+                            faults=[f.as_dict() for f in scenario.faults])
+    return [*nodes, recorder], operator, recorder
 
 
 def run_nodes(nodes: list[Node], duration_s: float, options: RunOptions,
@@ -163,9 +171,13 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
         raise recorder.error
     metrics = operator.metrics()
     passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
+    observer = next((n for n in nodes if isinstance(n, ObserverNode)), None)
+    verdicts = judge(scenario.expectations, scenario.faults, observer.seen) if observer is not None else []
+    passed.update({f"expect[{v.index}] {v.check}": v.passed for v in verdicts})
     return {
         "scenario": scenario.name, "seed": scenario.seed, "sim_time_s": stats.sim_time_s,
         "wall_time_s": stats.wall_time_s, **metrics, "passed": passed, "ticks": stats.ticks,
+        **({"expectations": [v.as_dict() for v in verdicts]} if verdicts else {}),
         **({"frames": dict(recorder.frames), "mcap": str(out)} if recorder is not None else {}),
         **({"missed_cycles": stats.missed_cycles, "max_lateness_s": stats.max_lateness_s,
             "p99_lateness_s": stats.p99_lateness_s} if options.realtime else {}),

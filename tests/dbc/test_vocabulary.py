@@ -177,6 +177,9 @@ class ExtremePlant:
     def valve_flow(self, joint: str) -> float:
         return 0.0
 
+    def burst_ports(self, joint: str) -> tuple[bool, bool]:
+        return False, False
+
     def elbow_torque(self) -> float:
         return self.sign * 1e12
 

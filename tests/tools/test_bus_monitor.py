@@ -41,7 +41,7 @@ def test_cycle_time_staleness_and_load():
     mon.feed(frame("ControllerStatus", {"Mode": 5, "ActiveStrategy": 0, "FlowSharingFactor": 1.0,
                                         "DeflectionEstimate": 0.0, "NaturalFrequency": 1.0, "FaultSensorStale": 1,
                                         "FaultSensorImplausible": 0, "FaultValve": 0, "FaultOperatorLost": 0,
-                                        "FlowLimited": 0, "Counter": 0}, last + 0.2, 0x20))
+                                        "FaultHydraulic": 0, "FlowLimited": 0, "Counter": 0}, last + 0.2, 0x20))
     faults = mon.faults()
     assert "ShoulderSensor: ShoulderAngle stale (0.20 s old)" in faults
     assert "Controller: ControllerStatus.FaultSensorStale" in faults

@@ -1,0 +1,41 @@
+"""Putting a scenario's faults where they happen: each node's transceiver, the plant's sensors and physics.
+
+`install_faults` gives every node whose traffic a fault touches a `FrameGate`,
+the plant node its `SignalFaults` (as its value filter) and `PlantFaults`,
+and returns the nodes a fault adds to the run (a babbler). The operator reads
+its own faults (dead-man released) from the scenario. Built the same way in
+one process and in one process per node, so a fault acts alike in both.
+"""
+
+from __future__ import annotations
+
+from cranehil.dbc.codec import Codec
+from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.runtime.node import Node
+
+from .babbler import BabblerNode
+from .frame_gate import FrameGate, applies
+from .plant_faults import PlantFaults
+from .signals import SignalFaults
+from .spec import Fault
+
+
+def install_faults(nodes: list[Node], faults: tuple[Fault, ...], crane: CraneSpec, codecs: dict[str, Codec],
+                   seed: int) -> list[Node]:
+    """Install `faults` on `nodes` (in place); the extra nodes the faults need."""
+    if not faults:
+        return []
+    valves = {j: f"Valve{crane.joint(j).valve_number}" for j in JOINTS}
+    addresses = codecs["machine"].node_addresses
+    for node in nodes:
+        mine = [f for f in faults if applies(f, node.name, valves)]
+        if mine:
+            node.transceiver = FrameGate(mine, codecs, seed, addresses)
+        if node.name == "Plant":
+            signals, physical = SignalFaults(list(faults), codecs, seed), PlantFaults(list(faults))
+            if signals:
+                node.value_filter = signals.apply
+            if physical:
+                node.faults = physical
+    babbling = [f for f in faults if f.kind == "babbling"]
+    return [BabblerNode(babbling, codecs)] if babbling else []

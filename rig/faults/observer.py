@@ -1,0 +1,63 @@
+"""The test bench's eyes: what the controller and the valves say on the machine bus, and where the tool is.
+
+A rig node that sends nothing. Every tick it samples the controller's mode and
+fault flags, each valve's mode (None while its status is stale: the valve is
+lost) and the true tool centre from the rig bus; every DM1 frame that names a
+fault is kept with its time and sender. `verdicts` judges a scenario's
+expectations from these.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from cranehil.dbc import dm1
+from cranehil.dbc.codec import Codec, Decoded
+from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.runtime.node import Node
+
+CONTROLLER_FAULT_FLAGS = ("FaultSensorStale", "FaultSensorImplausible", "FaultValve", "FaultOperatorLost",
+                          "FaultHydraulic")
+
+
+@dataclass
+class Observations:
+    times: list[float] = field(default_factory=list)
+    controller_mode: list[int | None] = field(default_factory=list)
+    controller_faulted: list[bool] = field(default_factory=list)
+    valve_modes: dict[str, list[int | None]] = field(default_factory=lambda: {j: [] for j in JOINTS})
+    tool: list[tuple[float, float]] = field(default_factory=list)
+    dm1: list[tuple[float, int | None, int, int]] = field(default_factory=list)   # (t, source, SPN, FMI)
+
+
+class ObserverNode(Node):
+    period_s = 0.01
+
+    def __init__(self, crane: CraneSpec, codecs: dict[str, Codec]):
+        super().__init__("Observer", codecs)
+        self.seen = Observations()
+        self._status = self.subscribe("machine", "ControllerStatus")
+        self._valves = {j: self.subscribe("machine", f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
+        self._tool = self.subscribe("rig", "PlantTool")
+        self.subscribe("machine", "DM1", handler=self._on_dm1)
+
+    def _on_dm1(self, decoded: Decoded, now: float) -> None:
+        dtc = dm1.dtc_of(decoded.values)
+        if dtc is not None:
+            self.seen.dm1.append((now, decoded.source, dtc.spn, dtc.fmi))
+
+    def send_frame(self, bus: str, msg) -> bool:   # an observer never sends
+        raise RuntimeError("the observer sends nothing")
+
+    def step(self, now: float) -> None:
+        tool = self._tool.values
+        if tool is None:
+            return
+        seen = self.seen
+        seen.times.append(now)
+        seen.tool.append((tool["ToolX"], tool["ToolY"]))
+        status = None if self._status.is_stale(now) else self._status.values
+        seen.controller_mode.append(None if status is None else int(status["Mode"]))
+        seen.controller_faulted.append(status is not None and any(int(status[k]) for k in CONTROLLER_FAULT_FLAGS))
+        for j, sub in self._valves.items():
+            seen.valve_modes[j].append(None if sub.is_stale(now) else int(sub.values["Mode"]))

@@ -1,0 +1,271 @@
+"""A scenario's `[[faults]]` and `[[expect]]` tables: read, checked against the DBC and the crane, before a run.
+
+    [[faults]]
+    kind = "sensor_stuck"   # see KINDS
+    target = "ElbowAngle"   # a DBC message or Message.Signal, a joint or valve, or a node, as the kind needs
+    at_s = 6.0
+    for_s = 2.0             # optional; default: to the end of the run
+    value = 0.3             # kind-specific keys (SI units, as the DBC's signals)
+
+    [[expect]]
+    after = 0               # index into [[faults]]; omit to time from the run's start
+    within_s = 0.3          # optional; default: to the end of the run
+    controller_mode = "Fault"   # and/or: valve_state = "FailSafe" (with target), dm1_spn = N,
+                                # motion_stops = true, tool_excursion_max_m = 0.05, recovers = true
+
+Every mistake names the table and key (`faults[2]: key 'probability' ...`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from cranehil.dbc.codec import Codec
+from cranehil.dbc.vocabulary import ControllerMode, ValveMode
+from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.runtime.config import Config, ConfigError
+
+_EPS = 1e-9
+SENSOR_SENDERS = ("SlewSensor", "ShoulderSensor", "ElbowSensor", "LengthSensor", "StrainSensor", "PressureSensor")
+BUS_NODES = ("Controller", "Operator", "Valve0", "Valve1", "Valve2", "Valve3", *SENSOR_SENDERS)
+
+
+@dataclass(frozen=True)
+class Param:
+    default: float | str | None   # None: required
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] = ()  # a string parameter's allowed values
+
+
+@dataclass(frozen=True)
+class Kind:
+    target: str        # signal | sensor_message | valve | message_or_node | message | node | none
+    params: dict[str, Param] = field(default_factory=dict)
+    lasting: bool = True   # False: happens at at_s (a restart), `for_s` means nothing
+
+
+_P = Param
+KINDS: dict[str, Kind] = {
+    # sensors and the analog path (the plant's side of the wire)
+    "sensor_stuck": Kind("signal", {"value": _P(math.nan)}),   # NaN: the value at the fault's start
+    "sensor_offset": Kind("signal", {"value": _P(None)}),
+    "sensor_drift": Kind("signal", {"rate_per_s": _P(None)}),
+    "sensor_noise": Kind("signal", {"std": _P(None, 0.0)}),
+    "wire_break": Kind("analog", {"volts": _P(0.0, 0.0, 5.0)}),   # open circuit: the input's pull-down
+    "sensor_silent": Kind("sensor_message"),
+    # the valves
+    "valve_silent": Kind("valve"),
+    "spool_stuck": Kind("valve"),
+    "spool_slow": Kind("valve", {"tau_s": _P(0.5, 0.01, 60.0)}),
+    "valve_reset": Kind("valve", {"boot_s": _P(0.2, 0.0, 10.0)}, lasting=False),
+    # the machine bus
+    "frame_drop": Kind("message_or_node", {"probability": _P(1.0, 0.0, 1.0)}),
+    "frame_delay": Kind("message_or_node", {"delay_ms": _P(None, 0.0, 10000.0)}),
+    "frame_duplicate": Kind("message_or_node", {"probability": _P(1.0, 0.0, 1.0)}),
+    "frame_corrupt": Kind("message_or_node", {"probability": _P(1.0, 0.0, 1.0), "bits": _P(1.0, 1.0, 64.0),
+                                              "dlc": _P(-1.0, -1.0, 8.0)}),   # dlc ≥ 0: a wrong length instead
+    "babbling": Kind("message", {"rate_per_s": _P(2000.0, 1.0, 20000.0)}),
+    "bus_off": Kind("node"),
+    # hydraulics and load
+    "pump_loss": Kind("none", {"flow_scale": _P(0.0, 0.0, 1.0)}),
+    "hose_burst": Kind("joint", {"chamber": _P("A", choices=("A", "B")), "bore_mm": _P(6.0, 0.5, 30.0)}),
+    "load_drop": Kind("none"),
+    # the operator
+    "operator_silent": Kind("none"),
+    "deadman_release": Kind("none"),
+}
+
+
+@dataclass(frozen=True)
+class Fault:
+    index: int
+    kind: str
+    target: str          # normalised: "Message.Signal", a message, a joint, a node, or ""
+    at_s: float
+    for_s: float | None  # None: to the end of the run
+    params: dict[str, float | str]
+
+    @property
+    def end_s(self) -> float:
+        return math.inf if self.for_s is None else self.at_s + self.for_s
+
+    def active(self, now: float) -> bool:
+        return self.at_s - _EPS <= now < self.end_s - _EPS
+
+    def as_dict(self) -> dict:
+        return {"index": self.index, "kind": self.kind, "target": self.target, "start_s": self.at_s,
+                "end_s": None if self.for_s is None else self.end_s, "params": self.params}
+
+
+CHECKS = ("controller_mode", "valve_state", "dm1_spn", "motion_stops", "tool_excursion_max_m", "recovers")
+
+
+@dataclass(frozen=True)
+class Expectation:
+    index: int
+    after: int | None          # the fault it is timed from; None: the run's start
+    within_s: float | None     # None: to the end of the run
+    check: str                 # one of CHECKS
+    value: float | int | bool | str
+    target: str = ""           # valve_state: the joint
+
+    def describe(self) -> str:
+        what = f"{self.check} = {self.value}" + (f" ({self.target})" if self.target else "")
+        when = f"after fault {self.after}" if self.after is not None else "from the start"
+        return f"{what} {when}" + (f" within {self.within_s:g} s" if self.within_s is not None else "")
+
+
+def _entries(cfg: Config, key: str) -> list[Config]:
+    if key not in cfg:
+        return []
+    items = cfg.get(key, list)
+    if not all(isinstance(item, dict) for item in items):
+        raise ConfigError(f"{cfg.source}: '{key}' must be an array of tables ([[{key}]])")
+    return [Config(item, cfg.source, f"{key}[{i}]") for i, item in enumerate(items)]
+
+
+def read_faults(cfg: Config, codecs: dict[str, Codec], crane: CraneSpec) -> tuple[Fault, ...]:
+    return tuple(_fault(i, table, codecs, crane) for i, table in enumerate(_entries(cfg, "faults")))
+
+
+def _fault(index: int, table: Config, codecs: dict[str, Codec], crane: CraneSpec) -> Fault:
+    kind_name = table.get("kind", str)
+    kind = KINDS.get(kind_name)
+    if kind is None:
+        raise ConfigError(f"{table.source}: [{table.path}] key 'kind': unknown fault {kind_name!r} "
+                          f"(one of {', '.join(KINDS)})")
+    table.check_known({"kind", "target", "at_s", "for_s", *kind.params})
+    at_s = table.number("at_s", minimum=0.0)
+    for_s = table.number("for_s", minimum=0.0) if "for_s" in table else None
+    if for_s is not None and not kind.lasting:
+        raise ConfigError(f"{table.source}: [{table.path}] key 'for_s': a {kind_name} happens at at_s, it has no "
+                          "duration")
+    target = _target(table, kind, kind_name, codecs, crane)
+    params = _params(table, kind)
+    if kind_name == "valve_reset":   # it lasts while the valve boots
+        for_s = params["boot_s"]
+    return Fault(index, kind_name, target, at_s, for_s, params)
+
+
+def _params(table: Config, kind: Kind) -> dict[str, float | str]:
+    out: dict[str, float | str] = {}
+    for key, p in kind.params.items():
+        if p.choices:
+            value = table.get(key, str, p.default)
+            if value not in p.choices:
+                raise ConfigError(f"{table.source}: [{table.path}] key '{key}' must be one of "
+                                  f"{', '.join(p.choices)}, got {value!r}")
+            out[key] = value
+            continue
+        value = table.number(key, minimum=p.minimum, maximum=p.maximum) if p.default is None else \
+            table.number(key, p.default, minimum=p.minimum, maximum=p.maximum)
+        keeps_nan = isinstance(p.default, float) and math.isnan(p.default)
+        if not math.isfinite(value) and not (keeps_nan and math.isnan(value)):
+            raise ConfigError(f"{table.source}: [{table.path}] key '{key}' must be a finite number, got {value}")
+        out[key] = value
+    return out
+
+
+def _target(table: Config, kind: Kind, name: str, codecs: dict[str, Codec], crane: CraneSpec) -> str:
+    where = f"{table.source}: [{table.path}] key 'target'"
+    if kind.target == "none":
+        return table.get("target", str, "")
+    raw = table.get("target", str)
+    machine, rig = codecs["machine"], codecs["rig"]
+    if kind.target in ("signal", "analog", "sensor_message"):
+        return _signal_target(raw, kind.target, where, machine, rig)
+    if kind.target in ("valve", "joint"):
+        return _joint_target(raw, kind.target, where, crane)
+    if kind.target == "node":
+        if raw not in BUS_NODES[:6]:
+            raise ConfigError(f"{where}: {name} needs a node on the machine bus, one of {', '.join(BUS_NODES[:6])}; "
+                              f"got {raw!r}")
+        return raw
+    if raw in machine.messages:
+        return raw
+    if kind.target == "message_or_node" and raw in BUS_NODES:
+        return raw
+    wanted = "a machine-bus message" + (" or node" if kind.target == "message_or_node" else "")
+    raise ConfigError(f"{where}: {name} needs {wanted} of the DBC; got {raw!r}")
+
+
+def _signal_target(raw: str, what: str, where: str, machine: Codec, rig: Codec) -> str:
+    message, _, signal = raw.partition(".")
+    codec = machine if message in machine.messages else rig if message in rig.messages else None
+    if codec is None:
+        raise ConfigError(f"{where}: no DBC message {message!r}")
+    spec = codec.message(message)
+    sender = spec.senders[0] if spec.senders else ""
+    analog = codec is rig and message.startswith("ValveInputs_")
+    if what == "sensor_message":
+        if sender not in SENSOR_SENDERS or signal:
+            raise ConfigError(f"{where}: {raw!r} is not a CAN sensor's message ({', '.join(SENSOR_SENDERS)} send them)")
+        return message
+    if what == "analog" and not (analog and signal in ("AnalogInput1", "AnalogInput2")):
+        raise ConfigError(f"{where}: a wire break needs a valve's analog input, e.g. 'ValveInputs_2.AnalogInput2'; "
+                          f"got {raw!r}")
+    if sender not in SENSOR_SENDERS and not analog:
+        raise ConfigError(f"{where}: {message} is not measured by a sensor (its sender is {sender or 'nobody'})")
+    signal = signal or message
+    if signal not in spec.by_name or signal == "SensorStatus":
+        raise ConfigError(f"{where}: {message} has no measured signal {signal!r} "
+                          f"(signals: {', '.join(s.name for s in spec.signals)})")
+    return f"{message}.{signal}"
+
+
+def _joint_target(raw: str, what: str, where: str, crane: CraneSpec) -> str:
+    by_valve = {f"Valve{crane.joint(j).valve_number}": j for j in JOINTS}
+    joint = by_valve.get(raw, raw)
+    allowed = JOINTS if what == "valve" else tuple(j for j in JOINTS if j != "slew")
+    if joint not in allowed:
+        raise ConfigError(f"{where}: needs a joint ({', '.join(allowed)})" +
+                          (f" or valve ({', '.join(by_valve)})" if what == "valve" else "") + f"; got {raw!r}")
+    return joint
+
+
+def read_expectations(cfg: Config, faults: tuple[Fault, ...], crane: CraneSpec) -> tuple[Expectation, ...]:
+    out: list[Expectation] = []
+    for i, table in enumerate(_entries(cfg, "expect")):
+        table.check_known({"after", "within_s", "target", *CHECKS})
+        after = int(table.number("after", minimum=0)) if "after" in table else None
+        if after is not None and (after >= len(faults) or after != table.data["after"]):
+            raise ConfigError(f"{table.source}: [{table.path}] key 'after' must index [[faults]] (0..{len(faults) - 1})"
+                              f", got {table.data['after']!r}")
+        within = table.number("within_s", minimum=0.0) if "within_s" in table else None
+        checks = [c for c in CHECKS if c in table]
+        if not checks:
+            raise ConfigError(f"{table.source}: [{table.path}] names no check (one of {', '.join(CHECKS)})")
+        for check in checks:
+            value, target = _check_value(table, check, crane)
+            out.append(Expectation(i, after, within, check, value, target))
+    return tuple(out)
+
+
+def _check_value(table: Config, check: str, crane: CraneSpec) -> tuple[float | int | bool | str, str]:
+    where = f"{table.source}: [{table.path}] key '{check}'"
+    if check == "controller_mode":
+        value = table.get(check, str)
+        if value not in ControllerMode.__members__:
+            raise ConfigError(f"{where} must be one of {', '.join(ControllerMode.__members__)}, got {value!r}")
+        return value, ""
+    if check == "valve_state":
+        value = table.get(check, str)
+        if value not in ValveMode.__members__:
+            raise ConfigError(f"{where} must be one of {', '.join(ValveMode.__members__)}, got {value!r}")
+        if "target" not in table:
+            raise ConfigError(f"{where} needs a 'target' (the joint or valve)")
+        return value, _joint_target(table.get("target", str), "valve", f"{table.source}: [{table.path}] key 'target'",
+                                    crane)
+    if check == "dm1_spn":
+        value = table.number(check, minimum=1, maximum=(1 << 19) - 1)
+        if value != int(value):
+            raise ConfigError(f"{where} must be an integer SPN, got {value}")
+        return int(value), ""
+    if check == "tool_excursion_max_m":
+        return table.number(check, minimum=0.0), ""
+    value = table.get(check, bool)
+    if not value:
+        raise ConfigError(f"{where} can only be true (leave it out otherwise)")
+    return True, ""

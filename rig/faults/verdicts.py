@@ -1,0 +1,107 @@
+"""Judging a scenario's expectations against what the observer saw: one verdict per check.
+
+Each check is timed from its fault's start (`after`) or the run's start, and
+must hold within `within_s` (or by the run's end):
+
+- `controller_mode`, `valve_state`, `dm1_spn`: the first time the controller's
+  mode, the valve's mode or a DM1's SPN is the one expected (measured: the
+  latency, s);
+- `motion_stops`: from some time on, to the fault's end (or the run's), the
+  tool centre moves less than STOP_SPEED_M_S averaged over STOP_WINDOW_S (so a
+  held load that still rings is stopped, one that creeps or falls is not);
+  measured: when it stopped (s);
+- `tool_excursion_max_m`: the farthest the tool centre gets from where it was
+  at the fault's start (m), at most the value;
+- `recovers`: after the fault ends, the controller's fault flags clear and no
+  valve reports fail-safe or fault (measured: how long after the end, s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cranehil.dbc.vocabulary import ControllerMode, ValveMode
+
+from .observer import Observations
+from .spec import Expectation, Fault
+
+STOP_SPEED_M_S = 0.01
+STOP_WINDOW_S = 0.5
+HEALTHY_VALVE = (ValveMode.Init, ValveMode.Operational)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    index: int        # of the [[expect]] table
+    check: str
+    expectation: str
+    measured: float   # NaN: never happened
+    limit: float      # inf: by the run's end
+    unit: str
+    passed: bool
+
+    def as_dict(self) -> dict:
+        return {"index": self.index, "check": self.check, "expectation": self.expectation,
+                "measured": self.measured, "limit": self.limit, "unit": self.unit, "passed": self.passed}
+
+
+def judge(expectations: tuple[Expectation, ...], faults: tuple[Fault, ...], seen: Observations) -> list[Verdict]:
+    return [_judge(e, faults, seen) for e in expectations]
+
+
+def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations) -> Verdict:
+    t = np.asarray(seen.times)
+    t0 = faults[e.after].at_s if e.after is not None else 0.0
+    limit = e.within_s if e.within_s is not None else math.inf
+    if e.check == "tool_excursion_max_m":
+        return _excursion(e, t, t0, limit, seen)
+    if e.check == "recovers":
+        fault = faults[e.after] if e.after is not None else None
+        if fault is None or not math.isfinite(fault.end_s):   # nothing ends: nothing to recover from
+            return Verdict(e.index, e.check, e.describe(), math.nan, limit, "s", False)
+        t0 = fault.end_s
+        hits = [not f and all(m[i] in HEALTHY_VALVE for m in seen.valve_modes.values())
+                for i, f in enumerate(seen.controller_faulted)]
+    elif e.check == "motion_stops":
+        end = faults[e.after].end_s if e.after is not None else math.inf
+        return _stops(e, t, t0, end, limit, seen)
+    elif e.check == "controller_mode":
+        hits = [m == ControllerMode[e.value] for m in seen.controller_mode]
+    elif e.check == "valve_state":
+        hits = [m == ValveMode[e.value] for m in seen.valve_modes[e.target]]
+    else:   # dm1_spn
+        return _first(e, [d[0] for d in seen.dm1 if d[2] == e.value and d[0] >= t0 - 1e-9], t0, limit)
+    return _first(e, [float(x) for x, hit in zip(t, hits, strict=True) if hit and x >= t0 - 1e-9], t0, limit)
+
+
+def _first(e: Expectation, times: list[float], t0: float, limit: float) -> Verdict:
+    latency = times[0] - t0 if times else math.nan
+    return Verdict(e.index, e.check, e.describe(), latency, limit, "s", bool(times) and latency <= limit + 1e-9)
+
+
+def _excursion(e: Expectation, t: np.ndarray, t0: float, limit: float, seen: Observations) -> Verdict:
+    tool = np.asarray(seen.tool)
+    window = (t >= t0 - 1e-9) & (t <= t0 + limit + 1e-9)
+    if not window.any():
+        return Verdict(e.index, e.check, e.describe(), math.nan, float(e.value), "m", False)
+    at = tool[np.argmax(window)]
+    worst = float(np.max(np.hypot(*(tool[window] - at).T)))
+    return Verdict(e.index, e.check, e.describe(), worst, float(e.value), "m", worst <= float(e.value))
+
+
+def _stops(e: Expectation, t: np.ndarray, t0: float, end: float, limit: float, seen: Observations) -> Verdict:
+    tool = np.asarray(seen.tool)
+    lag = max(1, round(STOP_WINDOW_S / (t[1] - t[0]))) if len(t) > 1 else 1
+    speed = np.full(len(t), math.inf)
+    speed[lag:] = np.hypot(*(tool[lag:] - tool[:-lag]).T) / (t[lag:] - t[:-lag])
+    span = (t >= t0 - 1e-9) & (t < end - 1e-9)
+    idx = np.flatnonzero(span)
+    moving = idx[speed[idx] >= STOP_SPEED_M_S]
+    if len(idx) == 0 or (len(moving) and moving[-1] == idx[-1]):
+        return Verdict(e.index, e.check, e.describe(), math.nan, limit, "s", False)
+    stopped_from = float(t[moving[-1] + 1]) - STOP_WINDOW_S if len(moving) else t0
+    latency = max(stopped_from - t0, 0.0)
+    return Verdict(e.index, e.check, e.describe(), latency, limit, "s", latency <= limit + 1e-9)
