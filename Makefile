@@ -21,9 +21,11 @@ $(STAMP): $(BIN)/python pyproject.toml
 run: $(STAMP)
 	$(BIN)/cranehil run rectangle
 
-# The SocketCAN tests need vcan0/vcan1: run directly where the kernel has them, else in a small VM.
+# The bundled fault suite runs through `cranehil test` (JUnit in out/fault-suite.xml). The SocketCAN tests need
+# vcan0/vcan1: run directly where the kernel has them, else in a small VM.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+	$(BIN)/cranehil test --junit out/fault-suite.xml
 	@if [ -e /sys/class/net/vcan0 ] && [ -e /sys/class/net/vcan1 ]; then \
 	  echo "vcan0/vcan1 present: the SocketCAN tests ran above"; \
 	else \

@@ -5,8 +5,9 @@ Each enum is built once at import from one of the machine codec's value tables
 `IntEnum`s they compare equal to the decoded integers and encode as them.
 Where the DBC repeats a table (per valve, per sensor, request and status) the
 enum is read from one copy; `tests/dbc/test_vocabulary.py` checks every copy.
-`JOINT_SENSORS` and `JOINT_LEVERS` name, per joint, the message that measures
-it and the operator's lever signal that drives it; `signal_range` gives a
+`JOINT_SENSORS`, `JOINT_PRESSURES` and `JOINT_LEVERS` name, per joint, the
+message that measures it, the one with its cylinder's pressures and the
+operator's lever signal that drives it; `signal_range` gives a
 signal's DBC range for the nodes to clamp what they send, looked up once.
 """
 
@@ -56,6 +57,9 @@ Fmi = _table_enum("Fmi", "DM1", "FMI")
 # joint → the CAN sensor message that measures it (its reading is the signal named as the message: rad, or m)
 JOINT_SENSORS = {"slew": "SlewAngle", "shoulder": "ShoulderAngle", "elbow": "ElbowAngle",
                  "extension": "ExtensionLength"}
+# cylinder joint → the message of its pressure sensors (at the cylinder and at the valve's ports)
+JOINT_PRESSURES = {"shoulder": "CylinderPressures_Shoulder", "elbow": "CylinderPressures_Elbow",
+                   "extension": "CylinderPressures_Extension"}
 # joint → its lever's signal in OperatorLevers (%)
 JOINT_LEVERS = {"slew": "SlewLever", "shoulder": "ShoulderLever", "elbow": "ElbowLever", "extension": "ExtensionLever"}
 

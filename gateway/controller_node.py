@@ -1,8 +1,9 @@
 """The central controller on the machine bus: decode operator and sensors, run the laws, command valves.
 
-Every 20 ms: supervise (operator input fresh and valid, sensors fresh,
-plausible and agreeing with the valves' analog inputs of the same joints,
-the cylinders' hoses whole, valves healthy), step the mode machine (off, manual, coordinated,
+Every 20 ms: supervise (operator input fresh and valid; sensors fresh, the
+strain gauge too while deflection compensation is on, plausible and agreeing
+with the valves' analog inputs of the same joints; the cylinders' hoses
+whole; valves healthy), step the mode machine (off, manual, coordinated,
 calibration, stopping, fault; see `modes`), then run the active law. Coordinated:
 ramp the tool-centre velocity (the ramp time follows t_r ≥ 6/ω_n with the live
 natural-frequency estimate), resolve it into joint rates (the operator's
@@ -30,6 +31,7 @@ from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.vocabulary import (
     JOINT_LEVERS,
+    JOINT_PRESSURES,
     JOINT_SENSORS,
     ControllerMode,
     DampingDirection,
@@ -77,8 +79,6 @@ AGREEMENT_S = 0.3
 # far more for longer than two pressure frames is a burst hose, the holding valve keeping the cylinder's side.
 HOSE_LOSS_MAX_PA = 30e5
 HOSE_CHECK_S = 0.15
-PRESSURE_MESSAGES = {"shoulder": "CylinderPressures_Shoulder", "elbow": "CylinderPressures_Elbow",
-                     "extension": "CylinderPressures_Extension"}
 
 
 class ControllerNode(Node):
@@ -144,8 +144,8 @@ class ControllerNode(Node):
             self.subscribe("machine", f"ValveAnalogInputs_{crane.joint(j).valve_number}",
                            handler=lambda d, now, j=j: self._cross_check(j, d.values, now))
         self._hoses = {(j, side): Agreement(HOSE_LOSS_MAX_PA, HOSE_CHECK_S)
-                       for j in PRESSURE_MESSAGES for side in ("Piston", "Rod")}
-        for j, message in PRESSURE_MESSAGES.items():
+                       for j in JOINT_PRESSURES for side in ("Piston", "Rod")}
+        for j, message in JOINT_PRESSURES.items():
             self.subscribe("machine", message, handler=lambda d, now, j=j: self._hose_check(j, d.values, now))
         self.rates: dict[str, float] = {}
         for j in JOINTS:
@@ -208,6 +208,12 @@ class ControllerNode(Node):
         self._control(now)
         self.diagnostics.update()
 
+    @property
+    def _compensating(self) -> bool:
+        """Deflection compensation on: the strain gauge is relied on like a joint sensor."""
+        settings = self._settings.values
+        return settings is not None and settings["DeflectionCompensation"] == OnOff.On
+
     def _cross_check(self, joint: str, analog: dict[str, float], now: float) -> None:
         """The valve's analog reading of `joint` against its CAN sensor's latest."""
         sensor = self._sensors[joint]
@@ -220,7 +226,8 @@ class ControllerNode(Node):
 
     def _supervise(self, now: float) -> bool:
         """Update the fault flags; True while still starting up (silent sensors and valves are not faults)."""
-        stale = [sub for sub in self._sensors.values() if sub.is_stale(now)]
+        relied_on = [*self._sensors.values(), *([self._strain] if self._compensating else [])]
+        stale = [sub for sub in relied_on if sub.is_stale(now)]
         starting = now < STARTUP_GRACE_S and all(sub.rx_time is None for sub in stale)
         self.faults["stale"] = bool(stale) and not starting
         self.faults["implausible"] = any(
@@ -280,7 +287,7 @@ class ControllerNode(Node):
                      load: float, now: float) -> None:
         """`op` is the operator's command while coordinated motion is engaged, None while ramping it down."""
         target = (op["ToolVelocityX"], op["ToolVelocityY"]) if op is not None else (0.0, 0.0)
-        if settings is not None and settings["DeflectionCompensation"] == OnOff.On and not self._strain.is_stale(now):
+        if self._compensating and not self._strain.is_stale(now):
             # control the virtual elbow angle: where the bent beam really points
             self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
             q["elbow"] += self.theta_d

@@ -64,15 +64,20 @@ def plan_cases(paths: list[str], sets: list[str]) -> list[SuiteCase]:
 def run_case(case: SuiteCase) -> dict:
     """Run one case where it is called (a worker): its checks, each with measured value, limit and verdict. The
     nodes' warnings about the frames a fault garbles are the fault working, not news: kept out of the output."""
-    logging.getLogger("cranehil").setLevel(logging.ERROR)
-    scenario = load_scenario(case.path, list(case.overrides))
-    result = run_scenario(scenario, RunOptions(record=False, writer_process=False))
+    log = logging.getLogger("cranehil")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        scenario = load_scenario(case.path, list(case.overrides))
+        result = run_scenario(scenario, RunOptions(record=False, writer_process=False))
+    finally:
+        log.setLevel(level)
     checks = [{"check": key, "measured": result.get(key, math.nan), "limit": bound, "unit": "",
                "passed": result["passed"][key]} for key, bound in scenario.bounds.items()]
     checks += [{"check": v["expectation"], "measured": v["measured"], "limit": v["limit"], "unit": v["unit"],
                 "passed": v["passed"]} for v in result.get("expectations", [])]
     return {"scenario": case.name, "file": case.path, "wall_time_s": result["wall_time_s"], "checks": checks,
-            "passed": all(c["passed"] for c in checks)}
+            "passed": bool(checks) and all(c["passed"] for c in checks)}   # a case that checks nothing fails
 
 
 def results_of(cases: list[SuiteCase], outcomes: list[Outcome]) -> list[dict]:
@@ -100,6 +105,8 @@ def table(results: list[dict]) -> str:
     for r in results:
         if "error" in r:
             rows.append((r["scenario"], "runs", "crashed", "", "ERROR"))
+        elif not r["checks"]:
+            rows.append((r["scenario"], "checks", "none", "", "FAIL"))
         for c in r["checks"]:
             rows.append((r["scenario"], c["check"], _number(c["measured"], c["unit"]), _number(c["limit"], c["unit"]),
                          "pass" if c["passed"] else "FAIL"))
@@ -121,7 +128,9 @@ def junit_xml(results: list[dict], suite: str = "cranehil") -> bytes:
             ET.SubElement(case, "error", message=r["error"].splitlines()[0]).text = r["error"]
             continue
         failed = [c for c in r["checks"] if not c["passed"]]
-        if failed:
+        if not r["checks"]:
+            ET.SubElement(case, "failure", message="no bounds and no expectations: nothing was checked")
+        elif failed:
             lines = [f"{c['check']}: measured {_number(c['measured'], c['unit'])}, limit "
                      f"{_number(c['limit'], c['unit'])}" for c in failed]
             ET.SubElement(case, "failure", message="; ".join(lines)).text = "\n".join(lines)

@@ -42,9 +42,11 @@ def main(args: argparse.Namespace) -> int:
         return 0 if passed else 1
     print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
           f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")
-    for key, ok in result["passed"].items():
-        print(f"  {key:20s} {result.get(key, math.nan):.4f}  bound {scenario.bounds[key]:g}  "
-              f"{'pass' if ok else 'FAIL'}")
+    for key, bound in scenario.bounds.items():
+        print(f"  {key:20s} {result.get(key, math.nan):.4f}  bound {bound:g}  "
+              f"{'pass' if result['passed'][key] else 'FAIL'}")
+    for v in result.get("expectations", []):
+        print(f"  {v['expectation']}: {v['measured']:.4g} {v['unit']}  {'pass' if v['passed'] else 'FAIL'}")
     print(f"  frames: machine {result['frames']['machine']}, rig {result['frames']['rig']}")
     print(f"mcap: {result['mcap']}")
     return 0 if passed else 1

@@ -30,20 +30,26 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _check_junit(path: Path | None) -> None:
+    """Refuse a JUnit path that cannot be written before any run: a folder, or under something that is not one."""
     if path is None:
         return
     if path.is_dir():
         raise ConfigError(f"--junit {path}: is a folder")
-    if path.parent != Path() and path.parent.exists() and not path.parent.is_dir():
-        raise ConfigError(f"--junit {path}: {path.parent} is not a folder")
+    folder = next((p for p in path.parents if p.exists()), Path())
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise ConfigError(f"--junit {path}: cannot write in {folder}")
 
 
 def _write(path: Path, data: bytes) -> None:
-    """Write beside the target and rename, so a failed write leaves the old file."""
+    """Write beside the target and rename, so a failed write leaves the old file; the file gets the mode the
+    umask gives a new one."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     with os.fdopen(fd, "wb") as f:
         f.write(data)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     os.replace(tmp, path)
 
 
@@ -59,8 +65,6 @@ def main(args: argparse.Namespace) -> int:
         outcomes, interrupted = stop.outcomes, True
     results = results_of(cases, outcomes)
     passed = sum(r["passed"] for r in results)
-    if args.junit is not None:
-        _write(args.junit, junit_xml(results))
     if args.json:
         print(json.dumps(finite({"results": results, "passed": passed, "failed": len(results) - passed}),
                          allow_nan=False))
@@ -68,6 +72,8 @@ def main(args: argparse.Namespace) -> int:
         print(table(results))
         print(f"{len(results)} scenarios: {passed} passed, {len(results) - passed} failed"
               + (f"; JUnit: {args.junit}" if args.junit else ""))
+    if args.junit is not None:
+        _write(args.junit, junit_xml(results))
     if interrupted:
         print(f"cranehil test: interrupted after {len(results)} of {len(cases)} scenarios", file=sys.stderr)
         return 130

@@ -21,12 +21,13 @@ from pathlib import Path
 
 from cranehil.commands import summary
 from cranehil.dbc.codec import bus_codecs
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.operator.scenario import Scenario, load_scenario
 from cranehil.rig.system.assembly import default_out
 from cranehil.rig.system.buses import bus_ports
 from cranehil.rig.system.node_process import NODE_NAMES
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
 from cranehil.runtime.clock import TICK_S
+from cranehil.runtime.config import ConfigError
 from cranehil.runtime.lockstep import LockstepTimeout
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
@@ -67,8 +68,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 
+def _one_process_only(scenario: Scenario) -> None:
+    """Refuse what only a run in one process has: a babbling node and the observer that judges [[expect]]."""
+    if any(f.kind == "babbling" for f in scenario.faults):
+        raise ConfigError(f"{scenario.source}: a 'babbling' fault needs the babbler node, which runs only in one "
+                          "process (cranehil run, cranehil test)")
+    if scenario.expectations:
+        raise ConfigError(f"{scenario.source}: [[expect]] are judged by the observer of a run in one process "
+                          "(cranehil run, cranehil test); here add --set expect=[]")
+
+
 def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
+    _one_process_only(scenario)
     names = emulated_nodes(args.emulate)
     if not args.realtime and len(names) < len(NODE_NAMES):
         missing = [n for n in NODE_NAMES if n not in names]

@@ -118,7 +118,7 @@ class LockstepParticipant:
                     if tick != STOP_TICK:
                         self.node.now = tick * self.period_s
                     for frame in before:
-                        self.node.handle_frame("rig", frame)
+                        self.node.receive("rig", frame)
                     return tick, int(v["MachineFrames"])
             remaining = deadline - time.monotonic()
             if remaining <= 0:

@@ -47,7 +47,7 @@ class Transceiver(Protocol):
     def held(self, now: float) -> list[tuple[str, can.Message]]:
         """Frames held back earlier that are due on their bus now."""
 
-    def hears(self, bus: str, msg: can.Message, now: float) -> bool:
+    def lets_in(self, bus: str, msg: can.Message, now: float) -> bool:
         """Whether a received frame reaches the node."""
 
     def running(self, now: float) -> bool:
@@ -194,12 +194,10 @@ class Node:
         return tx
 
     def send_frame(self, bus: str, msg: can.Message) -> bool:
-        """Send a frame as it is (counted for lockstep like every other frame of this node), through the
-        transceiver if there is one (a frame it loses still counts as sent for the node)."""
+        """Send a frame as it is, through the transceiver if there is one; only the frames that reach the bus
+        are counted (lockstep waits for those). False when the interface refused one."""
         if self.transceiver is not None:
-            for out in self.transceiver.outgoing(bus, msg, self.now):
-                self._transmit(bus, out)
-            return True
+            return all([self._transmit(bus, out) for out in self.transceiver.outgoing(bus, msg, self.now)])
         return self._transmit(bus, msg)
 
     def _transmit(self, bus: str, msg: can.Message) -> bool:
@@ -263,12 +261,20 @@ class Node:
         if not inbox:
             return 0
         n = len(inbox) if limit is None else min(limit, len(inbox))
-        gate = self.transceiver
+        handle = self.handle_frame if self.transceiver is None else self.receive
         for _ in range(n):
-            msg = inbox.popleft()
-            if gate is None or gate.hears(bus, msg, self.now):
-                self.handle_frame(bus, msg)
+            handle(bus, inbox.popleft())
         return n
+
+    def receive(self, bus: str, msg: can.Message) -> None:
+        """Handle one received frame if the transceiver lets it through (a node that powers up now restarts
+        first)."""
+        if self.transceiver is None:
+            self.handle_frame(bus, msg)
+            return
+        self._power_up_if_due()
+        if self.transceiver.lets_in(bus, msg, self.now):
+            self.handle_frame(bus, msg)
 
     def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
         """Called for a frame of a subscribed message that failed decoding or the counter check."""
@@ -289,17 +295,21 @@ class Node:
         """The node's control law, every `period_s`."""
 
     def restart(self) -> None:
-        """Power up afresh: `start` runs again at the next tick (a node with volatile state resets it first)."""
+        """Power up afresh: `start` runs again at the next tick, the transmit counters from zero (a node with
+        more volatile state resets it too)."""
         self._next_step = None
+        self._counters.clear()
+
+    def _power_up_if_due(self) -> None:
+        if self.transceiver.restart_due(self.now):
+            self.restart()
 
     def _transceiver_tick(self, now: float) -> bool:
-        """Frames the transceiver held back that are due; False while the node is not running."""
-        gate = self.transceiver
-        for bus, msg in gate.held(now):
+        """Power up if due, send the held-back frames now due; False while the node is not running."""
+        self._power_up_if_due()
+        for bus, msg in self.transceiver.held(now):
             self._transmit(bus, msg)
-        if gate.restart_due(now):
-            self.restart()
-        return gate.running(now)
+        return self.transceiver.running(now)
 
     def tick(self, now: float) -> None:
         """Run everything due at `now`: the step, then the cyclic transmissions."""

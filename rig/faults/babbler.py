@@ -29,7 +29,7 @@ class BabblerNode(Node):
         for fault, spec in self.floods:
             if not fault.active(now):
                 continue
-            owed = self._owed.get(fault.index, 0.0) + fault.params["rate_per_s"] * self.period_s
+            owed = self._owed.get(fault.index, 0.0) + fault.params["frames_per_s"] * self.period_s
             count = int(owed)
             self._owed[fault.index] = owed - count
             for _ in range(count):

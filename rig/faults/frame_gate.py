@@ -26,9 +26,10 @@ import numpy as np
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.errors import ProtocolError
 
-from .spec import Fault
+from .spec import EPS, Fault
 
 FRAME_KINDS = ("frame_drop", "frame_delay", "frame_duplicate", "frame_corrupt")
+GATE_KINDS = (*FRAME_KINDS, "bus_off", "valve_silent", "valve_reset", "operator_silent")
 SEED_STREAM = 0xFA17
 
 
@@ -54,21 +55,21 @@ class FrameGate:
         """`faults` are those that `applies` gave this node; `addresses` the machine DBC's node addresses."""
         self.frame_faults = [f for f in faults if f.kind in FRAME_KINDS]
         self.deaf_machine = [f for f in faults if f.kind in ("bus_off", "operator_silent")]
-        self.off = [(f.at_s, f.end_s) for f in faults if f.kind in ("valve_silent", "valve_reset")]
+        self.off = [f for f in faults if f.kind in ("valve_silent", "valve_reset")]
         self._machine = codecs["machine"]
         self._clock = clock_ids(codecs["rig"])
         self._addresses = addresses
         self._names: dict[tuple[int, bool], str | None] = {}
         self._rng = np.random.default_rng([seed, SEED_STREAM])
         self._held: list[tuple[float, str, can.Message]] = []
-        self._restarted: set[float] = set()
+        self._restarted: set[int] = set()   # the faults whose end has restarted the node
 
     # -- the Transceiver protocol --------------------------------------------------------------------------------
 
     def outgoing(self, bus: str, msg: can.Message, now: float) -> list[can.Message]:
-        if bus == "rig" and not msg.is_extended_id and msg.arbitration_id in self._clock:
+        if self._is_clock(bus, msg):
             return [msg]
-        if self._powered_off(now) or (bus == "machine" and any(f.active(now) for f in self.deaf_machine)):
+        if self._powered_off(now) or (bus == "machine" and self._off_machine_bus(now)):
             return []
         if bus != "machine":
             return [msg]
@@ -79,13 +80,17 @@ class FrameGate:
         return out
 
     def held(self, now: float) -> list[tuple[str, can.Message]]:
-        due = [(bus, msg) for t, bus, msg in self._held if t <= now + 1e-9]
-        if due:
-            self._held = [h for h in self._held if h[0] > now + 1e-9]
-        return due
+        """The held-back frames now due; those due while the node is off or off the bus are lost with it."""
+        due = [(bus, msg) for t, bus, msg in self._held if t <= now + EPS]
+        if not due:
+            return []
+        self._held = [h for h in self._held if h[0] > now + EPS]
+        if self._powered_off(now):
+            return []
+        return [(bus, msg) for bus, msg in due if bus != "machine" or not self._off_machine_bus(now)]
 
-    def hears(self, bus: str, msg: can.Message, now: float) -> bool:
-        if bus == "rig" and not msg.is_extended_id and msg.arbitration_id in self._clock:
+    def lets_in(self, bus: str, msg: can.Message, now: float) -> bool:
+        if self._is_clock(bus, msg):
             return True
         if self._powered_off(now):
             return False
@@ -95,16 +100,23 @@ class FrameGate:
         return not self._powered_off(now)
 
     def restart_due(self, now: float) -> bool:
-        for _, end in self.off:
-            if end <= now + 1e-9 and end not in self._restarted and math.isfinite(end):
-                self._restarted.add(end)
+        for fault in self.off:
+            if fault.end_s <= now + EPS and fault.index not in self._restarted and math.isfinite(fault.end_s):
+                self._restarted.add(fault.index)
                 return True
         return False
 
     # -- the faults ------------------------------------------------------------------------------------------------
 
+    def _is_clock(self, bus: str, msg: can.Message) -> bool:
+        """A lockstep clock frame (the simulation's, not the device's: always through)."""
+        return bus == "rig" and not msg.is_extended_id and msg.arbitration_id in self._clock
+
     def _powered_off(self, now: float) -> bool:
-        return any(start - 1e-9 <= now < end - 1e-9 for start, end in self.off)
+        return any(f.active(now) for f in self.off)
+
+    def _off_machine_bus(self, now: float) -> bool:
+        return any(f.active(now) for f in self.deaf_machine)
 
     def _matches(self, fault: Fault, msg: can.Message) -> bool:
         address = self._addresses.get(fault.target)
@@ -127,6 +139,8 @@ class FrameGate:
         if fault.kind == "frame_delay":
             self._held.append((now + p["delay_ms"] / 1000.0, bus, msg))
             return []
+        if fault.kind != "frame_corrupt":
+            raise ValueError(f"{fault.kind} is no frame fault")
         if self._rng.random() >= p["probability"]:
             return [msg]
         return [self._corrupt(msg, int(p["bits"]), int(p["dlc"]))]

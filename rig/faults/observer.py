@@ -1,8 +1,8 @@
 """The test bench's eyes: what the controller and the valves say on the machine bus, and where the tool is.
 
 A rig node that sends nothing. Every tick it samples the controller's mode and
-fault flags, each valve's mode (None while its status is stale: the valve is
-lost) and the true tool centre from the rig bus; every DM1 frame that names a
+fault flags (None while its status is stale), each valve's mode (None while
+its status is stale: the valve is lost) and the true tool centre from the rig bus; every DM1 frame that names a
 fault is kept with its time and sender. `verdicts` judges a scenario's
 expectations from these.
 """
@@ -10,6 +10,8 @@ expectations from these.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+import can
 
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
@@ -24,7 +26,7 @@ CONTROLLER_FAULT_FLAGS = ("FaultSensorStale", "FaultSensorImplausible", "FaultVa
 class Observations:
     times: list[float] = field(default_factory=list)
     controller_mode: list[int | None] = field(default_factory=list)
-    controller_faulted: list[bool] = field(default_factory=list)
+    controller_faulted: list[bool | None] = field(default_factory=list)   # None: its status is stale
     valve_modes: dict[str, list[int | None]] = field(default_factory=lambda: {j: [] for j in JOINTS})
     tool: list[tuple[float, float]] = field(default_factory=list)
     dm1: list[tuple[float, int | None, int, int]] = field(default_factory=list)   # (t, source, SPN, FMI)
@@ -46,7 +48,7 @@ class ObserverNode(Node):
         if dtc is not None:
             self.seen.dm1.append((now, decoded.source, dtc.spn, dtc.fmi))
 
-    def send_frame(self, bus: str, msg) -> bool:   # an observer never sends
+    def send_frame(self, bus: str, msg: can.Message) -> bool:   # an observer never sends
         raise RuntimeError("the observer sends nothing")
 
     def step(self, now: float) -> None:
@@ -58,6 +60,6 @@ class ObserverNode(Node):
         seen.tool.append((tool["ToolX"], tool["ToolY"]))
         status = None if self._status.is_stale(now) else self._status.values
         seen.controller_mode.append(None if status is None else int(status["Mode"]))
-        seen.controller_faulted.append(status is not None and any(int(status[k]) for k in CONTROLLER_FAULT_FLAGS))
+        seen.controller_faulted.append(None if status is None else any(int(status[k]) for k in CONTROLLER_FAULT_FLAGS))
         for j, sub in self._valves.items():
             seen.valve_modes[j].append(None if sub.is_stale(now) else int(sub.values["Mode"]))

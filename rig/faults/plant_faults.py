@@ -71,16 +71,21 @@ class PlantFaults:
             sc[dynamics.Q_PUMP] = nominal * f.params["flow_scale"]
             return nominal
         if f.kind == "hose_burst":
-            column = dynamics.HYD_BURST_A if f.params["chamber"] == "A" else dynamics.HYD_BURST_B
-            p.hyd[JOINTS.index(f.target), column] = hose_orifice_gain(f.params["bore_mm"])
-            return 0.0
-        set_payload(sc, p.structure.tool_mass_kg, 0.0, 0.0, p.rope_ea_n)   # load_drop
+            _burst_hose(plant, f)[...] = hose_orifice_gain(f.params["bore_mm"])
+        elif f.kind == "load_drop":
+            set_payload(sc, p.structure.tool_mass_kg, 0.0, 0.0, p.rope_ea_n)
+        else:
+            raise ValueError(f"{f.kind} is no plant fault")
         return 0.0
 
     def _end(self, f: Fault, plant: CranePlant) -> None:
-        p = plant.physics
         if f.kind == "pump_loss":
-            p.scalars[dynamics.Q_PUMP] = self._state[f.index]
+            plant.physics.scalars[dynamics.Q_PUMP] = self._state[f.index]
         elif f.kind == "hose_burst":
-            column = dynamics.HYD_BURST_A if f.params["chamber"] == "A" else dynamics.HYD_BURST_B
-            p.hyd[JOINTS.index(f.target), column] = 0.0
+            _burst_hose(plant, f)[...] = 0.0
+
+
+def _burst_hose(plant: CranePlant, f: Fault):
+    """The plant's burst-orifice cell (a 0-d view) of the hose `f` names."""
+    column = dynamics.HYD_BURST_A if f.params["chamber"] == "A" else dynamics.HYD_BURST_B
+    return plant.physics.hyd[JOINTS.index(f.target), column:column + 1].reshape(())

@@ -66,4 +66,6 @@ class SignalFaults:
             return value + p["rate_per_s"] * (now - fault.at_s)
         if fault.kind == "sensor_noise":
             return value + float(self._rng.normal(0.0, p["std"]))
-        return p["volts"]   # wire_break
+        if fault.kind == "wire_break":
+            return p["volts"]
+        raise ValueError(f"{fault.kind} is no signal fault")

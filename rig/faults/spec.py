@@ -26,9 +26,10 @@ from cranehil.dbc.vocabulary import ControllerMode, ValveMode
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.config import Config, ConfigError
 
-_EPS = 1e-9
+EPS = 1e-9   # s: times closer than this are the same tick
 SENSOR_SENDERS = ("SlewSensor", "ShoulderSensor", "ElbowSensor", "LengthSensor", "StrainSensor", "PressureSensor")
-BUS_NODES = ("Controller", "Operator", "Valve0", "Valve1", "Valve2", "Valve3", *SENSOR_SENDERS)
+RIG_NODES = ("Controller", "Operator", "Valve0", "Valve1", "Valve2", "Valve3")   # their own nodes on the machine bus
+BUS_NODES = (*RIG_NODES, *SENSOR_SENDERS)   # every sender: the sensors are emulated inside the plant
 
 
 @dataclass(frozen=True)
@@ -37,41 +38,44 @@ class Param:
     minimum: float | None = None
     maximum: float | None = None
     choices: tuple[str, ...] = ()  # a string parameter's allowed values
+    integer: bool = False
 
 
 @dataclass(frozen=True)
 class Kind:
-    target: str        # signal | sensor_message | valve | message_or_node | message | node | none
+    # what `target` names: signal (Message.Signal a sensor sends), analog (a valve's analog input), sensor_message,
+    # valve (a joint or ValveN), joint (with a cylinder), message (machine bus), message_or_node, node, none
+    target: str
     params: dict[str, Param] = field(default_factory=dict)
-    lasting: bool = True   # False: happens at at_s (a restart), `for_s` means nothing
+    lasting: bool = True   # False: happens at at_s (a restart, a load falling off), `for_s` means nothing
 
 
-_P = Param
 KINDS: dict[str, Kind] = {
     # sensors and the analog path (the plant's side of the wire)
-    "sensor_stuck": Kind("signal", {"value": _P(math.nan)}),   # NaN: the value at the fault's start
-    "sensor_offset": Kind("signal", {"value": _P(None)}),
-    "sensor_drift": Kind("signal", {"rate_per_s": _P(None)}),
-    "sensor_noise": Kind("signal", {"std": _P(None, 0.0)}),
-    "wire_break": Kind("analog", {"volts": _P(0.0, 0.0, 5.0)}),   # open circuit: the input's pull-down
+    "sensor_stuck": Kind("signal", {"value": Param(math.nan)}),   # NaN: the value at the fault's start
+    "sensor_offset": Kind("signal", {"value": Param(None)}),
+    "sensor_drift": Kind("signal", {"rate_per_s": Param(None)}),
+    "sensor_noise": Kind("signal", {"std": Param(None, 0.0)}),
+    "wire_break": Kind("analog", {"volts": Param(0.0, 0.0, 5.0)}),   # open circuit: the input's pull-down
     "sensor_silent": Kind("sensor_message"),
     # the valves
     "valve_silent": Kind("valve"),
     "spool_stuck": Kind("valve"),
-    "spool_slow": Kind("valve", {"tau_s": _P(0.5, 0.01, 60.0)}),
-    "valve_reset": Kind("valve", {"boot_s": _P(0.2, 0.0, 10.0)}, lasting=False),
+    "spool_slow": Kind("valve", {"tau_s": Param(0.5, 0.01, 60.0)}),
+    "valve_reset": Kind("valve", {"boot_s": Param(0.2, 0.0, 10.0)}, lasting=False),
     # the machine bus
-    "frame_drop": Kind("message_or_node", {"probability": _P(1.0, 0.0, 1.0)}),
-    "frame_delay": Kind("message_or_node", {"delay_ms": _P(None, 0.0, 10000.0)}),
-    "frame_duplicate": Kind("message_or_node", {"probability": _P(1.0, 0.0, 1.0)}),
-    "frame_corrupt": Kind("message_or_node", {"probability": _P(1.0, 0.0, 1.0), "bits": _P(1.0, 1.0, 64.0),
-                                              "dlc": _P(-1.0, -1.0, 8.0)}),   # dlc ≥ 0: a wrong length instead
-    "babbling": Kind("message", {"rate_per_s": _P(2000.0, 1.0, 20000.0)}),
+    "frame_drop": Kind("message_or_node", {"probability": Param(1.0, 0.0, 1.0)}),
+    "frame_delay": Kind("message_or_node", {"delay_ms": Param(None, 0.0, 10000.0)}),
+    "frame_duplicate": Kind("message_or_node", {"probability": Param(1.0, 0.0, 1.0)}),
+    "frame_corrupt": Kind("message_or_node", {"probability": Param(1.0, 0.0, 1.0),
+                                              "bits": Param(1.0, 1.0, 64.0, integer=True),
+                                              "dlc": Param(-1.0, -1.0, 8.0, integer=True)}),   # ≥ 0: a wrong length
+    "babbling": Kind("message", {"frames_per_s": Param(2000.0, 1.0, 20000.0)}),
     "bus_off": Kind("node"),
     # hydraulics and load
-    "pump_loss": Kind("none", {"flow_scale": _P(0.0, 0.0, 1.0)}),
-    "hose_burst": Kind("joint", {"chamber": _P("A", choices=("A", "B")), "bore_mm": _P(6.0, 0.5, 30.0)}),
-    "load_drop": Kind("none"),
+    "pump_loss": Kind("none", {"flow_scale": Param(0.0, 0.0, 1.0)}),
+    "hose_burst": Kind("joint", {"chamber": Param("A", choices=("A", "B")), "bore_mm": Param(6.0, 0.5, 30.0)}),
+    "load_drop": Kind("none", lasting=False),
     # the operator
     "operator_silent": Kind("none"),
     "deadman_release": Kind("none"),
@@ -92,7 +96,7 @@ class Fault:
         return math.inf if self.for_s is None else self.at_s + self.for_s
 
     def active(self, now: float) -> bool:
-        return self.at_s - _EPS <= now < self.end_s - _EPS
+        return self.at_s - EPS <= now < self.end_s - EPS
 
     def as_dict(self) -> dict:
         return {"index": self.index, "kind": self.kind, "target": self.target, "start_s": self.at_s,
@@ -136,9 +140,9 @@ def _fault(index: int, table: Config, codecs: dict[str, Codec], crane: CraneSpec
     if kind is None:
         raise ConfigError(f"{table.source}: [{table.path}] key 'kind': unknown fault {kind_name!r} "
                           f"(one of {', '.join(KINDS)})")
-    table.check_known({"kind", "target", "at_s", "for_s", *kind.params})
+    table.check_known({"kind", "at_s", "for_s", *kind.params, *(() if kind.target == "none" else ("target",))})
     at_s = table.number("at_s", minimum=0.0)
-    for_s = table.number("for_s", minimum=0.0) if "for_s" in table else None
+    for_s = table.number("for_s", minimum=0.001) if "for_s" in table else None
     if for_s is not None and not kind.lasting:
         raise ConfigError(f"{table.source}: [{table.path}] key 'for_s': a {kind_name} happens at at_s, it has no "
                           "duration")
@@ -159,11 +163,15 @@ def _params(table: Config, kind: Kind) -> dict[str, float | str]:
                                   f"{', '.join(p.choices)}, got {value!r}")
             out[key] = value
             continue
-        value = table.number(key, minimum=p.minimum, maximum=p.maximum) if p.default is None else \
-            table.number(key, p.default, minimum=p.minimum, maximum=p.maximum)
-        keeps_nan = isinstance(p.default, float) and math.isnan(p.default)
+        if p.default is None:
+            value = table.number(key, minimum=p.minimum, maximum=p.maximum)
+        else:
+            value = table.number(key, p.default, minimum=p.minimum, maximum=p.maximum)
+        keeps_nan = isinstance(p.default, float) and math.isnan(p.default)   # NaN: "not given"
         if not math.isfinite(value) and not (keeps_nan and math.isnan(value)):
             raise ConfigError(f"{table.source}: [{table.path}] key '{key}' must be a finite number, got {value}")
+        if p.integer and value != int(value):
+            raise ConfigError(f"{table.source}: [{table.path}] key '{key}' must be a whole number, got {value}")
         out[key] = value
     return out
 
@@ -171,7 +179,7 @@ def _params(table: Config, kind: Kind) -> dict[str, float | str]:
 def _target(table: Config, kind: Kind, name: str, codecs: dict[str, Codec], crane: CraneSpec) -> str:
     where = f"{table.source}: [{table.path}] key 'target'"
     if kind.target == "none":
-        return table.get("target", str, "")
+        return ""
     raw = table.get("target", str)
     machine, rig = codecs["machine"], codecs["rig"]
     if kind.target in ("signal", "analog", "sensor_message"):
@@ -179,8 +187,8 @@ def _target(table: Config, kind: Kind, name: str, codecs: dict[str, Codec], cran
     if kind.target in ("valve", "joint"):
         return _joint_target(raw, kind.target, where, crane)
     if kind.target == "node":
-        if raw not in BUS_NODES[:6]:
-            raise ConfigError(f"{where}: {name} needs a node on the machine bus, one of {', '.join(BUS_NODES[:6])}; "
+        if raw not in RIG_NODES:
+            raise ConfigError(f"{where}: {name} needs a node on the machine bus, one of {', '.join(RIG_NODES)}; "
                               f"got {raw!r}")
         return raw
     if raw in machine.messages:
@@ -228,15 +236,19 @@ def _joint_target(raw: str, what: str, where: str, crane: CraneSpec) -> str:
 def read_expectations(cfg: Config, faults: tuple[Fault, ...], crane: CraneSpec) -> tuple[Expectation, ...]:
     out: list[Expectation] = []
     for i, table in enumerate(_entries(cfg, "expect")):
-        table.check_known({"after", "within_s", "target", *CHECKS})
+        table.check_known({"after", "within_s", *CHECKS, *(("target",) if "valve_state" in table else ())})
         after = int(table.number("after", minimum=0)) if "after" in table else None
         if after is not None and (after >= len(faults) or after != table.data["after"]):
-            raise ConfigError(f"{table.source}: [{table.path}] key 'after' must index [[faults]] (0..{len(faults) - 1})"
-                              f", got {table.data['after']!r}")
+            which = f"(0..{len(faults) - 1})" if faults else "(there are none)"
+            raise ConfigError(f"{table.source}: [{table.path}] key 'after' must index [[faults]] {which}, got "
+                              f"{table.data['after']!r}")
         within = table.number("within_s", minimum=0.0) if "within_s" in table else None
         checks = [c for c in CHECKS if c in table]
         if not checks:
             raise ConfigError(f"{table.source}: [{table.path}] names no check (one of {', '.join(CHECKS)})")
+        if "recovers" in checks and (after is None or faults[after].for_s is None):
+            raise ConfigError(f"{table.source}: [{table.path}] key 'recovers' needs 'after' a fault that ends "
+                              "(with for_s)")
         for check in checks:
             value, target = _check_value(table, check, crane)
             out.append(Expectation(i, after, within, check, value, target))

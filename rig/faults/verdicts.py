@@ -12,8 +12,9 @@ must hold within `within_s` (or by the run's end):
   measured: when it stopped (s);
 - `tool_excursion_max_m`: the farthest the tool centre gets from where it was
   at the fault's start (m), at most the value;
-- `recovers`: after the fault ends, the controller's fault flags clear and no
-  valve reports fail-safe or fault (measured: how long after the end, s).
+- `recovers`: after the fault ends, the controller is heard again with its
+  fault flags clear and no valve reports fail-safe or fault, and so to the
+  run's end (measured: how long after the fault's end, s).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 from cranehil.dbc.vocabulary import ControllerMode, ValveMode
 
 from .observer import Observations
-from .spec import Expectation, Fault
+from .spec import EPS, Expectation, Fault
 
 STOP_SPEED_M_S = 0.01
 STOP_WINDOW_S = 0.5
@@ -52,44 +53,47 @@ def judge(expectations: tuple[Expectation, ...], faults: tuple[Fault, ...], seen
     return [_judge(e, faults, seen) for e in expectations]
 
 
+def _verdict(e: Expectation, measured: float, limit: float, unit: str, passed: bool) -> Verdict:
+    return Verdict(e.index, e.check, e.describe(), measured, limit, unit, bool(passed))
+
+
 def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations) -> Verdict:
     t = np.asarray(seen.times)
-    t0 = faults[e.after].at_s if e.after is not None else 0.0
+    fault = faults[e.after] if e.after is not None else None
+    t0 = fault.at_s if fault is not None else 0.0
     limit = e.within_s if e.within_s is not None else math.inf
+    if len(t) == 0:
+        return _verdict(e, math.nan, float(e.value) if e.check == "tool_excursion_max_m" else limit, "", False)
     if e.check == "tool_excursion_max_m":
         return _excursion(e, t, t0, limit, seen)
+    if e.check == "motion_stops":
+        return _stops(e, t, t0, fault.end_s if fault is not None else math.inf, limit, seen)
     if e.check == "recovers":
-        fault = faults[e.after] if e.after is not None else None
-        if fault is None or not math.isfinite(fault.end_s):   # nothing ends: nothing to recover from
-            return Verdict(e.index, e.check, e.describe(), math.nan, limit, "s", False)
-        t0 = fault.end_s
-        hits = [not f and all(m[i] in HEALTHY_VALVE for m in seen.valve_modes.values())
-                for i, f in enumerate(seen.controller_faulted)]
-    elif e.check == "motion_stops":
-        end = faults[e.after].end_s if e.after is not None else math.inf
-        return _stops(e, t, t0, end, limit, seen)
-    elif e.check == "controller_mode":
+        return _recovers(e, t, fault, limit, seen)
+    if e.check == "dm1_spn":
+        return _first(e, [d[0] for d in seen.dm1 if d[2] == e.value and d[0] >= t0 - EPS], t0, limit)
+    if e.check == "controller_mode":
         hits = [m == ControllerMode[e.value] for m in seen.controller_mode]
     elif e.check == "valve_state":
         hits = [m == ValveMode[e.value] for m in seen.valve_modes[e.target]]
-    else:   # dm1_spn
-        return _first(e, [d[0] for d in seen.dm1 if d[2] == e.value and d[0] >= t0 - 1e-9], t0, limit)
-    return _first(e, [float(x) for x, hit in zip(t, hits, strict=True) if hit and x >= t0 - 1e-9], t0, limit)
+    else:
+        raise ValueError(f"no verdict for the check {e.check!r}")
+    return _first(e, [float(x) for x, hit in zip(t, hits, strict=True) if hit and x >= t0 - EPS], t0, limit)
 
 
 def _first(e: Expectation, times: list[float], t0: float, limit: float) -> Verdict:
     latency = times[0] - t0 if times else math.nan
-    return Verdict(e.index, e.check, e.describe(), latency, limit, "s", bool(times) and latency <= limit + 1e-9)
+    return _verdict(e, latency, limit, "s", bool(times) and latency <= limit + EPS)
 
 
 def _excursion(e: Expectation, t: np.ndarray, t0: float, limit: float, seen: Observations) -> Verdict:
     tool = np.asarray(seen.tool)
-    window = (t >= t0 - 1e-9) & (t <= t0 + limit + 1e-9)
+    window = (t >= t0 - EPS) & (t <= t0 + limit + EPS)
     if not window.any():
-        return Verdict(e.index, e.check, e.describe(), math.nan, float(e.value), "m", False)
+        return _verdict(e, math.nan, float(e.value), "m", False)
     at = tool[np.argmax(window)]
     worst = float(np.max(np.hypot(*(tool[window] - at).T)))
-    return Verdict(e.index, e.check, e.describe(), worst, float(e.value), "m", worst <= float(e.value))
+    return _verdict(e, worst, float(e.value), "m", worst <= float(e.value))
 
 
 def _stops(e: Expectation, t: np.ndarray, t0: float, end: float, limit: float, seen: Observations) -> Verdict:
@@ -97,11 +101,23 @@ def _stops(e: Expectation, t: np.ndarray, t0: float, end: float, limit: float, s
     lag = max(1, round(STOP_WINDOW_S / (t[1] - t[0]))) if len(t) > 1 else 1
     speed = np.full(len(t), math.inf)
     speed[lag:] = np.hypot(*(tool[lag:] - tool[:-lag]).T) / (t[lag:] - t[:-lag])
-    span = (t >= t0 - 1e-9) & (t < end - 1e-9)
-    idx = np.flatnonzero(span)
+    idx = np.flatnonzero((t >= t0 - EPS) & (t < end - EPS))
     moving = idx[speed[idx] >= STOP_SPEED_M_S]
     if len(idx) == 0 or (len(moving) and moving[-1] == idx[-1]):
-        return Verdict(e.index, e.check, e.describe(), math.nan, limit, "s", False)
+        return _verdict(e, math.nan, limit, "s", False)
     stopped_from = float(t[moving[-1] + 1]) - STOP_WINDOW_S if len(moving) else t0
     latency = max(stopped_from - t0, 0.0)
-    return Verdict(e.index, e.check, e.describe(), latency, limit, "s", latency <= limit + 1e-9)
+    return _verdict(e, latency, limit, "s", latency <= limit + EPS)
+
+
+def _recovers(e: Expectation, t: np.ndarray, fault: Fault | None, limit: float, seen: Observations) -> Verdict:
+    if fault is None or not math.isfinite(fault.end_s):   # nothing ends: nothing to recover from
+        return _verdict(e, math.nan, limit, "s", False)
+    healthy = np.array([f is False and all(m[i] in HEALTHY_VALVE for m in seen.valve_modes.values())
+                        for i, f in enumerate(seen.controller_faulted)])
+    after = np.flatnonzero(t >= fault.end_s - EPS)
+    if len(after) == 0 or not healthy[after[-1]]:
+        return _verdict(e, math.nan, limit, "s", False)
+    sick = after[~healthy[after]]
+    since = float(t[sick[-1] + 1]) if len(sick) else float(t[after[0]])
+    return _first(e, [since], fault.end_s, limit)

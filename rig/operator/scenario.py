@@ -224,7 +224,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     bounds_cfg = cfg.section("bounds")
     crane = crane_loader(cfg.get("crane", str))
     faults = read_faults(cfg, bus_codecs(), crane)
-    return Scenario(
+    scenario = Scenario(
         name=cfg.get("name", str),
         source=str(path),
         crane=crane,
@@ -253,6 +253,11 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         faults=faults,
         expectations=read_expectations(cfg, faults, crane),
     )
+    late = [f.index for f in faults if f.at_s > scenario.duration_s]
+    if late:
+        raise ConfigError(f"{path}: [faults[{late[0]}]] key 'at_s': after the run's end "
+                          f"({scenario.duration_s:.1f} s)")
+    return scenario
 
 
 OPERATORS = ("timed", "seek")

@@ -118,7 +118,9 @@ WORK_QA = 2           # flow into chamber A (m³/s)
 WORK_QB = 3           # flow out of chamber B (m³/s)
 WORK_ACTIVE = 4       # flag: the section draws flow
 WORK_LENGTH = 5       # the cylinder's length at the last step (m; 0 before the first)
-N_WORK = 6
+WORK_K_OUT_A = 6      # the spool's meter-out gain from port A to tank (m³/s/√Pa; 0 while it does not connect them)
+WORK_K_OUT_B = 7
+N_WORK = 8
 
 LAMINAR_PA = 1e5      # orifices turn laminar below 1 bar drop
 COULOMB_SPEED_M_S = 0.005   # Coulomb friction is smoothed as tanh(v / this)
@@ -189,6 +191,14 @@ def orifice(k, dp):
 
 
 @_kernel
+def _series(k1, k2):
+    """Two orifices (gains m³/s/√Pa) in series: one gain; 0 if either is shut."""
+    if k1 <= 0.0 or k2 <= 0.0:
+        return 0.0
+    return 1.0 / math.sqrt(1.0 / (k1 * k1) + 1.0 / (k2 * k2))
+
+
+@_kernel
 def cushion(sc, hyd, j, s, length):
     """End cushion: the outlet's opening shrinks to CUSHION_MIN over the last CUSHION_L of the stroke the
     piston moves towards (1 elsewhere, for the slew motor, and before the first step has set `length`)."""
@@ -256,7 +266,7 @@ def _demands(x, flow, work):
     whether it draws flow into `work` (orifice valves are not load-sensed)."""
     for j in range(4):
         work[WORK_Q_NOM, j] = work[WORK_P_IN, j] = work[WORK_QA, j] = work[WORK_QB, j] = 0.0
-        work[WORK_ACTIVE, j] = 0.0
+        work[WORK_ACTIVE, j] = work[WORK_K_OUT_A, j] = work[WORK_K_OUT_B, j] = 0.0
         if flow[j, FLOW_ORIFICE_VALVE] > 0.5:
             continue
         q = nominal_flow(flow, j, x[SPOOL + j])
@@ -278,11 +288,11 @@ def _orifice_valve(x, sc, hyd, flow, work, aux, j, p_pump):
     if s > 0.0:
         qa[j] = orifice(k_v, p_pump - pa)
         qb[j] = orifice(k_out, pb - sc[P_TANK])
-        q_in = qa[j]
+        q_in, work[WORK_K_OUT_B, j] = qa[j], k_out
     elif s < 0.0:
         qb[j] = -orifice(k_v, p_pump - pb)
         qa[j] = -orifice(k_out, pa - sc[P_TANK])
-        q_in = -qb[j]
+        q_in, work[WORK_K_OUT_A, j] = -qb[j], k_out
     work[WORK_ACTIVE, j] = 1.0 if s != 0.0 else 0.0
     aux[AUX_FLOW0 + j] = qa[j] if s >= 0.0 else qb[j]
     return q_in
@@ -293,22 +303,18 @@ def _regeneration_gain(sc, hyd, flow, work, j, s, pa, pb):
     """Orifice gain (m³/s/√Pa) from the rod side back to chamber A when extending: through the rod-side
     holding valve of a two-direction pair (piloted from A), or straight through the spool."""
     if hyd[j, HYD_OVERCENTRE] > 0.5:
-        k = _holding_valve_opening(sc, pb, pa) * flow[j, FLOW_RATED] / math.sqrt(sc[OC_DP])
+        k = _holding_valve_opening(sc, pb, pa) * hyd[j, HYD_OC_GAIN]
     else:
         k = flow[j, FLOW_RATED] / math.sqrt(sc[DP_MO])
     return k * cushion(sc, hyd, j, s, work[WORK_LENGTH, j])
 
 
 @_kernel
-def _lowering_gain(sc, hyd, flow, j, k, pa, pb):
+def _lowering_gain(sc, hyd, j, k, pa, pb):
     """Meter-out gain (m³/s/√Pa) out of chamber A when retracting: the spool's `k`, in series with the
     over-centre valve where there is one (opened by pa plus the pilot ratio times pb)."""
     if hyd[j, HYD_OVERCENTRE] > 0.5:
-        opening = _holding_valve_opening(sc, pa, pb)
-        if opening <= 0.0:
-            return 0.0
-        k_oc = opening * flow[j, FLOW_RATED] / math.sqrt(sc[OC_DP])
-        return 1.0 / math.sqrt(1.0 / (k * k) + 1.0 / (k_oc * k_oc))
+        return _series(k, _holding_valve_opening(sc, pa, pb) * hyd[j, HYD_OC_GAIN])
     return k
 
 
@@ -330,10 +336,12 @@ def _compensated_valve(x, sc, hyd, flow, work, aux, j, p_pump):
             qb[j] = orifice(_regeneration_gain(sc, hyd, flow, work, j, s, pa, pb), pb - pa)
             qa[j] += qb[j]
         else:
-            qb[j] = orifice(k_mo * a_b / a_a, pb - sc[P_TANK])
+            work[WORK_K_OUT_B, j] = k_mo * a_b / a_a
+            qb[j] = orifice(work[WORK_K_OUT_B, j], pb - sc[P_TANK])
     else:
         qb[j] = -q_in
-        qa[j] = -orifice(_lowering_gain(sc, hyd, flow, j, k_mo * a_a / a_b, pa, pb), pa - sc[P_TANK])
+        work[WORK_K_OUT_A, j] = k_mo * a_a / a_b
+        qa[j] = -orifice(_lowering_gain(sc, hyd, j, work[WORK_K_OUT_A, j], pa, pb), pa - sc[P_TANK])
     aux[AUX_FLOW0 + j] = q_in if s > 0.0 else -q_in
     return q_in
 
@@ -379,29 +387,24 @@ def _chamber_volumes(hyd, j, length, length_min, length_max):
 
 
 @_kernel
-def _series(k1, k2):
-    """Two orifices (gains m³/s/√Pa) in series: one gain; 0 if either is shut."""
-    if k1 <= 0.0 or k2 <= 0.0:
-        return 0.0
-    return 1.0 / math.sqrt(1.0 / (k1 * k1) + 1.0 / (k2 * k2))
-
-
-@_kernel
 def _burst_hoses(x, sc, hyd, work, j):
-    """A burst hose between the valve and a cylinder port (HYD_BURST_*; 0 while whole): the valve's flow into
-    that port is lost and the chamber vents to tank, through the port's holding valve where it has one (which
-    shuts when its pilot pressure falls, as the pipe-rupture protection it also is)."""
+    """A burst hose between the valve and a cylinder port (HYD_BURST_*; 0 while whole): what the valve sends into
+    that line is lost, and the chamber vents through the burst and the spool's own way to tank, both behind the
+    port's holding valve where it has one (which shuts when its pilot pressure falls, as the pipe-rupture
+    protection it also is)."""
     pa, pb, p_t = x[PRESSURE + 2 * j], x[PRESSURE + 2 * j + 1], sc[P_TANK]
     if hyd[j, HYD_BURST_A] > 0.0:
-        k = hyd[j, HYD_BURST_A]
+        k = hyd[j, HYD_BURST_A] + work[WORK_K_OUT_A, j]
         if hyd[j, HYD_OVERCENTRE] > 0.5:
             k = _series(k, _holding_valve_opening(sc, pa, pb) * hyd[j, HYD_OC_GAIN])
-        work[WORK_QA, j] = min(work[WORK_QA, j], 0.0) - orifice(k, pa - p_t)
+        work[WORK_QA, j] = -orifice(k, pa - p_t)
     if hyd[j, HYD_BURST_B] > 0.0:
-        k = hyd[j, HYD_BURST_B]
+        if hyd[j, HYD_REGENERATIVE] > 0.5 and x[SPOOL + j] > 0.0:   # the rod side's oil no longer reaches A
+            work[WORK_QA, j] -= max(work[WORK_QB, j], 0.0)
+        k = hyd[j, HYD_BURST_B] + work[WORK_K_OUT_B, j]
         if hyd[j, HYD_OVERCENTRE] > 0.5 and hyd[j, HYD_REGENERATIVE] > 0.5:
             k = _series(k, _holding_valve_opening(sc, pb, pa) * hyd[j, HYD_OC_GAIN])
-        work[WORK_QB, j] = max(work[WORK_QB, j], 0.0) + orifice(k, pb - p_t)
+        work[WORK_QB, j] = orifice(k, pb - p_t)
 
 
 @_kernel

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cranehil.dbc.codec import Codec
-from cranehil.dbc.vocabulary import JOINT_SENSORS, SensorStatus, signal_range
+from cranehil.dbc.vocabulary import JOINT_PRESSURES, JOINT_SENSORS, SensorStatus, signal_range
 from cranehil.model import analog
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
@@ -34,8 +34,6 @@ if TYPE_CHECKING:
     from cranehil.rig.faults.plant_faults import PlantFaults
 
 SPOOL_REF_STALE_S = 0.05
-PRESSURE_MESSAGES = (("CylinderPressures_Shoulder", "shoulder"), ("CylinderPressures_Elbow", "elbow"),
-                     ("CylinderPressures_Extension", "extension"))
 PRESSURE_SIGNALS = ("PistonPressure", "RodPressure", "PistonPressureAtValve", "RodPressureAtValve")
 
 
@@ -81,7 +79,7 @@ class PlantNode(Node):
             self.every("machine", name, self._position_producer(name, joint), source=sender(name))
         self.every("machine", "BeamStrain", lambda now: {"BeamStrain": self._strain(), "SensorStatus": SensorStatus.Ok},
                    source=sender("BeamStrain"))
-        for name, joint in PRESSURE_MESSAGES:
+        for joint, name in JOINT_PRESSURES.items():
             self.every("machine", name, self._pressure_producer(name, joint), source=sender(name))
         for j in JOINTS:
             self.every("rig", f"ValveInputs_{self.crane.joint(j).valve_number}", self._inputs_producer(j))

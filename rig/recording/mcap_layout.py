@@ -26,6 +26,7 @@ from mcap.writer import CompressionType
 
 from cranehil.dbc.codec import Codec, MessageSpec
 from cranehil.dbc.errors import ProtocolError
+from cranehil.runtime.strict_json import finite
 
 from .batch_writer import BatchWriter
 from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_fields_json
@@ -90,9 +91,9 @@ class Recording:
     def __init__(self, codecs: dict[str, Codec], stream: BinaryIO, *, name: str, attachments: list[Attachment],
                  metadata: dict[str, str], sim_time: bool = True, close_stream: bool = True,
                  faults: list[dict] | None = None):
-        """`faults` go on their own channel `/faults`, each a message at its start (kind, target, start, end)."""
         """Starts the file on `stream` (closed at the end when `close_stream`); `name` is what errors call it.
-        With `sim_time` the raw frames' timestamps are their log times (simulated), else their bus timestamps."""
+        With `sim_time` the raw frames' timestamps are their log times (simulated), else their bus timestamps.
+        `faults` go on their own channel `/faults`, each a message at its start (kind, target, start, end)."""
         self.codecs = codecs
         self.name = name
         self.sim_time = sim_time
@@ -125,7 +126,7 @@ class Recording:
         fault_schema = w.register_schema("cranehil.Fault", "jsonschema", json.dumps(FAULT_SCHEMA).encode())
         fault_channel = w.register_channel("/faults", "json", fault_schema)
         for n, fault in enumerate(faults):
-            w.add_messages(round(fault["start_s"] * 1e9), [(fault_channel, n, _json(fault))])
+            w.add_messages(round(fault["start_s"] * 1e9), [(fault_channel, n, _json(finite(fault)))])
         for a in attachments:
             w.add_attachment(0, 0, a.name, a.media_type, a.data)
         w.add_metadata("run", metadata)

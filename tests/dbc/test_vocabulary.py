@@ -10,6 +10,7 @@ import pytest
 from cranehil.dbc import MACHINE_DBC, RIG_DBC, vocabulary
 from cranehil.dbc.vocabulary import (
     JOINT_LEVERS,
+    JOINT_PRESSURES,
     JOINT_SENSORS,
     ControllerMode,
     DampingDirection,
@@ -35,7 +36,7 @@ from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import CRANE_DIR, JOINTS, load_crane
 from cranehil.rig.operator.scenario import VALVE_PROGRAMS
-from cranehil.rig.plant.plant_node import PRESSURE_MESSAGES, PRESSURE_SIGNALS, PlantNode
+from cranehil.rig.plant.plant_node import PRESSURE_SIGNALS, PlantNode
 from tests.runtime.helpers import CODECS
 
 MACHINE = cantools.database.load_file(str(MACHINE_DBC))
@@ -196,7 +197,7 @@ def test_the_plant_clamps_what_it_sends_to_the_dbc_ranges(sign):
     node.plant = ExtremePlant(sign)
     end = sign > 0
     assert produce(node, "BeamStrain")["BeamStrain"] == dbc_range(MACHINE, "BeamStrain", "BeamStrain")[end]
-    for message, _ in PRESSURE_MESSAGES:
+    for message in JOINT_PRESSURES.values():
         values = produce(node, message)
         assert all(values[s] == dbc_range(MACHINE, message, s)[end] for s in PRESSURE_SIGNALS), message
     both = [("PlantHydraulics", "PumpFlowDelivered"), ("PlantEnergy", "ActuatorWork"),

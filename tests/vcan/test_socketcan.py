@@ -19,6 +19,7 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC
+from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.vcan.vm import IN_GUEST
@@ -73,6 +74,26 @@ def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path)
           f"({result['sim_time_s'] / result['wall_time_s']:.2f}x real time, {result['processes']} processes)")
     assert result["processes"] == 8 and all(result["passed"].values()), result
     assert split.read_bytes() == local.read_bytes()
+
+
+@pytest.mark.slow
+def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path):
+    """The fault suite's lost commands (the extension valve's, for 0.5 s) on vcan0 with one process per node: the
+    recording is the one-process run's byte for byte (the controller's transceiver loses the same frames and
+    lockstep counts only those sent), and the valve went to its fail-safe state."""
+    sets = [*SHORT, 'faults=[{kind="frame_drop", target="AuxValveCommand_3", at_s=1.0, for_s=0.5}]', "expect=[]"]
+    scenario = str(SUITE_DIR / "command-drop.toml")
+    local = tmp_path / "local.mcap"
+    run_scenario(load_scenario(scenario, sets), RunOptions(out=local))
+    split = tmp_path / "split.mcap"
+    proc = subprocess.run(cranehil_up(scenario, *[a for o in sets for a in ("--set", o)], "--out", str(split),
+                                      "--json"), capture_output=True, text=True, timeout=1800, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert split.read_bytes() == local.read_bytes()
+    with split.open("rb") as f:
+        modes = [(m.log_time / 1e9, json.loads(m.data)["Mode"])
+                 for _, _, m in make_reader(f).iter_messages(topics=["/machine/ValveStatus_3"])]
+    assert any(mode == 2 and 1.1 <= t <= 1.6 for t, mode in modes)   # ValveMode.FailSafe during the loss
 
 
 @pytest.mark.slow
