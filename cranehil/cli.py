@@ -40,8 +40,18 @@ def _bad_input(exc: BaseException) -> bool:
                       | OSError)
 
 
+_terminated = False   # SIGTERM arrived: the command ends as on Ctrl-C, with the exit status 128 + 15
+
+
 def _terminate(signum: int, frame: object) -> None:
+    global _terminated
+    _terminated = True
     raise KeyboardInterrupt  # unwinds through the command, so nodes close and recordings are finished
+
+
+def _interrupted(code: int) -> int:
+    """130 for Ctrl-C becomes 143 when it was SIGTERM (the shell's 128 + signal number)."""
+    return 128 + signal.SIGTERM if code == 130 and _terminated else code
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,10 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        return int(args.func(args) or 0)
+        return _interrupted(int(args.func(args) or 0))
     except KeyboardInterrupt:
         print(f"cranehil {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted(130)
     except Exception as exc:
         if _bad_input(exc):
             print(f"cranehil {args.command}: error: {exc}", file=sys.stderr)

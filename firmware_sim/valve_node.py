@@ -148,18 +148,23 @@ class ValveNode(Node):
     # -- parameters -------------------------------------------------------------
 
     def _load_parameters(self) -> bool:
-        """Load the committed set; True (parameter fault, defaults in use) if it is unusable."""
+        """Load the committed set; True (parameter fault, defaults in use; `param_fault_reason` says why) if it
+        is unusable."""
+        self.param_fault_reason = ""
         if self.store is None:
             return False
         try:
             stored = self.store.load()
-        except ParamStoreError:
+        except ParamStoreError as exc:
+            self.param_fault_reason = str(exc)
             return True
         if stored is None:
             return False
         values, version = stored
         merged = {**self.params.defaults, **values}
-        if self.params.validate(merged) is not None:
+        problem = self.params.validate(merged)
+        if problem is not None:
+            self.param_fault_reason = str(problem)
             return True
         self.params.values, self.params.version = merged, version
         return False

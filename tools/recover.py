@@ -3,7 +3,9 @@
 Reads the records one by one with the mcap library's stream reader until the
 data ends or stops making sense, and writes a whole new file with every
 schema, channel, message, attachment and metadata record found before that
-point. What follows the last complete chunk is lost.
+point. What follows the last complete chunk is lost. A file that does not
+start with the MCAP magic (empty, text, another format) is refused before
+anything is written.
 """
 
 from __future__ import annotations
@@ -27,10 +29,18 @@ class RecoveryReport:
     stopped_by: str
 
 
+MAGIC = b"\x89MCAP0\r\n"
+
+
 def recover(source: str | Path, target: str | Path) -> RecoveryReport:
     source, target = Path(source), Path(target)
     if source.resolve() == target.resolve():
         raise ValueError(f"{source}: recover into a new file, not over the damaged one")
+    with open(source, "rb") as f:
+        head = f.read(len(MAGIC))
+    if head != MAGIC:
+        raise ValueError(f"{source}: not an MCAP file (it does not start with the MCAP magic"
+                         f"{'; it is empty' if not head else ''}): nothing to recover")
     schemas: dict[int, int] = {}
     channels: dict[int, int] = {}
     counts = {"messages": 0, "attachments": 0}

@@ -9,6 +9,7 @@ from tqdm import tqdm
 
 from cranehil.commands import summary
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
+from cranehil.runtime.config import ConfigError
 from cranehil.tools.export import export
 
 
@@ -20,6 +21,17 @@ def add_filters(p: argparse.ArgumentParser) -> None:
 
 
 def selection(args: argparse.Namespace) -> FrameFilter:
+    """The filter the options ask for; a message the DBC does not name, a negative start or an end before the
+    start is refused (ConfigError) before anything is read or written."""
+    from cranehil.dbc.codec import bus_codecs
+    known = {name for codec in bus_codecs().values() for name in codec.messages}
+    unknown = sorted(set(args.messages or ()) - known)
+    if unknown:
+        raise ConfigError(f"--message {', '.join(unknown)}: no such message in the DBC files")
+    if args.start is not None and not args.start >= 0:
+        raise ConfigError(f"--start {args.start:g}: must be 0 s or later")
+    if args.end is not None and not args.end > (args.start or 0.0):
+        raise ConfigError(f"--end {args.end:g}: must be after --start ({args.start or 0.0:g} s)")
     return FrameFilter(set(args.buses) if args.buses else None, args.start, args.end,
                        set(args.messages) if args.messages else None)
 

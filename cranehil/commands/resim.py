@@ -16,9 +16,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.commands import summary
-from cranehil.rig.recording.log_reader import LogError, LogFrames
+from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.clock import TICK_S
-from cranehil.tools.resim import MODES, ResimError, controller_options, resimulate
+from cranehil.runtime.config import ConfigError
+from cranehil.tools.resim import MODES, controller_options, resimulate
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,20 +49,18 @@ def _tolerances(items: list[str]) -> dict[str, float]:
                 raise ValueError
             out[name] = float(value)
         except ValueError:
-            raise SystemExit(f"cranehil resim: --tolerance {text!r}: expected SIGNAL=NUMBER") from None
+            raise ConfigError(f"--tolerance {text!r}: expected SIGNAL=NUMBER") from None
     return out
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        options = controller_options(args.controller)
-        log = LogFrames(args.log)
-        with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick", disable=args.json,
-                  leave=False) as bar:
-            result = resimulate(args.log, args.mode, options, _tolerances(args.tolerance), args.steps, args.crane,
-                                progress=bar.update)
-    except (ResimError, LogError) as exc:
-        raise SystemExit(f"cranehil resim: {exc}") from None
+    """Bad input (a missing or unreadable log, a bad --controller or --tolerance) raises a ValueError: exit 2."""
+    options = controller_options(args.controller)
+    tolerances = _tolerances(args.tolerance)
+    log = LogFrames(args.log)
+    with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick", disable=args.json,
+              leave=False) as bar:
+        result = resimulate(args.log, args.mode, options, tolerances, args.steps, args.crane, progress=bar.update)
     exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))
     if args.json:
         print(json.dumps({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 from cranehil.commands import summary
@@ -30,12 +31,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import RunOptions, run_scenario
+    from cranehil.rig.system.assembly import RunOptions, default_out, partial_path, run_scenario
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
-    result = run_scenario(scenario, RunOptions(args.bus, args.rig_bus, args.out, args.realtime))
+    options = RunOptions(args.bus, args.rig_bus, args.out, args.realtime)
+    try:
+        result = run_scenario(scenario, options)
+    except KeyboardInterrupt:
+        part = partial_path(args.out or default_out(scenario))
+        if part.exists():
+            print(f"cranehil run: the recording so far is in {part} (`cranehil recover` makes a cut one whole)",
+                  file=sys.stderr)
+        raise
     passed = all(result["passed"].values())
     if args.json:
         print(json.dumps(finite(result), allow_nan=False))

@@ -86,6 +86,8 @@ def main(args: argparse.Namespace) -> int:
         missing = [n for n in NODE_NAMES if n not in names]
         raise ValueError(f"lockstep needs every node emulated ({', '.join(missing)} would be real hardware, which "
                          "cannot take part): add --realtime")
+    with bus_ports(args.bus, args.rig_bus):   # a bus that does not open is said once, before any node starts
+        pass
     out = args.out or default_out(scenario)
     out.parent.mkdir(parents=True, exist_ok=True)
 

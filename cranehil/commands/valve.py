@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from cranehil.commands import summary
@@ -42,10 +43,15 @@ def main(args: argparse.Namespace) -> int:
     number = joint.valve_number if args.number is None else args.number
     if not 0 <= number <= 15:
         raise ValueError(f"valve number {number} outside 0..15")
+    if not args.duration > 0:
+        raise ValueError(f"--duration {args.duration:g}: must be above 0 s (leave it out to run until stopped)")
     codecs = bus_codecs()
     settings = ValveSettings(number, VALVE_BASE_ADDRESS + number if args.address is None else args.address,
                              args.store or Path(f"valve-{args.name}.json"), args.seed)
     valve = ValveNode(joint, settings, codecs)
+    if valve.param_fault:   # as DM1 says on the bus: the stored set is unusable, the defaults are in use
+        print(f"valve {number}: {settings.store_path} is unusable ({valve.param_fault_reason}); running on the "
+              "factory defaults (DM1 SPN 520196)", file=sys.stderr, flush=True)
     with bus_ports(args.bus, args.rig_bus) as ports:
         print(f"valve {number} ({args.name}) at address 0x{settings.source_address:02X} on {args.bus} / "
               f"{args.rig_bus}, parameters {settings.store_path} (version {valve.params.version})", flush=True)

@@ -53,6 +53,7 @@ class CraneSpec:
     file_name: str                # the file's own name (`hmf680.toml`), as a recording attaches it
     text: str                     # the file as read, for the recording
     l1_m: float
+    rated_load_kg: float          # the payload the crane is rated for at its reach (kg; inf: no rating given)
     joints: dict[str, JointSpec]
     pump_flow_m3s: float          # inf for a constant-pressure source
     relief_pa: float
@@ -156,12 +157,15 @@ def crane_from_text(text: str, source: str, file_name: str) -> CraneSpec:
     if len(set(numbers)) != len(numbers):
         raise ConfigError(f"{cfg.source}: [joints] valve numbers must be unique, got {numbers}")
     l1_m = cfg.section("geometry").number("l1_m", minimum=0.1)
+    # a crane file without [rating] (as recordings from before it carry) sets no limit on the load
+    rated_load_kg = cfg.section("rating").number("load_kg", minimum=0.0) if "rating" in cfg else math.inf
     return CraneSpec(
         name=cfg.get("name", str),
         source=source,
         file_name=file_name,
         text=text,
         l1_m=l1_m,
+        rated_load_kg=rated_load_kg,
         joints=joints,
         pump_flow_m3s=flow_m3s,
         relief_pa=pump.number("relief_bar", minimum=1.0) * BAR,

@@ -70,4 +70,19 @@ def open_bus(spec: BusSpec, bitrate: int | None = None) -> can.BusABC:
     try:
         return can.Bus(**kwargs)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
-        raise BusSpecError(f"cannot open bus {spec}: {exc}") from exc
+        raise BusSpecError(f"cannot open bus {spec}: {exc}{_hint(spec, exc)}") from exc
+
+
+def _hint(spec: BusSpec, exc: BaseException) -> str:
+    """What to do about the usual reasons a SocketCAN bus does not open."""
+    if spec.interface != "socketcan":
+        return ""
+    errno = getattr(exc, "errno", None) or getattr(exc.__cause__, "errno", None)
+    text = str(exc)
+    if errno == 97 or "Address family not supported" in text:
+        return (" (this kernel has no SocketCAN: load it with `modprobe can_raw vcan`, or run in the test VM: "
+                "`python -m tests.vcan.vm -- COMMAND`)")
+    if errno == 19 or "No such device" in text:
+        return (f" (no interface {spec.channel}: for a virtual one, `ip link add dev {spec.channel} type vcan && "
+                f"ip link set up {spec.channel}`)")
+    return ""

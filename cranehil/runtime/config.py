@@ -7,6 +7,7 @@ key path in the message, e.g. `hmf680.toml: [joints.shoulder] missing key 'min_d
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -75,8 +76,12 @@ class Config:
         return value
 
     def number(self, key: str, default: Any = _MISSING, *, minimum: float | None = None,
-               maximum: float | None = None) -> float:
+               maximum: float | None = None, finite: bool = True) -> float:
+        """A number (an int is taken as a float) within [minimum, maximum]; NaN and infinities only with
+        `finite=False` (a default is taken as it is)."""
         value = self.get(key, float, default)
+        if finite and key in self.data and not math.isfinite(value):
+            raise ConfigError(f"{self._where()} key '{key}' must be a finite number, got {value}")
         if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
             raise ConfigError(f"{self._where()} key '{key}' = {value} outside [{minimum}, {maximum}]")
         return value

@@ -57,6 +57,10 @@ class PathError(ErrorStats):
 DIRECTION_SPAN_M = 0.03   # a leg's direction at its start is judged over its first 3 cm of motion ...
 HEADING_SPAN = (0.2, 0.8)  # ... and its heading under way between 20 % and 80 % of its length
 MIN_LEG_PROGRESS = 0.9    # a leg the crane covers less of than this has failed (a stall, or cut short)
+# every metric a run reports, that a scenario's [bounds] may limit (m, deg, fraction, J)
+METRIC_KEYS = ("path_error_rms_m", "path_error_max_m", "end_error_m", "tracking_error_rms_m", "tracking_error_max_m",
+               "direction_error_max_deg", "heading_error_max_deg", "leg_shortfall_max", "pump_energy_j",
+               "residual_oscillation_max_m", "residual_oscillation_mean_m")
 
 
 class ReferenceTrajectory:

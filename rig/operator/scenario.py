@@ -31,13 +31,16 @@ from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.model.identified import load_identified
 from cranehil.rig.faults.spec import Expectation, Fault, read_expectations, read_faults
-from cranehil.rig.operator.path_metrics import MIN_LEG_PROGRESS
+from cranehil.rig.operator.path_metrics import METRIC_KEYS, MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 from .bundled import SCENARIO_DIR
+from .reach import first_unreachable
 
 SEEK_TIMEOUT = 3.0   # a sought leg that takes this many times its scripted time is given up
+SEED_MAX = 2**32 - 1
+STATIC_TEST_FACTOR = 1.25   # EN 12999: a loader crane's static test load is 1.25 times its rated load
 
 
 @dataclass(frozen=True)
@@ -137,12 +140,16 @@ def _steps(cfg: Config) -> Steps | None:
 
 
 def _segments(path: Config, steps: Steps | None) -> tuple[list[Segment], list[tuple[float, float]]]:
+    path.check_known({"speed_m_s", "pause_s", "legs_m", "hold_s"})
     speed = path.number("speed_m_s", minimum=1e-4, maximum=1.0)
     pause = path.number("pause_s", minimum=0.0)
     legs = path.get("legs_m", list)
     hold = path.number("hold_s", 0.0, minimum=0.0)
     if hold:  # no tool-centre motion, only time (the manual-shoulder test)
         return [Segment(0.0, 0.0, hold)], [(0.0, 0.0)]
+    if not legs:
+        raise ConfigError(f"{path.source}: [{path.path}] key 'legs_m': a path needs at least one leg "
+                          "(or hold_s for none)")
     segments, points = (_step_group(steps) if steps else []), [(0.0, 0.0)]
     for leg in legs:
         if not (isinstance(leg, list) and len(leg) in (2, 3) and all(isinstance(v, int | float) for v in leg)
@@ -185,7 +192,10 @@ def _controller(cfg: Config) -> dict[str, float | bool]:
         return {}
     table = cfg.section("controller")
     table.check_known({*CONTROLLER_KEYS, "flow_sharing"})
-    out: dict[str, float | bool] = {k: table.number(k, minimum=0.0) for k in table.keys() if k != "flow_sharing"}  # noqa: SIM118
+    out: dict[str, float | bool] = {k: table.number(k, minimum=0.0, finite=False)   # inf: fixed gains
+                                    for k in table.keys() if k != "flow_sharing"}  # noqa: SIM118
+    if any(math.isnan(v) for v in out.values()):
+        raise ConfigError(f"{cfg.source}: [controller] a gain is NaN")
     if out.get("max_accel_m_s2", 1.0) <= 0.0:
         raise ConfigError(f"{cfg.source}: [controller] key 'max_accel_m_s2' must be above 0 m/s²")
     if "flow_sharing" in table:
@@ -216,13 +226,15 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
                      "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
                      "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator",
                      "controller_model", "faults", "expect"})
-    seed = int(cfg.number("seed", minimum=0))
+    seed = _seed(cfg)
     start = cfg.section("start")
+    start.check_known({"x_m", "y_m"})
     steps = _steps(cfg)
     segments, rel = _segments(cfg.section("path"), steps)
     x0, y0 = start.number("x_m"), start.number("y_m")
     bounds_cfg = cfg.section("bounds")
     crane = crane_loader(cfg.get("crane", str))
+    _check_reach(cfg, crane, [(x0 + dx, y0 + dy) for dx, dy in rel])
     faults = read_faults(cfg, bus_codecs(), crane)
     scenario = Scenario(
         name=cfg.get("name", str),
@@ -231,7 +243,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         seed=seed,
         shoulder_rad=math.radians(cfg.number("shoulder_deg")),
         start_xy=(x0, y0),
-        load_kg=cfg.number("load_kg", 0.0, minimum=0.0),
+        load_kg=_load(cfg, crane),
         deflection_compensation=cfg.get("deflection_compensation", bool, False),
         strategy=_choice(cfg, "strategy", Strategy, STRATEGIES, Strategy.ElbowExtension.name),
         thumbwheel_pct=cfg.number("thumbwheel_pct", 0.0, minimum=-100.0, maximum=100.0),
@@ -242,8 +254,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         segments=segments,
         waypoints=[(x0 + dx, y0 + dy) for dx, dy in rel],
         steps=steps,
-        bounds={**({} if faults else _default_bounds(segments)),   # a fault is there to stop the crane
-                **{k: bounds_cfg.number(k) for k in bounds_cfg.keys()}},  # noqa: SIM118
+        bounds={**({} if faults else _default_bounds(segments)), **_bounds(bounds_cfg)},   # a fault stops the crane
         text=text,
         overrides=tuple(overrides or ()),
         controller={**_controller(cfg), **_identified(cfg)},
@@ -261,6 +272,41 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
 
 
 OPERATORS = ("timed", "seek")
+
+
+def _seed(cfg: Config) -> int:
+    seed = cfg.data.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ConfigError(f"{cfg.source}: key 'seed' must be a whole number in 0..{SEED_MAX}, got {seed!r}")
+    return seed
+
+
+def _load(cfg: Config, crane: CraneSpec) -> float:
+    """The payload (kg): at most the static test load of the crane's rating."""
+    load = cfg.number("load_kg", 0.0, minimum=0.0)
+    limit = STATIC_TEST_FACTOR * crane.rated_load_kg
+    if load > limit:
+        raise ConfigError(f"{cfg.source}: key 'load_kg' = {load:g} kg is above what {crane.name} may lift: rated "
+                          f"{crane.rated_load_kg:g} kg, {limit:g} kg in a static test "
+                          f"(x{STATIC_TEST_FACTOR}, EN 12999)")
+    return load
+
+
+def _bounds(table: Config) -> dict[str, float]:
+    unknown = sorted(set(table.keys()) - set(METRIC_KEYS))
+    if unknown:
+        raise ConfigError(f"{table.source}: [bounds] unknown metric(s): {', '.join(unknown)} "
+                          f"(bounds may limit {', '.join(METRIC_KEYS)})")
+    return {k: table.number(k, minimum=0.0) for k in table.keys()}  # noqa: SIM118 - Config is not a dict
+
+
+def _check_reach(cfg: Config, crane: CraneSpec, waypoints: list[tuple[float, float]]) -> None:
+    """Every point of the path (start included) within a pose the joints' ranges allow."""
+    out = first_unreachable(crane, waypoints) if len(waypoints) > 1 else None
+    if out is not None:
+        leg, x, y = out
+        raise ConfigError(f"{cfg.source}: [path] legs_m[{leg}] leaves the reach of {crane.name} at "
+                          f"({x:.2f}, {y:.2f}) m: no pose within its joints' ranges puts the tool centre there")
 
 
 def _identified(cfg: Config) -> dict[str, float]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import subprocess
 from collections.abc import Callable
@@ -96,6 +97,21 @@ def default_out(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}-seed{scenario.seed}.mcap"
 
 
+def partial_path(out: Path) -> Path:
+    """Where a run records until it has finished: beside `out`, an MCAP name that `cranehil recover` takes."""
+    return out.with_name(f"{out.stem}.partial{out.suffix or '.mcap'}")
+
+
+def settle_recording(out: Path, recorder: RecorderNode, finished: bool) -> None:
+    """Once the recorder has closed: a finished run's file replaces `out`; a run that did not finish leaves `out`
+    as it was and its partial file beside it for `cranehil recover` (none if it recorded nothing)."""
+    part = partial_path(out)
+    if finished and recorder.error is None:
+        os.replace(part, out)
+    elif not any(recorder.frames.values()):
+        part.unlink(missing_ok=True)
+
+
 def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,
                    load_kg: float = 0.0, valve_program: int | None = None, built: AsBuilt | None = None,
                    valve_store: Path | None = None) -> list[Node]:
@@ -116,7 +132,8 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
                 writer_process: bool = True) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
     `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
-    `writer_process` the recorder writes in this process."""
+    `writer_process` the recorder writes in this process. The recorder writes `partial_path(out)`:
+    `settle_recording` puts it in place once the run has finished."""
     crane = scenario.crane
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -140,8 +157,8 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     if not record:
         return nodes, operator, None
     out.parent.mkdir(parents=True, exist_ok=True)
-    recorder = RecorderNode(codecs, out, attachments=attachments(scenario), metadata=run_metadata(scenario),
-                            sim_time=not realtime, background=writer_process,
+    recorder = RecorderNode(codecs, partial_path(out), attachments=attachments(scenario),
+                            metadata=run_metadata(scenario), sim_time=not realtime, background=writer_process,
                             faults=[f.as_dict() for f in scenario.faults])
     return [*nodes, recorder], operator, recorder
 
@@ -165,10 +182,17 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     out = options.out or default_out(scenario)
     nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime, options.record,
                                             writer_process=options.writer_process)
-    stats = run_nodes(nodes, scenario.duration_s, options,
-                      lambda: operator.done or (recorder is not None and recorder.error is not None))
-    if recorder is not None and recorder.error is not None:
-        raise recorder.error
+    try:
+        stats = run_nodes(nodes, scenario.duration_s, options,
+                          lambda: operator.done or (recorder is not None and recorder.error is not None))
+    except BaseException:
+        if recorder is not None:
+            settle_recording(out, recorder, finished=False)
+        raise
+    if recorder is not None:
+        settle_recording(out, recorder, finished=True)
+        if recorder.error is not None:
+            raise recorder.error
     metrics = operator.metrics()
     passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
     observer = next((n for n in nodes if isinstance(n, ObserverNode)), None)

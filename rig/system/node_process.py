@@ -21,7 +21,7 @@ from cranehil.rig.operator.scenario import Scenario
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
-from .assembly import build_nodes
+from .assembly import build_nodes, settle_recording
 from .buses import bus_ports
 
 NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Operator", "Recorder")
@@ -38,18 +38,22 @@ def serve_node(name: str, scenario: Scenario, machine_bus: str, rig_bus: str, ou
     for other in nodes:
         if other is not node:
             other.close()
-    with bus_ports(machine_bus, rig_bus) as ports:
-        try:
+    finished = False
+    try:
+        with bus_ports(machine_bus, rig_bus) as ports:
             print(f"ready {name}", flush=True)
             if realtime:
                 until = (lambda: operator.done) if node is operator else None
                 ticks = LocalRunner([node], ports, TICK_S).run_realtime(scenario.duration_s, until).ticks
-                node.close()
             else:
                 ticks = serve_lockstep(node, ports, TICK_S, tick_timeout_s)
-        except KeyboardInterrupt:
-            node.close()
-            ticks = 0
+            finished = True
+    except KeyboardInterrupt:
+        ticks = 0
+    finally:
+        node.close()   # once: a second close is a no-op
+        if recorder is not None:
+            settle_recording(out, recorder, finished)
     if isinstance(node, OperatorNode):
         print(json.dumps({"metrics": node.metrics()}), flush=True)
     if recorder is not None and recorder.error is not None:

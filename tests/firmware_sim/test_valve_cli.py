@@ -1,4 +1,5 @@
-"""`cranehil valve` runs one valve as its own process and fails clearly on a bad bus or number."""
+"""`cranehil valve` runs one valve as its own process, fails clearly on a bad bus, number or duration, and says
+when its parameter file is unusable."""
 
 import subprocess
 import sys
@@ -13,8 +14,8 @@ def test_runs_in_real_time_for_a_given_duration(tmp_path):
     proc = run("--name", "elbow", "--duration", "0.3", "--store", str(tmp_path / "v.json"))
     assert proc.returncode == 0, proc.stderr
     assert "valve 2 (elbow) at address 0x82" in proc.stdout
-    cycles = int(proc.stdout.split("valve 2: ")[1].split(" cycles")[0])
-    assert 25 <= cycles <= 35  # 10 ms cycles for 0.3 s
+    cycles, missed = (int(v) for v in proc.stdout.split("valve 2: ")[1].split(" missed")[0].split(" cycles, "))
+    assert cycles > 0 and 30 <= cycles + missed <= 32   # 10 ms cycles for 0.3 s, on time or missed (a busy host)
 
 
 def test_bad_bus_and_bad_number_are_clear_errors():
@@ -22,3 +23,15 @@ def test_bad_bus_and_bad_number_are_clear_errors():
     assert proc.returncode == 2 and "unknown python-can interface 'nosuch'" in proc.stderr
     proc = run("--name", "shoulder", "--number", "20", "--duration", "0.1")
     assert proc.returncode == 2 and "valve number 20 outside 0..15" in proc.stderr
+
+
+def test_a_duration_that_runs_nothing_is_refused():
+    proc = run("--name", "elbow", "--duration", "-1")
+    assert proc.returncode == 2 and "--duration -1: must be above 0 s" in proc.stderr
+
+
+def test_an_unusable_parameter_file_is_said_on_the_console(tmp_path):
+    store = tmp_path / "v.json"
+    store.write_text("{not json")
+    proc = run("--name", "elbow", "--duration", "0.1", "--store", str(store))
+    assert proc.returncode == 0 and f"{store} is unusable" in proc.stderr and "factory defaults" in proc.stderr

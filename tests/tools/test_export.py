@@ -2,6 +2,10 @@
 decoded signals, filters, and clear errors on bad input."""
 
 import csv
+import resource
+import signal
+import subprocess
+import sys
 
 import can
 import pytest
@@ -63,3 +67,33 @@ def test_bad_input_names_the_file(log, tmp_path, capsys):
     cut.write_bytes(log.read_bytes()[: len(log.read_bytes()) // 2])
     with pytest.raises(LogError, match=r"cut\.mcap: .*cut short, `cranehil recover` makes it whole"):
         LogFrames(cut)
+
+
+@pytest.mark.parametrize(("options", "named"), [
+    (["--message", "NoSuchMsg"], "--message NoSuchMsg: no such message in the DBC files"),
+    (["--start", "5", "--end", "1"], "--end 1: must be after --start (5 s)"),
+    (["--start", "-1"], "--start -1: must be 0 s or later"),
+])
+def test_bad_filters_are_refused_before_anything_is_written(log, tmp_path, capsys, options, named):
+    target = tmp_path / "old.csv"
+    target.write_text("the last export")
+    assert main(["export", str(log), "--to", str(target), *options]) == 2
+    assert named in capsys.readouterr().err
+    assert target.read_text() == "the last export"
+    assert main(["replay", str(log), *options]) == 2
+    assert named in capsys.readouterr().err
+
+
+def _small_disk():
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # writes past the limit fail with EFBIG instead
+    resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+
+def test_an_export_that_fails_halfway_leaves_the_old_file_and_no_part(log, tmp_path):
+    """A disk that fills up (a file-size limit) halfway through the export."""
+    target = tmp_path / "old.csv"
+    target.write_text("the last export")
+    proc = subprocess.run([sys.executable, "-m", "cranehil", "export", str(log), "--to", str(target)],
+                          capture_output=True, text=True, timeout=120, check=False, preexec_fn=_small_disk)
+    assert proc.returncode != 0 and "File too large" in proc.stderr
+    assert target.read_text() == "the last export" and sorted(p.name for p in tmp_path.iterdir()) == ["old.csv"]

@@ -43,6 +43,33 @@ def test_overrides_and_their_errors(tmp_path):
         load_scenario("shoulder-steps", ["steps.joint='wrist'"])
 
 
+@pytest.mark.parametrize(("sets", "named"), [
+    (["path.sped_m_s=0.5"], r"\[path\] unknown key\(s\): sped_m_s"),
+    (["start.x=9"], r"\[start\] unknown key\(s\): x"),
+    (["bounds.foo_m=1"], r"\[bounds\] unknown metric\(s\): foo_m"),
+    (["bounds.path_error_max_m=-1"], r"'path_error_max_m' = -1.0 outside"),
+    (["path.legs_m=[]"], "a path needs at least one leg"),
+    # L1 + L2 at full extension = 10.2 m reach 10.09 m out at 1.5 m height: the first 2 cm step beyond it
+    (["path.legs_m=[[20.0, 0.0, 1.0]]"], r"legs_m\[0\] leaves the reach of hmf680 at \(10\.(0[5-9]|10), 1.50\) m"),
+    (["path.legs_m=[[1.0, 0.0], [0.0, 9.0]]"], r"legs_m\[1\] leaves the reach"),
+    (["load_kg=nan"], "key 'load_kg' must be a finite number, got nan"),
+    (["load_kg=inf"], "key 'load_kg' must be a finite number"),
+    (["load_kg=501"], r"'load_kg' = 501 kg is above what hmf680 may lift: rated 400 kg, 500 kg in a static test"),
+    (["seed=1.7"], r"key 'seed' must be a whole number in 0..4294967295, got 1.7"),
+    (["seed=4294967296"], "key 'seed' must be a whole number"),
+    (["seed=-1"], "key 'seed' must be a whole number"),
+    (["controller.kp_per_s=nan"], r"\[controller\] a gain is NaN"),
+])
+def test_bad_values_anywhere_are_refused_naming_the_key(sets, named):
+    with pytest.raises(ConfigError, match=named):
+        load_scenario("line", sets)
+
+
+def test_the_limits_themselves_are_accepted():
+    assert load_scenario("line", ["load_kg=500", "seed=4294967295"]).seed == 4294967295
+    assert load_scenario("line", ["controller.kp_per_s_per_hz=inf"]).controller["kp_per_s_per_hz"] == float("inf")
+
+
 def test_a_step_scenario_alternates_lever_steps_and_rests_around_its_legs():
     s = load_scenario("shoulder-steps")
     levers = [seg.lever for seg in s.segments if seg.lever is not None]

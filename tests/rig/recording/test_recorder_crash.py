@@ -1,5 +1,8 @@
-"""Recorder crash safety: SIGTERM finishes the file, SIGKILL loses at most the last chunk, a full disk stops cleanly."""
+"""Recorder crash safety: a run records beside its output and puts the file in place when it has finished; SIGTERM
+finishes the partial file (exit 143), SIGKILL of the run and its writer loses at most the last chunk, a full disk
+stops cleanly; the last good recording is never lost."""
 
+import os
 import resource
 import signal
 import subprocess
@@ -36,26 +39,33 @@ def summary_and_count(path):
 
 
 @pytest.mark.slow
-def test_sigterm_finishes_the_recording(tmp_path):
+def test_sigterm_finishes_the_partial_recording_and_keeps_the_last_good_one(tmp_path):
     out = tmp_path / "term.mcap"
+    out.write_bytes(b"the last good run")
+    part = tmp_path / "term.partial.mcap"
     proc = start(out)
-    wait_for_file(out, 300_000)
+    wait_for_file(part, 300_000)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "interrupted" in err
-    summary, count = summary_and_count(out)
+    assert proc.returncode == 143 and "interrupted" in err and str(part) in err
+    summary, count = summary_and_count(part)   # finished: summary and indexes written
     assert summary is not None and count > 1000
+    assert out.read_bytes() == b"the last good run"
 
 
 @pytest.mark.slow
-def test_sigkill_leaves_a_file_that_recovers(tmp_path):
+def test_sigkill_of_the_whole_run_leaves_a_partial_file_that_recovers(tmp_path):
+    """The run and its forked writer killed at once: the file is cut, and recovery loses at most the last
+    second (the writer finishes a chunk at least once a second)."""
     out, fixed = tmp_path / "kill.mcap", tmp_path / "fixed.mcap"
-    proc = start(out)
-    wait_for_file(out, 600_000)
-    proc.kill()
+    part = tmp_path / "kill.partial.mcap"
+    proc = start(out, start_new_session=True)
+    wait_for_file(part, 600_000)
+    os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
-    size_at_kill = out.stat().st_size
-    report = recover(out, fixed)
+    assert not out.exists()
+    size_at_kill = part.stat().st_size
+    report = recover(part, fixed)
     summary, count = summary_and_count(fixed)
     assert count == report.messages > 5000
     assert {"/machine/frames", "/rig/frames"} <= {c.topic for c in summary.channels.values()}
@@ -73,12 +83,13 @@ def _limit_file_size():
 @pytest.mark.slow
 def test_full_disk_stops_the_recording_with_a_clear_error_and_keeps_what_was_written(tmp_path):
     out, fixed = tmp_path / "full.mcap", tmp_path / "fixed.mcap"
+    part = tmp_path / "full.partial.mcap"
     proc = start(out, preexec_fn=_limit_file_size)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2
-    assert "recording stopped at t =" in err and str(out) in err
-    assert out.stat().st_size <= 700_000
-    report = recover(out, fixed)
+    assert "recording stopped at t =" in err and str(part) in err
+    assert part.stat().st_size <= 700_000 and not out.exists()
+    report = recover(part, fixed)
     assert report.messages > 1000
 
 
@@ -102,3 +113,24 @@ def test_recover_command_on_a_truncated_file(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "cranehil.cli", "recover", str(tmp_path / "absent.mcap")],
                           capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 2 and "no such file" in proc.stderr
+
+
+@pytest.mark.parametrize("content", [b"", b"timestamp,signal\n0.0,1.0\n"])
+def test_recover_refuses_what_is_not_mcap_and_writes_nothing(tmp_path, content, capsys):
+    from cranehil.cli import main
+
+    source, target = tmp_path / "in.mcap", tmp_path / "out.mcap"
+    source.write_bytes(content)
+    assert main(["recover", str(source), str(target)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err and not target.exists()
+
+
+@pytest.mark.parametrize("command", ["run", "up"])
+def test_a_run_that_cannot_start_keeps_the_last_recording_and_says_so_once(tmp_path, command):
+    out = tmp_path / "line-seed1.mcap"
+    out.write_bytes(b"the last good run")
+    bus = ["--bus", "socketcan:vcan9"] + (["--rig-bus", "virtual"] if command == "up" else [])
+    proc = subprocess.run([sys.executable, "-m", "cranehil", command, "line", *bus, "--out", str(out)],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 2 and proc.stderr.count("cannot open bus socketcan:vcan9") == 1, proc.stderr
+    assert out.read_bytes() == b"the last good run" and sorted(p.name for p in tmp_path.iterdir()) == [out.name]

@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
-from cranehil.rig.system.assembly import RunOptions, build_nodes, run_scenario
+from cranehil.rig.system.assembly import RunOptions, build_nodes, run_scenario, settle_recording
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
@@ -85,7 +85,7 @@ def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
 
     codecs = bus_codecs()
     tag = uuid.uuid4().hex
-    nodes, operator, _ = build_nodes(scenario, codecs, split)
+    nodes, operator, recorder = build_nodes(scenario, codecs, split)
 
     def ports():
         return {bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:{tag}-{bus}"))) for bus in codecs}
@@ -109,4 +109,5 @@ def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
         for port in p.values():
             port.close()
     assert served == [stats.ticks] * len(nodes)
+    settle_recording(split, recorder, finished=True)
     assert split.read_bytes() == local.read_bytes()
