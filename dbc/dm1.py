@@ -19,6 +19,7 @@ SPN_PARAMETERS = 520196           # stored parameter set invalid (FMI 13, OutOfC
 SPN_OPERATOR_INPUT = 520197       # operator input lost or invalid (FMI 9)
 SPN_VALVE = 520198                # a valve reports a fault (FMI 31, ConditionExists)
 SPN_HYDRAULIC = 520199            # pressure lost at a cylinder port: a burst hose (FMI 1, BelowNormal)
+SPN_FOREIGN_SENDER = 520200       # frames of a PGN it takes from another sender, ignored (FMI 19, NetworkDataError)
 
 LAMP_OFF, LAMP_ON = 0, 1
 

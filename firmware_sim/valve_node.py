@@ -2,8 +2,10 @@
 
 Machine bus: Auxiliary Valve Commands (factory program) or joint velocity
 references (joint velocity program), both with rolling counter and checksum
-checked; gain-scheduled damping (metering and at rest); parameter get / set / commit and the
-service-unlock exchange; address claim. It sends Estimated and Measured Flow,
+checked, and gain-scheduled damping (metering and at rest), all taken only
+from the controller it serves (another sender's are counted and reported in
+DM1); parameter get / set / commit and the service-unlock exchange; address
+claim. It sends Estimated and Measured Flow,
 its status, its converted analog inputs and DM1. Rig bus: the spool reference
 to the plant's physical spool out, the actual spool position and the two
 analog input voltages in. The decisions live in the plain classes it holds.
@@ -66,6 +68,7 @@ class ValveSettings:
     seed: int = 0
     identity: int = 0
     program: int | None = None  # the `ValveProgram` as commissioned, when no parameter file says otherwise
+    controller_address: int | None = None  # the only sender of its commands (None: the DBC's Controller)
 
 
 class ValveNode(Node):
@@ -92,11 +95,16 @@ class ValveNode(Node):
         inputs = machine.message(f"ValveAnalogInputs_{n}").by_name
         self.position_scale = analog.LENGTH if inputs["Input1Converted"].unit == "m" else analog.ANGLE
         self.force_scale = analog.STRAIN if inputs["Input2Converted"].unit == "um/m" else analog.PRESSURE
-        self._avc = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command)
+        self._controller = settings.controller_address if settings.controller_address is not None \
+            else machine.node_addresses["Controller"]
+        controller = {self._controller}   # commands from anyone else are foreign (but see `_on_unlock`)
+        self._avc = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command,
+                                   sources=controller)
         self._jvr = self.subscribe("machine", f"JointVelocityReference_{n}", check_sequence=True,
-                                   handler=self._on_command)
+                                   handler=self._on_command, sources=controller)
         self._commands = (self._avc, self._jvr)
-        self.subscribe("machine", f"ValveDamping_{n}", check_sequence=True, handler=self._on_damping)
+        self.subscribe("machine", f"ValveDamping_{n}", check_sequence=True, handler=self._on_damping,
+                       sources=controller)
         self._param = self.subscribe("machine", f"ParamRequest_{n}", handler=self._on_param)
         self.subscribe("machine", f"ServiceUnlockRequest_{n}", handler=self._on_unlock)
         self.subscribe("machine", "AddressClaimed", handler=self._on_claim)
@@ -141,6 +149,7 @@ class ValveNode(Node):
         counters) is gone; the valve boots with its committed set and claims its address again."""
         super().restart()
         self._power_up()
+        self._avc.sources = self._jvr.sources = frozenset({self._controller})   # the service session is gone
         for sub in self.subscriptions():
             sub.values, sub.rx_time, sub.source = None, None, None
             sub.sequences.clear()
@@ -253,6 +262,9 @@ class ValveNode(Node):
             result = self.access.send_key(int(req["Key"]), now)
         else:
             result = self.access.lock()
+        # a service tool that has unlocked the valve may command it too (the calibration drives the spool)
+        commanders = frozenset({self._controller, *((decoded.source,) if self.access.unlocked else ())})
+        self._avc.sources = self._jvr.sources = commanders
         self.send("machine", f"ServiceUnlockResponse_{self.settings.number}", {
             "Result": result, "Counter": int(req["Counter"]), "Seed": seed, "AttemptsLeft": self.access.attempts_left})
 
@@ -378,6 +390,8 @@ class ValveNode(Node):
             out.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate if self._io.is_stale(self.now) else Fmi.Erratic))
         if self.param_fault:
             out.append(dm1.Dtc(dm1.SPN_PARAMETERS, Fmi.OutOfCalibration))
+        if self.foreign_recently(self.now):
+            out.append(dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError))
         return out
 
     # -- outputs ------------------------------------------------------------------

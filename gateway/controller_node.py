@@ -49,7 +49,7 @@ from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
 from cranehil.model.structure import chamber_volumes, estimate_hz
 from cranehil.runtime.diagnostics import Dm1Reporter
-from cranehil.runtime.node import Node
+from cranehil.runtime.node import Node, Subscription
 
 from . import modes, redundancy
 from .deflection import DeflectionEstimator
@@ -131,22 +131,22 @@ class ControllerNode(Node):
         self._frequency_max_hz = signal_range(machine, "ControllerStatus", "NaturalFrequency").maximum
         self.deflection = DeflectionEstimator(structure.strain_per_torque_um_m_per_n_m, structure.extension_ei_n_m2)
         self.theta_d = 0.0
-        self._op = self.subscribe("machine", "OperatorCommand", check_sequence=True)
-        self._levers = self.subscribe("machine", "OperatorLevers", check_sequence=True)
-        self._settings = self.subscribe("machine", "OperatorSettings", check_sequence=True)
-        self._strain = self.subscribe("machine", "BeamStrain")
-        self._sensors = {j: self.subscribe("machine", msg) for j, msg in JOINT_SENSORS.items()}
+        self._op = self._from_sender("OperatorCommand", check_sequence=True)
+        self._levers = self._from_sender("OperatorLevers", check_sequence=True)
+        self._settings = self._from_sender("OperatorSettings", check_sequence=True)
+        self._strain = self._from_sender("BeamStrain")
+        self._sensors = {j: self._from_sender(msg) for j, msg in JOINT_SENSORS.items()}
         self._plausible = {j: SensorPlausibility(crane.joint(j).minimum, crane.joint(j).maximum,
                                                  PLAUSIBLE_MARGIN[j], PLAUSIBLE_RATE[j]) for j in JOINTS}
-        self._valves = {j: self.subscribe("machine", f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
+        self._valves = {j: self._from_sender(f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
         self._agreement = {j: Agreement(AGREEMENT[j], AGREEMENT_S) for j in JOINTS}
         for j in JOINTS:
-            self.subscribe("machine", f"ValveAnalogInputs_{crane.joint(j).valve_number}",
-                           handler=lambda d, now, j=j: self._cross_check(j, d.values, now))
+            self._from_sender(f"ValveAnalogInputs_{crane.joint(j).valve_number}",
+                              handler=lambda d, now, j=j: self._cross_check(j, d.values, now))
         self._hoses = {(j, side): Agreement(HOSE_LOSS_MAX_PA, HOSE_CHECK_S)
                        for j in JOINT_PRESSURES for side in ("Piston", "Rod")}
         for j, message in JOINT_PRESSURES.items():
-            self.subscribe("machine", message, handler=lambda d, now, j=j: self._hose_check(j, d.values, now))
+            self._from_sender(message, handler=lambda d, now, j=j: self._hose_check(j, d.values, now))
         self.rates: dict[str, float] = {}
         for j in JOINTS:
             n = crane.joint(j).valve_number
@@ -157,6 +157,11 @@ class ControllerNode(Node):
         self.every("machine", "ControllerStatus", self._status)
         self.every("machine", "ControllerReference", self._reference)
         self.diagnostics = Dm1Reporter(self, self.dtcs)
+
+    def _from_sender(self, name: str, **kwargs) -> Subscription:
+        """A machine-bus subscription that takes `name` only from the node the DBC has sending it (the
+        sensors, valves and operator by their addresses): another sender's frames are foreign."""
+        return self.subscribe("machine", name, sources=self.dbc_senders("machine", name), **kwargs)
 
     @property
     def mode(self) -> int:
@@ -387,4 +392,6 @@ class ControllerNode(Node):
             dtcs.append(dm1.Dtc(dm1.SPN_VALVE, Fmi.ConditionExists))
         if self.faults["operator"]:
             dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, Fmi.AbnormalUpdateRate))
+        if self.foreign_recently(self.now):
+            dtcs.append(dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError))
         return dtcs

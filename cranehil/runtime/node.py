@@ -4,7 +4,9 @@ A node declares its cyclic transmissions (period from the DBC cycle time), its
 event transmissions, and its subscriptions, each with a staleness time-out
 (default: three DBC cycle times) it can ask about. Received frames are decoded
 by the bus's codec; the latest values, sender and receive time are kept per
-subscription, and an optional handler runs per frame. Malformed frames, unknown
+subscription, and an optional handler runs per frame. A subscription may take
+only some senders: a frame of its PGN from any other is foreign (ignored for
+control, counted, never mixed into the rolling-counter check). Malformed frames, unknown
 identifiers and out-of-range values are counted and logged, never raised: a
 node survives any traffic. The same node runs under the lockstep and the
 real-time runner; time is whatever the runner says it is, in seconds. A
@@ -18,7 +20,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter, deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -57,6 +59,7 @@ class Transceiver(Protocol):
         """True once when the node powers up again: it starts afresh (`Node.restart`)."""
 
 DEFAULT_STALE_CYCLES = 3.0
+FOREIGN_WINDOW_S = 1.0   # a foreign sender is reported for this long after its last frame
 _EPS = 1e-9
 
 
@@ -75,6 +78,8 @@ class Subscription:
     stale_after_s: float
     handler: Handler | None = None
     check_sequence: bool = False
+    sources: frozenset[int] | None = None   # the senders it takes (None: any); others are foreign
+    foreign: int = 0                        # frames from any other sender: ignored, counted
     values: dict[str, float] | None = None
     source: int | None = None
     rx_time: float | None = None
@@ -128,6 +133,7 @@ class Node:
         self._next_step: float | None = None
         self.transceiver: Transceiver | None = None
         self.value_filter: ValueFilter | None = None
+        self.last_foreign_s: float | None = None   # when a frame from a sender it does not take last arrived
 
     # -- wiring -------------------------------------------------------------------
 
@@ -138,11 +144,15 @@ class Node:
                 self.inboxes[bus] = port.attach(lambda ext, arb, bus=bus: self.hears(bus, ext, arb))
 
     def subscribe(self, bus: str, name: str, *, stale_after_s: float | None = None,
-                  handler: Handler | None = None, check_sequence: bool = False) -> Subscription:
+                  handler: Handler | None = None, check_sequence: bool = False,
+                  sources: Iterable[int] | None = None) -> Subscription:
+        """`sources`: the only source addresses whose frames count (J1939 matches the PGN, not the sender: a
+        frame of the same PGN from another node is foreign, ignored for control, counted)."""
         spec = self.codecs[bus].message(name)
         if stale_after_s is None:
             stale_after_s = DEFAULT_STALE_CYCLES * spec.cycle_time_s if spec.cycle_time_s else math.inf
-        sub = Subscription(bus, name, stale_after_s, handler, check_sequence and spec.has_counter)
+        sub = Subscription(bus, name, stale_after_s, handler, check_sequence and spec.has_counter,
+                           None if sources is None else frozenset(sources))
         self._subs[bus][(spec.is_extended, spec.key)] = sub
         self._rx[bus].clear()
         self._by_name[(bus, name)] = sub
@@ -153,6 +163,15 @@ class Node:
 
     def subscriptions(self) -> list[Subscription]:
         return list(self._by_name.values())
+
+    def dbc_senders(self, bus: str, name: str) -> frozenset[int]:
+        """The source addresses of the nodes the DBC has sending `name`."""
+        codec = self.codecs[bus]
+        return frozenset(codec.node_addresses[n] for n in codec.message(name).senders if n in codec.node_addresses)
+
+    def foreign_recently(self, now: float, window_s: float = FOREIGN_WINDOW_S) -> bool:
+        """Whether a frame from a sender this node does not take arrived within the last `window_s`."""
+        return self.last_foreign_s is not None and now - self.last_foreign_s <= window_s
 
     def every(self, bus: str, name: str, producer: Producer, *, source: int | None = None,
               period_s: float | None = None) -> None:
@@ -226,6 +245,14 @@ class Node:
             if rx is None:
                 return
         sub, spec, source, destination = rx
+        if sub.sources is not None and source not in sub.sources:
+            sub.foreign += 1
+            self.last_foreign_s = self.now
+            if sub.foreign == 1 or sub.foreign % 1000 == 0:
+                log.warning("%s: %s from 0x%02X ignored: it takes %s only from %s (%d so far)", self.name, sub.name,
+                            source if source is not None else -1, sub.name,
+                            ", ".join(f"0x{a:02X}" for a in sorted(sub.sources)), sub.foreign)
+            return
         try:
             values = spec.decoder(msg.data)
             if sub.check_sequence:

@@ -128,3 +128,30 @@ def test_damping_at_rest_meters_only_a_held_port_with_gains_and_a_sound_force_in
     spools = [s for t, _, s in trace if t > 1.0]
     assert (max(spools) > 0.1 and min(spools) < -0.1) is damps   # both ways, past the dead-band
     assert damps or all(s == 0.0 for s in spools)
+
+
+class Stranger(Node):
+    """A second node at 0x99 sending the valve's command, with its own valid counter and checksum: full extend."""
+
+    period_s = 0.01
+
+    def __init__(self):
+        super().__init__("Stranger", CODECS, 0x99)
+        self.every("machine", AVC, lambda now: {"PortFlowCommand": 100, "ValveState": 1, "FailSafeMode": 0,
+                                                "PortFlowCommandExt": 100})
+
+
+def test_a_valve_takes_commands_only_from_its_controller():
+    """ISO 11783 matches PGNs whatever the sender, which is right for decoding and wrong for authority: a stranger
+    at 0x99 commanding full flow is ignored, counted and named in DM1, and the controller's own stream (20 %) is
+    untouched, its counter check never mixed with the stranger's."""
+    valve = ValveNode(CRANE.joint("shoulder"), ValveSettings(VALVE, 0x80 + VALVE), CODECS)
+    commander, stranger = Commander(stop_s=math.inf), Stranger()
+    refs = []
+    runner = LocalRunner([commander, stranger, valve], private_ports(), 0.01)
+    runner.run_in_process(1.5, lambda: refs.append(valve.spool_reference))
+    assert valve.watchdog.trips == 0 and not valve.sequence_fault   # the controller's stream stayed valid
+    assert valve.subscription("machine", AVC).foreign >= 70   # every one of its frames (20 ms cycle)
+    moving = refs[10:45]   # (no plant here: the spool monitor stops the valve after 0.5 s)
+    assert max(moving) < 0.5 and min(moving) > 0.05               # 20 % of the flow: never the stranger's 100 %
+    assert dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError) in [dm1.Dtc(d.spn, d.fmi) for d in valve.dtcs()]

@@ -178,3 +178,23 @@ def test_calibration_mode_sends_the_valves_nothing():
     last_avc = max(max(v for v in rx.values() if v is not None) for t, *_, rx in trace if any(rx.values()))
     assert last_avc < calibrating + 0.03
     assert math.isfinite(calibrating)
+
+
+class ForeignSensor(Node):
+    """Another node at 0x99 that sends ElbowAngle too, 2 rad off the real one."""
+
+    def __init__(self):
+        super().__init__("Foreign", CODECS, 0x99)
+        self.every("machine", "ElbowAngle", lambda now: {"ElbowAngle": POSE["ElbowAngle"] + 2.0, "SensorStatus": 0})
+
+
+def test_the_controller_takes_each_sensor_only_from_its_address():
+    """Were the stranger's readings taken, the elbow would jump 2 rad every cycle: implausible, a fault. Ignored,
+    the crane moves on, and DM1 names the foreign sender."""
+    ctrl = ControllerNode(CRANE, CODECS)
+    op = Operator(coordinated_until(NEVER))
+    LocalRunner([Sensors(), Valves(), ForeignSensor(), op, ctrl], private_ports(), 0.01).run_in_process(1.0)
+    assert ctrl.mode == ControllerMode.Coordinated and not any(ctrl.faults.values())
+    assert ctrl._sensors["elbow"].values["ElbowAngle"] == pytest.approx(POSE["ElbowAngle"], abs=1e-3)
+    assert ctrl._sensors["elbow"].foreign >= 45
+    assert dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError) in [dm1.Dtc(d.spn, d.fmi) for d in ctrl.dtcs()]

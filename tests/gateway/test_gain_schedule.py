@@ -62,8 +62,10 @@ def test_the_frequency_filter_is_at_least_five_periods_slow():
 
 
 class Settings(Node):
+    """The operator's settings (from the operator's address: the controller takes them from nobody else)."""
+
     def __init__(self):
-        super().__init__("ServiceTool", CODECS, 0xF9)
+        super().__init__("Settings", CODECS, CODECS["machine"].node_addresses["Operator"])
         self.every("machine", "OperatorSettings", lambda now: {
             "LoadMass": 200.0, "Strategy": 0, "DeflectionCompensation": 0, "GainScheduling": 1, "ValveProgram": 0})
         shoulder = CRANE.joint("shoulder").valve_number

@@ -186,3 +186,40 @@ def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
         t += 0.01
         valve.tick(t)
     assert valve.mode == ValveMode.Operational and valve.spool_reference > 0.15
+
+
+def test_a_valve_on_vcan0_takes_commands_only_from_its_controller():
+    """On a shared SocketCAN bus a second node at 0x99 sends the valve's command with its own valid counter and
+    checksum (full flow), interleaved with the controller's (20 %): the valve follows the controller only."""
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
+    from cranehil.model.crane import CRANE_DIR, load_crane
+
+    codec = bus_codecs()["machine"]
+    spec = codec.message("AuxValveCommand_1")
+    from cranehil.runtime.busspec import open_bus, parse_bus_spec
+    from cranehil.runtime.port import BusPort
+
+    valve = ValveNode(load_crane(CRANE_DIR / "hmf680.toml").joint("shoulder"), ValveSettings(1, 0x81),
+                      bus_codecs())
+    valve.attach({bus: BusPort(bus, open_bus(parse_bus_spec(f"virtual:stranger-{bus}"))) for bus in ("machine", "rig")})
+    tx, rx = can.Bus(interface="socketcan", channel="vcan0"), can.Bus(interface="socketcan", channel="vcan0")
+    refs = []
+    try:
+        for k in range(20):
+            for source, pct in ((0x20, 20), (0x99, 100)):
+                data = codec.encode(spec.name, {"PortFlowCommand": pct, "ValveState": 1, "FailSafeMode": 0,
+                                                "PortFlowCommandExt": pct, "Counter": k % 16})
+                tx.send(can.Message(arbitration_id=codec.arbitration_id(spec, source), data=data,
+                                    is_extended_id=True))
+                msg = rx.recv(2.0)
+                assert msg is not None and msg.arbitration_id & 0xFF == source
+                valve.now = 0.01 * k
+                valve.handle_frame("machine", msg)
+            valve.step(0.01 * k)
+            refs.append(valve.spool_reference)
+    finally:
+        for bus in (tx, rx, *(port.bus for port in valve.ports.values())):
+            bus.shutdown()
+    assert valve.subscription("machine", "AuxValveCommand_1").foreign == 20 and not valve.sequence_fault
+    assert min(refs[2:]) > 0.05 and max(refs) < 0.5
