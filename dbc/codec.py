@@ -168,8 +168,18 @@ def _compile_message(msg) -> MessageSpec:
     return spec
 
 
+def _check_copy(first: MessageSpec, copy: MessageSpec) -> None:
+    """A second message on a PGN must be the first one again, for another sender (J1939 PGNs such as DM1 and
+    AddressClaimed that many nodes send are spelt out per sender so that tools matching whole identifiers decode
+    them)."""
+    layout = [(g.name, g.start, g.length, g.scale, g.offset) for g in first.signals]
+    if [(g.name, g.start, g.length, g.scale, g.offset) for g in copy.signals] != layout:
+        raise ValueError(f"{copy.name} shares PGN 0x{copy.key:X} with {first.name} but not its signals")
+
+
 class Codec:
-    """Encoder/decoder for one bus, built from one DBC file."""
+    """Encoder/decoder for one bus, built from one DBC file; per-sender copies of a message (`copies`) decode
+    and encode as the message itself."""
 
     def __init__(self, database: cantools.database.Database, bus: str):
         self.bus = bus
@@ -177,8 +187,14 @@ class Codec:
         self.messages: dict[str, MessageSpec] = {}
         self._by_key: dict[tuple[bool, int], MessageSpec] = {}
         self._routes: dict[int, tuple[MessageSpec, int | None, int | None]] = {}
+        self.copies: dict[str, str] = {}   # a per-sender copy's name → the message it copies
         for msg in database.messages:
             spec = _compile_message(msg)
+            first = self._by_key.get((spec.is_extended, spec.key))
+            if first is not None:   # the same PGN from another sender: one message to us, spelt out for tools
+                _check_copy(first, spec)
+                self.copies[spec.name] = first.name
+                continue
             self.messages[spec.name] = spec
             self._by_key[(spec.is_extended, spec.key)] = spec
         self.bitrate = int(_attr(database, "Baudrate", 250000))

@@ -69,7 +69,7 @@ TABLES = {
     OnOff: [("OperatorSettings", "DeflectionCompensation"), ("OperatorSettings", "GainScheduling")],
     ProgramChoice: [("OperatorSettings", "ValveProgram")],
     ControllerMode: [("ControllerStatus", "Mode")],
-    Fmi: [("DM1", "FMI")],
+    Fmi: [("DM1", "FMI"), *((f"DM1_Valve{n}", "FMI") for n in range(4))],   # and the per-sender copies of DM1
 }
 
 

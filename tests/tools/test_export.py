@@ -97,3 +97,20 @@ def test_an_export_that_fails_halfway_leaves_the_old_file_and_no_part(log, tmp_p
                           capture_output=True, text=True, timeout=120, check=False, preexec_fn=_small_disk)
     assert proc.returncode != 0 and "File too large" in proc.stderr
     assert target.read_text() == "the last export" and sorted(p.name for p in tmp_path.iterdir()) == ["old.csv"]
+
+
+def test_stock_cantools_decodes_every_frame_of_a_runs_candump_export(log, tmp_path):
+    """DM1 and AddressClaimed come from the controller and from every valve: stock tools match the whole
+    identifier, so the DBC spells them out per sender (our codec takes the copies as the one message)."""
+    from cranehil.dbc import MACHINE_DBC
+
+    candump = tmp_path / "machine.log"
+    assert main(["export", str(log), "--to", str(candump), "--bus", "machine"]) == 0
+    with candump.open() as f:
+        proc = subprocess.run([sys.executable, "-m", "cantools", "decode", str(MACHINE_DBC)], stdin=f,
+                              capture_output=True, text=True, timeout=120, check=True)
+    frames = candump.read_text().count("\n")
+    senders = {line.split()[2].split("#")[0][-2:] for line in candump.read_text().splitlines()
+               if "#" in line and line.split()[2][2:6] in ("FECA", "EEFF")}   # DM1 and AddressClaimed
+    assert {"20", "80", "81", "82", "83"} <= senders
+    assert frames > 500 and proc.stdout.count(" ::") == frames and proc.stdout.count("Unknown frame") == 0
