@@ -2,19 +2,24 @@
 
 A commit writes the whole set to a temporary file in the same folder, flushes
 and fsyncs it, renames it over the old file (atomic on POSIX) and fsyncs the
-folder. The file carries a CRC-32 over its contents, so a file damaged by
-other means is detected at load rather than used; the valve then starts on
-its defaults and reports the parameter fault.
+folder. A failure before the rename keeps the old set (and says so); once the
+rename is done the new set is the committed one, and a folder that fails its
+fsync only makes that less certain to survive a power loss (logged). The file
+carries a CRC-32 over its contents, so a file damaged by other means is
+detected at load rather than used; the valve then starts on its defaults and
+reports the parameter fault.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import zlib
 from pathlib import Path
 
 FORMAT = 1
+log = logging.getLogger(__name__)
 
 
 class ParamStoreError(Exception):
@@ -55,11 +60,15 @@ class ParamStore:
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, self.path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise ParamStoreError(f"{self.path}: commit failed, the previous set is kept: {exc}") from exc
+        try:
             fd = os.open(self.path.parent, os.O_RDONLY)
             try:
                 os.fsync(fd)
             finally:
                 os.close(fd)
         except OSError as exc:
-            tmp.unlink(missing_ok=True)
-            raise ParamStoreError(f"{self.path}: commit failed, the previous set is kept: {exc}") from exc
+            log.warning("%s: committed, but the folder's fsync failed (%s): a power loss now may bring back the "
+                        "previous set", self.path, exc)

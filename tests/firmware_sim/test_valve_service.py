@@ -205,3 +205,27 @@ def test_a_damping_update_keeps_the_joint_program_running():
     valve._on_damping(Decoded("ValveDamping_1", {"Direction": 0, "DampGain": 1e-8, "DampTau": 0.1}, 0x20, None), 0.0)
     assert valve.joint_program is program and program.position_ref == 0.4
     assert valve.damping.extend.gain == pytest.approx(1e-8)
+
+
+def test_a_commit_whose_folder_fsync_fails_after_the_rename_is_committed_and_says_so(tmp_path, monkeypatch, caplog):
+    """The new file is in place once renamed: answering CommitFailed then would be a lie (the next start loads
+    it). A folder fsync that fails (no real disk fails here on demand: os.fsync is made to fail on folders only)
+    is logged as a durability doubt."""
+    import os
+    import stat
+
+    real_fsync = os.fsync
+
+    def folder_fails(fd):
+        if stat.S_ISDIR(os.fstat(fd).st_mode):
+            raise OSError(5, "Input/output error")
+        return real_fsync(fd)
+
+    store = tmp_path / "v.json"
+    valve = make_valve(store)
+    monkeypatch.setattr(os, "fsync", folder_fails)
+    results = run_service(valve, lambda c: [c.unlock(), c.set("JointKp", 3.0), c.commit()])
+    assert [r.status for r in results] == ["Granted", "Ok", "Ok"]
+    assert "committed, but the folder's fsync failed" in caplog.text
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert make_valve(store).params.values["JointKp"] == 3.0   # what the next start loads

@@ -74,7 +74,14 @@ def test_same_seed_same_bytes_and_other_seed_differs(tmp_path):
     run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=b))
     run_scenario(load_scenario("rectangle", [*SHORT, "seed=2"]), RunOptions(out=c))
     assert a.read_bytes() == b.read_bytes()
-    assert a.read_bytes() != c.read_bytes()
+
+    def messages(path):   # the frames, not the metadata (which names the seed)
+        with open(path, "rb") as f:
+            return [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(log_time_order=True)]
+
+    one, other = messages(a), messages(c)
+    assert len(one) == len(other) and one != other
+    assert sum(x != y for x, y in zip(one, other, strict=True)) > 0.1 * len(one)   # the noise: most sensor frames
 
 
 def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
