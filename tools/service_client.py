@@ -3,9 +3,11 @@
 Operations are queued (`unlock`, `get`, `set`, `commit`, `restore_defaults`,
 `lock`, or a raw `send_key`) and run one at a time: each request waits for the
 valve's response (matched by the echoed counter) or a time-out. A value outside
-the DBC's range is refused by the client itself, as the codec cannot encode it. Results land
-in `results` as `Result(op, name, status, value)`, the status named as in the
-DBC's value tables (or "Timeout"). Being a node, the client runs in lockstep
+the DBC's range is refused by the client itself, as the codec cannot encode
+it, in its turn. Results land in `results` in the order the operations were
+queued, as `Result(op, name, status, value)`, the status named as in the
+DBC's value tables (or "Timeout"); an unknown parameter name raises
+`UnknownParameter` when queued. Being a node, the client runs in lockstep
 next to emulated valves, or in real time against real ones.
 """
 
@@ -31,6 +33,13 @@ def _name(table: type[IntEnum], value: float) -> str:
         return table(int(value)).name
     except ValueError:
         return str(value)
+
+
+class UnknownParameter(KeyError):
+    """A parameter name the valve's DBC does not have."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 @dataclass(frozen=True)
@@ -72,16 +81,20 @@ class ServiceClient(Node):
     def lock(self) -> None:
         self.queue.append(("lock", None, None))
 
+    def known(self, name: str) -> str:
+        """`name`, if the valve has such a parameter; else `UnknownParameter`."""
+        if name not in self.param_ids:
+            raise UnknownParameter(f"valve {self.n} has no parameter {name!r} (parameters: "
+                                   f"{', '.join(self.param_ids)})")
+        return name
+
     def get(self, name: str) -> None:
-        self.queue.append(("get", name, None))
+        self.queue.append(("get", self.known(name), None))
 
     def set(self, name: str, value: float) -> None:
-        """Queue a write; a value outside the DBC's range is refused here, without a frame."""
-        lo, hi = self.param_ranges[name]
-        if not lo <= value <= hi:
-            self.results.append(Result("set", name, ParamStatus.OutOfRange.name, value))
-            return
-        self.queue.append(("set", name, value))
+        """Queue a write; a value outside the DBC's range is refused, without a frame, in its turn."""
+        lo, hi = self.param_ranges[self.known(name)]
+        self.queue.append(("set" if lo <= value <= hi else "refuse", name, value))
 
     def commit(self) -> None:
         self.queue.append(("commit", "ActiveProgram", None))
@@ -106,14 +119,18 @@ class ServiceClient(Node):
     def _start(self, op: tuple, now: float) -> None:
         kind, name, value = op
         self._pending, self._sent_at = op, now
-        if kind in ("unlock", "send_key"):
+        if kind == "refuse":
+            self._pending = ("set", name, value)
+            self._finish(ParamStatus.OutOfRange.name, value)
+        elif kind in ("unlock", "send_key"):
             self._send_unlock(UnlockStep.RequestSeed)
         elif kind == "lock":
             self._send_unlock(UnlockStep.Lock)
         else:
             pid = self.param_ids[name]
+            lo, hi = self.param_ranges[name]   # a get carries a placeholder the codec can encode
             values = {"Command": CMD[kind], "Counter": self._next_counter(), "ParamId": pid,
-                      name: 0.0 if value is None else value}
+                      name: (lo + hi) / 2 if value is None else value}
             self.send("machine", f"ParamRequest_{self.n}", values)
 
     def _finish(self, status: str, value: float | None = None) -> None:

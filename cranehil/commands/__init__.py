@@ -17,6 +17,7 @@ SUMMARIES = {
     "node": "run one rig node as its own process (cranehil up starts these)",
     "monitor": "live view of a bus: signals by node, cycle times, staleness, load, faults",
     "valve": "run one emulated smart valve (one process per valve)",
+    "param": "read, change, commit, export or import a valve's parameters over the bus (service tool)",
     "calibrate": "calibrate a valve's flow characteristic (Münzer 3.3.1)",
     "identify": "natural frequency from impulse tests over a grid, against the estimate",
     "recover": "recover a recording that was cut short (killed recorder, full disk)",
