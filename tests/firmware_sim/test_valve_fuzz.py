@@ -1,9 +1,13 @@
-"""Fuzzed frames on every identifier the valve listens to: no crash, nothing written, still controllable."""
+"""Fuzzed frames on every identifier the valve listens to: random bytes (mostly rejected at the checksum) and
+structure-aware frames (the right length, counter and checksum, random values in range) that reach every handler:
+no crash, every frame accounted for, nothing written while locked, still controllable."""
 
+import math
 from collections import Counter
 
 import can
 import numpy as np
+import pytest
 
 from cranehil.dbc import j1939
 from cranehil.dbc.vocabulary import ValveMode
@@ -67,3 +71,71 @@ def test_fuzzed_frames_are_survived_and_write_nothing():
         t += 0.01
         valve.tick(round(t, 2))
     assert valve.mode == ValveMode.Operational and valve.spool_reference > 0.15
+
+
+def valid_frames(rng, bus, name, count, source):
+    """Frames that pass every integrity check (the right length, the next rolling counter, the checksum) with
+    random values inside each signal's DBC range (for a multiplexed message, a random page): they reach the
+    handler, which must cope with whatever they say."""
+    codec = CODECS[bus]
+    spec = codec.message(name)
+    arb = codec.arbitration_id(spec, source)
+    for i in range(count):
+        page = int(rng.choice(sorted(spec.mux_values))) if spec.multiplexer is not None else None
+        values = {}
+        for s in spec.signals:
+            if s.name in ("Checksum", "Counter") or (s.mux_ids is not None and page not in s.mux_ids):
+                continue
+            if s.is_multiplexer:
+                values[s.name] = page
+            elif s.choices:
+                values[s.name] = int(rng.choice(sorted(s.choices)))
+            else:
+                raw = int(rng.integers(math.ceil((s.minimum - s.offset) / s.scale),
+                                       math.floor((s.maximum - s.offset) / s.scale) + 1))
+                values[s.name] = raw * s.scale + s.offset
+        if spec.has_counter:
+            values["Counter"] = i % 16
+        yield can.Message(arbitration_id=arb, data=codec.encode(name, values), is_extended_id=spec.is_extended)
+
+
+CONTROLLER, TOOL, PEER = 0x20, 0xF9, 0x82   # the valve's controller, a service tool, another valve
+SOURCES = {"AuxValveCommand_1": CONTROLLER, "JointVelocityReference_1": CONTROLLER, "ValveDamping_1": CONTROLLER,
+           "ParamRequest_1": TOOL, "ServiceUnlockRequest_1": TOOL, "AddressClaimed": PEER, "Request": CONTROLLER,
+           "ValveInputs_1": None}
+
+
+def _fuzz_valid(per_id: int, tick_every: int) -> tuple[object, int]:
+    rng = np.random.default_rng(99)
+    valve = make_valve()
+    valve.attach(private_ports())
+    before = dict(valve.params.values)
+    fed, t = 0, 0.0
+    for bus, name in LISTENED:
+        for msg in valid_frames(rng, bus, name, per_id, SOURCES[name]):
+            valve.handle_frame(bus, msg)
+            fed += 1
+            if fed % tick_every == 0:
+                t += 0.01
+                valve.tick(round(t, 2))
+    assert valve.params.values == before   # locked: nothing the fuzzer said was written
+    return valve, fed
+
+
+def test_structure_aware_fuzzing_reaches_every_handler():
+    valve, fed = _fuzz_valid(1200, 4)
+    subs = {s.name: s for s in valve.subscriptions()}
+    for _, name in LISTENED:
+        sub = subs[name]
+        assert sub.count >= 1000, (name, sub.count, sub.rejected)   # decoded and handled
+        assert sub.count + sub.rejected + sub.foreign == 1200        # every frame accounted for
+    assert fed == 1200 * len(LISTENED)
+
+
+@pytest.mark.slow
+def test_a_million_valid_looking_frames_are_survived_and_accounted_for():
+    valve, fed = _fuzz_valid(125_000, 10)
+    subs = {s.name: s for s in valve.subscriptions()}
+    assert fed == 1_000_000
+    assert sum(subs[name].count + subs[name].rejected + subs[name].foreign for _, name in LISTENED) == fed
+    assert all(subs[name].count >= 100_000 for _, name in LISTENED)
