@@ -203,6 +203,7 @@ class Codec:
             for node in database.nodes
             if node.dbc is not None and "NmStationAddress" in node.dbc.attributes
         }
+        self._node_sources = frozenset(self.node_addresses.values())
 
     @classmethod
     def load(cls, path: str | Path, bus: str | None = None) -> Codec:
@@ -214,6 +215,14 @@ class Codec:
             return self.messages[name]
         except KeyError:
             raise UnknownMessageError(self.bus, name) from None
+
+    def is_own(self, arbitration_id: int, is_extended: bool) -> bool:
+        """Whether a frame is one of this bus's: a message of the DBC, from one of its nodes where the message
+        carries a source address (J1939). Anything else is foreign: another ECU, a tester, a flood."""
+        key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id
+        if (is_extended, key) not in self._by_key:
+            return False
+        return not is_extended or (arbitration_id & 0xFF) in self._node_sources
 
     def lookup(self, arbitration_id: int, is_extended: bool) -> MessageSpec:
         key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id

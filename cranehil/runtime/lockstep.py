@@ -9,7 +9,10 @@ node for time t_k, and acknowledges with the number of machine frames it sent.
 The master waits for every acknowledgement; after the time-out it raises
 `LockstepTimeout`, naming the silent participants. Frames sent in tick k are
 seen by the others in tick k+1, in one process or across many, so a run with
-the same seed produces the same frames in every layout.
+the same seed produces the same frames in every layout. Frames on a shared
+machine bus that are not the rig's (another ECU, a tester: not a DBC message
+from a DBC node, `Codec.is_own`) are handed to the nodes as they come but not
+counted, so they never move the cut.
 """
 
 from __future__ import annotations
@@ -126,11 +129,18 @@ class LockstepParticipant:
             wait("rig", min(remaining, 0.05))
 
     def _take_machine(self, count: int, wait: Wait) -> None:
-        if "machine" not in self.node.inboxes:
+        """Hand the node the `count` machine-bus frames the rig sent last tick, and the foreign frames (other
+        ECUs on a shared bus) that came with them: those are not the rig's, so they are not counted."""
+        inbox = self.node.inboxes.get("machine")
+        if inbox is None:
             return
+        own = self.node.codecs["machine"].is_own
         deadline = time.monotonic() + self.tick_timeout_s
         while count > 0:
-            count -= self.node.drain("machine", count)
+            while inbox and count > 0:
+                msg = inbox.popleft()
+                count -= own(msg.arbitration_id, msg.is_extended_id)
+                self.node.receive("machine", msg)
             if count <= 0:
                 break
             remaining = deadline - time.monotonic()

@@ -1,4 +1,5 @@
-"""One run's MCAP file: the recorder's frame entries in, raw and decoded channels out.
+"""One run's MCAP file: the recorder's frame entries in, raw and decoded channels out (and foreign frames, not the
+rig's, on a raw channel of their own per bus).
 
 Channels: `/<bus>/frames` holds the raw frames (id, extended flag, DLC, data,
 error/remote flags, bus timestamp); `/<bus>/<Message>` holds the decoded
@@ -46,8 +47,15 @@ LOG_SCHEMA = {
 BUS_ORDER = {"machine": 0, "rig": 1}
 CHUNK_SIZE_B = 256 * 1024
 
-#: (log time ns, bus order, identifier, arrival number, bus, extended, remote, error, DLC, data, bus timestamp s)
+#: (log time ns, bus order, identifier, arrival number, bus, extended, remote, error, DLC, data, bus timestamp s);
+#: the bus of a foreign frame (not the rig's) is `foreign_bus(bus)`
 Entry = tuple[int, int, int, int, str, bool, bool, bool, int, bytes, float]
+FOREIGN = "/foreign"
+
+
+def foreign_bus(bus: str) -> str:
+    """The entries' bus name of frames on `bus` that are not the rig's: raw channel /BUS/foreign."""
+    return bus + FOREIGN
 
 
 def _json(payload: dict) -> bytes:
@@ -114,6 +122,8 @@ class Recording:
         w.start(profile="", library="cranehil")
         frame_schema = w.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
         self._raw = {bus: w.register_channel(f"/{bus}/frames", "json", frame_schema) for bus in self.codecs}
+        self._raw.update({foreign_bus(bus): w.register_channel(f"/{bus}/foreign", "json", frame_schema)
+                          for bus in self.codecs})
         log_schema = w.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
         self._log = w.register_channel("/log", "json", log_schema)
         self._decoded: dict[tuple[str, str], tuple[int, Callable]] = {}
@@ -172,7 +182,7 @@ class Recording:
             seq[raw] = n + 1
             group.append((raw, n, frame_fields_json(arb_id, ext, dlc, data, error, remote,
                                                     time_ns / 1e9 if self.sim_time else timestamp)))
-            if error or remote:
+            if error or remote or bus not in self.codecs:   # a foreign frame is kept raw only
                 continue
             try:
                 decoded = self.codecs[bus].decode(arb_id, data, ext)

@@ -3,7 +3,9 @@
 The node collects what it hears (and what it sends) as `recording.Entry`
 tuples and hands them over once a tick to the `Recording`, which a forked
 writer process (`writer_process`) writes off the nodes' tick where the
-platform can fork, and this process otherwise. The lockstep clock's frames
+platform can fork, and this process otherwise. Frames that are not the
+rig's (`Codec.is_own`: another ECU or a tester on a shared bus) go to a raw
+channel of their own, `/BUS/foreign`. The lockstep clock's frames
 (Tick, TickAck_*) are not recorded: they exist only where nodes run in other
 processes, and leaving them out makes a run record the same in any layout.
 Frames are logged at the time the recorder received them (in lockstep: the
@@ -24,7 +26,7 @@ import can
 from cranehil.dbc.codec import Codec
 from cranehil.runtime.node import Node
 
-from .mcap_layout import BUS_ORDER, Attachment, Entry, Recording, RecordingError
+from .mcap_layout import BUS_ORDER, Attachment, Entry, Recording, RecordingError, foreign_bus
 from .writer_process import RecordingProcess, can_fork
 
 FLUSH_EVERY_S = 1.0  # finish a chunk at least this often, so a killed recorder loses at most about a second
@@ -56,7 +58,8 @@ class RecorderNode(Node):
                            if not spec.is_extended and (spec.name == "Tick" or spec.name.startswith("TickAck_"))}
         self._batch: list[Entry] = []
         self._arrival = 0
-        self.frames = {bus: 0 for bus in codecs}
+        self.frames = {bus: 0 for bus in codecs}   # the rig's frames
+        self.foreign = {bus: 0 for bus in codecs}  # frames from outside the rig
         self._last_flush = 0.0
 
     @property
@@ -71,7 +74,11 @@ class RecorderNode(Node):
         if not self.hears(bus, msg.is_extended_id, msg.arbitration_id):
             return
         self._arrival += 1
-        self.frames[bus] += 1
+        if self.codecs[bus].is_own(msg.arbitration_id, msg.is_extended_id):
+            self.frames[bus] += 1
+        else:   # another ECU's, a tester's: recorded, marked as not the rig's
+            self.foreign[bus] += 1
+            bus = foreign_bus(bus)
         self._batch.append((round(self.now * 1e9), BUS_ORDER.get(bus, 9), msg.arbitration_id, self._arrival, bus,
                             msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame, msg.dlc, bytes(msg.data),
                             msg.timestamp))

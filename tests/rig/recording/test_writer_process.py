@@ -14,13 +14,15 @@ from mcap.reader import make_reader
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.recording.recorder import RecorderNode
 
+SENSOR = bus_codecs()["machine"].node_addresses["ShoulderSensor"]
+
 
 def _frames(codecs, n_ticks):
     """A few ticks of traffic on both buses, one frame the DBC does not know among them."""
     for k in range(n_ticks):
         now = k * 0.01
         angle = {"ShoulderAngle": 0.001 * k, "Counter": k % 16, "SensorStatus": 0}
-        yield now, "machine", codecs["machine"].encode_frame("ShoulderAngle", angle, source=0x51)
+        yield now, "machine", codecs["machine"].encode_frame("ShoulderAngle", angle, source=SENSOR)
         yield now, "rig", codecs["rig"].encode_frame("PlantTool", {"ToolX": 1.0 + 0.01 * k, "ToolY": 2.0})
         if k == 3:
             yield now, "machine", can.Message(arbitration_id=0x7AB, is_extended_id=False, data=b"\x01")
@@ -45,7 +47,7 @@ def test_the_writer_process_writes_the_same_bytes_as_this_process(tmp_path):
     assert (tmp_path / "inline.mcap").read_bytes() == (tmp_path / "forked.mcap").read_bytes()
     with open(tmp_path / "forked.mcap", "rb") as f:
         counts = make_reader(f).get_summary().statistics.channel_message_counts
-    assert sum(counts.values()) == 2 * 600 + 1 + 1   # raw + decoded, the unknown frame raw and one log line
+    assert sum(counts.values()) == 2 * 600 + 1   # raw + decoded, and the unknown (foreign) frame raw
 
 
 def test_a_writer_that_dies_is_reported_and_the_recording_stops(tmp_path):

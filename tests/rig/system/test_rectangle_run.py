@@ -4,8 +4,10 @@ import json
 import subprocess
 import sys
 import threading
+import time
 import uuid
 
+import can
 import pytest
 from mcap.reader import make_reader
 
@@ -84,12 +86,10 @@ def test_same_seed_same_bytes_and_other_seed_differs(tmp_path):
     assert sum(x != y for x, y in zip(one, other, strict=True)) > 0.1 * len(one)   # the noise: most sensor frames
 
 
-def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
-    """Each node in its own thread with its own python-can connections, as separate processes would be."""
-    local, split = tmp_path / "local.mcap", tmp_path / "split.mcap"
-    scenario = load_scenario("rectangle", SHORT)
-    run_scenario(scenario, RunOptions(out=local))
-
+def _split_run(scenario, split, foreign: int = 0):
+    """The scenario with each node in its own thread on its own python-can connections, as separate processes
+    would be, in lockstep; with `foreign`, another ECU floods the machine bus with that many frames meanwhile.
+    Returns the ticks each node served and the master's ticks."""
     codecs = bus_codecs()
     tag = uuid.uuid4().hex
     nodes, operator, recorder = build_nodes(scenario, codecs, split)
@@ -107,14 +107,63 @@ def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
     threads = [threading.Thread(target=serve, args=(i,), daemon=True) for i in range(len(nodes))]
     for t in threads:
         t.start()
+    flood = threading.Thread(target=_flood, args=(f"virtual:{tag}-machine", foreign), daemon=True)
+    flood.start()
     runner = LocalRunner([], master_ports, TICK_S, clock_node=Node("RigClock", codecs),
                          remote_participants=tuple(n.name for n in nodes))
     stats = runner.run_lockstep(scenario.duration_s, lambda: operator.done)
-    for t in threads:
+    for t in [*threads, flood]:
         t.join(30)
     for p in [*node_ports, master_ports]:
         for port in p.values():
             port.close()
-    assert served == [stats.ticks] * len(nodes)
     settle_recording(split, recorder, finished=True)
+    return served, stats.ticks
+
+
+def _foreign_ids() -> list[int]:
+    """Proprietary-B identifiers from address 0x33 whose PGN is no DBC message: traffic no rig node listens to."""
+    machine = bus_codecs()["machine"]
+    return [0x18FF0033 | g << 8 for g in range(256) if not machine.is_own(0x18FF0020 | g << 8, True)]
+
+
+def _flood(bus_name: str, count: int) -> None:
+    """`count` frames of `_foreign_ids`, a few at a time."""
+    ids = _foreign_ids()
+    bus = open_bus(parse_bus_spec(bus_name))
+    try:
+        for k in range(count):
+            bus.send(can.Message(arbitration_id=ids[k % len(ids)], data=bytes([k % 256]) * 8, is_extended_id=True))
+            if k % 20 == 0:
+                time.sleep(0.002)
+    finally:
+        bus.shutdown()
+
+
+def _messages(path, skip=()):
+    with open(path, "rb") as f:
+        return [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(log_time_order=True)
+                if ch.topic not in skip]
+
+
+def test_nodes_on_their_own_bus_connections_record_the_same_bytes(tmp_path):
+    local, split = tmp_path / "local.mcap", tmp_path / "split.mcap"
+    scenario = load_scenario("rectangle", SHORT)
+    run_scenario(scenario, RunOptions(out=local))
+    served, ticks = _split_run(scenario, split)
+    assert served == [ticks] * len(served)
     assert split.read_bytes() == local.read_bytes()
+
+
+def test_foreign_traffic_is_recorded_apart_and_moves_no_rig_frame(tmp_path):
+    """Another ECU on the machine bus during a lockstep run: its frames are recorded on /machine/foreign, and
+    lockstep, counting only the rig's frames, cuts the ticks as without it: the rig's messages are the same."""
+    local, split = tmp_path / "local.mcap", tmp_path / "split.mcap"
+    scenario = load_scenario("rectangle", SHORT)
+    run_scenario(scenario, RunOptions(out=local))
+    assert len(_foreign_ids()) > 100
+    served, ticks = _split_run(scenario, split, foreign=3000)
+    assert served == [ticks] * len(served)
+    foreign = [m for m in _messages(split) if m[0] == "/machine/foreign"]
+    assert 0 < len(foreign) <= 3000
+    assert _messages(split, skip={"/machine/foreign"}) == _messages(local)
