@@ -6,12 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from tqdm import tqdm
-
 from cranehil.commands import summary
-from cranehil.rig.recording.log_reader import LogFrames
-from cranehil.tools.analysis import analyze
-from cranehil.tools.report import write_report
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,6 +18,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from cranehil.rig.recording.log_reader import LogFrames
+    from cranehil.tools.analysis import analyze
+    from cranehil.tools.report import write_report
     total = LogFrames(args.log).frame_count
     with tqdm(total=total, unit="frame", unit_scale=True, leave=False, disable=args.json) as bar:
         result = analyze(args.log, bar.update)

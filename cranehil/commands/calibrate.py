@@ -16,20 +16,14 @@ import argparse
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cranehil.commands import summary
-from cranehil.dbc.codec import bus_codecs
-from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import JOINTS, CraneSpec, load_crane
-from cranehil.rig.operator.scenario import load_scenario
-from cranehil.rig.plant.as_built import AsBuilt
-from cranehil.rig.system.assembly import emulated_crane
-from cranehil.rig.system.buses import bus_ports
-from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.config import ConfigError
-from cranehil.runtime.node import Node
-from cranehil.runtime.runner import LocalRunner
-from cranehil.tools.flow_calibration import FlowCalibration
+
+if TYPE_CHECKING:
+    from cranehil.rig.plant.as_built import AsBuilt
 
 EMULATED_POSE = {"slew": 0.0, "shoulder": math.radians(30.0), "elbow": math.radians(-60.0), "extension": 4.0}
 LIMIT_S = 900.0
@@ -63,11 +57,20 @@ def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int,
         return load_crane(args.crane or "hmf680"), None, 1 if args.seed is None else args.seed, args.store
     if args.crane is not None or args.seed is not None:
         raise ConfigError("--crane and --seed come from --scenario (use --set crane=... or --set seed=...)")
+    from cranehil.rig.operator.scenario import load_scenario
     scenario = load_scenario(args.scenario, args.overrides)
     return scenario.crane, scenario.plant, scenario.seed, args.store or scenario.valve_store
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.firmware_sim.parameters import FLOW_KEYS
+    from cranehil.rig.system.assembly import emulated_crane
+    from cranehil.rig.system.buses import bus_ports
+    from cranehil.runtime.clock import TICK_S
+    from cranehil.runtime.node import Node
+    from cranehil.runtime.runner import LocalRunner
+    from cranehil.tools.flow_calibration import FlowCalibration
     if args.bus is not None and (args.scenario or args.store):
         raise ConfigError("--scenario and --store are for an emulated crane; with --bus the valve is the real one")
     crane, built, seed, store = _emulated(args)

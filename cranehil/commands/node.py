@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 
 from cranehil.commands import summary
-from cranehil.rig.operator.scenario import load_scenario
-from cranehil.rig.system.node_process import NODE_NAMES, serve_node
+from cranehil.rig.system.node_names import NODE_NAMES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,6 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.system.node_process import serve_node
     scenario = load_scenario(args.scenario, args.overrides)
     ticks = serve_node(args.name, scenario, args.bus, args.rig_bus, args.out, realtime=args.realtime,
                        tick_timeout_s=args.tick_timeout)

@@ -18,19 +18,16 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cranehil.commands import summary
-from cranehil.dbc.codec import bus_codecs
-from cranehil.rig.operator.scenario import Scenario, load_scenario
-from cranehil.rig.system.assembly import default_out
 from cranehil.rig.system.buses import bus_ports
-from cranehil.rig.system.node_process import NODE_NAMES
+from cranehil.rig.system.node_names import NODE_NAMES
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
-from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.config import ConfigError
-from cranehil.runtime.lockstep import LockstepTimeout
-from cranehil.runtime.node import Node
-from cranehil.runtime.runner import LocalRunner
+
+if TYPE_CHECKING:
+    from cranehil.rig.operator.scenario import Scenario
 
 GROUPS = {"plant": ["Plant"], "valves": ["Valve0", "Valve1", "Valve2", "Valve3"], "controller": ["Controller"],
           "operator": ["Operator"], "recorder": ["Recorder"]}
@@ -79,6 +76,8 @@ def _one_process_only(scenario: Scenario) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.system.assembly import default_out
     scenario = load_scenario(args.scenario, args.overrides)
     _one_process_only(scenario)
     names = emulated_nodes(args.emulate)
@@ -141,6 +140,11 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace, duration_s: float) -> float:
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.runtime.clock import TICK_S
+    from cranehil.runtime.lockstep import LockstepTimeout
+    from cranehil.runtime.node import Node
+    from cranehil.runtime.runner import LocalRunner
     codecs = bus_codecs()
     with bus_ports(args.bus, args.rig_bus) as ports:
         runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),

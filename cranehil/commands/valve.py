@@ -13,12 +13,7 @@ import sys
 from pathlib import Path
 
 from cranehil.commands import summary
-from cranehil.dbc.codec import bus_codecs
-from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.model.crane import JOINTS, load_crane
-from cranehil.rig.system.buses import bus_ports
-from cranehil.runtime.clock import TICK_S
-from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
+    from cranehil.rig.system.buses import bus_ports
+    from cranehil.runtime.clock import TICK_S
+    from cranehil.runtime.runner import LocalRunner, serve_lockstep
     crane = load_crane(args.crane)
     joint = crane.joint(args.name)
     number = joint.valve_number if args.number is None else args.number

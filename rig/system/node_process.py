@@ -23,8 +23,7 @@ from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
 from .assembly import build_nodes, settle_recording
 from .buses import bus_ports
-
-NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Operator", "Recorder")
+from .node_names import NODE_NAMES
 
 
 def serve_node(name: str, scenario: Scenario, machine_bus: str, rig_bus: str, out: Path, *, realtime: bool = False,
