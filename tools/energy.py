@@ -16,10 +16,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from cranehil.rig.operator.scenario import load_scenario
-from cranehil.rig.system.assembly import RunOptions, run_scenario
-from cranehil.tools.batch import batch, values
-
 START_M = (5.0, -0.5)
 SPEED_M_S = 0.2
 PATHS = {"A": [(3.0, 0.0)], "B": [(0.0, 2.0)], "C": [(2.0, 1.5)], "D": [(1.5, 0.0), (0.0, 1.5), (1.5, 0.0)]}
@@ -55,6 +51,8 @@ def runs(strategies: tuple[str, ...] = STRATEGIES, paths: tuple[str, ...] = tupl
 
 def run_one(run: Run, out_dir: str | None = None) -> tuple[Run, float, float]:
     """(run, pump energy J, path error RMS m), recorded (in this process) into `out_dir` if given."""
+    from cranehil.rig.operator.scenario import load_scenario  # the rig loads where it runs: in a worker
+    from cranehil.rig.system.assembly import RunOptions, run_scenario
     out = Path(out_dir) / f"{run.strategy}-{run.name}.mcap" if out_dir else None
     result = run_scenario(load_scenario("line", run.overrides()),
                           RunOptions(out=out, record=out is not None, writer_process=False))
@@ -64,6 +62,7 @@ def run_one(run: Run, out_dir: str | None = None) -> tuple[Run, float, float]:
 def compare(plan: list[Run], out_dir: Path | None = None, workers: int | None = None, scheduler: str | None = None,
             progress: Callable[[Run], None] | None = None) -> dict[str, dict[str, tuple[float, float]]]:
     """strategy → run name → (energy J, path error RMS m), one Dask task a run (`tools/batch`)."""
+    from cranehil.tools.batch import batch, values
     outcomes = batch(functools.partial(run_one, out_dir=str(out_dir) if out_dir else None), plan, workers=workers,
                      scheduler=scheduler, progress=(lambda o: progress(plan[o.index])) if progress else None)
     table: dict[str, dict[str, tuple[float, float]]] = {}

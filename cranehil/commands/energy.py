@@ -6,8 +6,6 @@ import argparse
 import json
 from pathlib import Path
 
-from tqdm import tqdm
-
 from cranehil.commands import cluster_options, summary
 from cranehil.tools.energy import PATHS, STRATEGIES, THESIS_KJ, compare, ranking, runs
 
@@ -23,6 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
     plan = runs(tuple(args.strategy or STRATEGIES), tuple(args.path or PATHS))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
