@@ -31,6 +31,7 @@ from cranehil.dbc.vocabulary import (
     ParamCommand,
     ParamStatus,
     RefMode,
+    UnlockResult,
     UnlockStep,
     ValveMode,
     ValveProgram,
@@ -97,6 +98,7 @@ class ValveNode(Node):
         self.force_scale = analog.STRAIN if inputs["Input2Converted"].unit == "um/m" else analog.PRESSURE
         self._controller = settings.controller_address if settings.controller_address is not None \
             else machine.node_addresses["Controller"]
+        self._service_tool: int | None = None   # the source address of the unlocked service session, if any
         controller = {self._controller}   # commands from anyone else are foreign (but see `_on_unlock`)
         self._avc = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command,
                                    sources=controller)
@@ -149,7 +151,8 @@ class ValveNode(Node):
         counters) is gone; the valve boots with its committed set and claims its address again."""
         super().restart()
         self._power_up()
-        self._avc.sources = self._jvr.sources = frozenset({self._controller})   # the service session is gone
+        self._service_tool = None   # the service session is gone
+        self._avc.sources = self._jvr.sources = frozenset({self._controller})
         for sub in self.subscriptions():
             sub.values, sub.rx_time, sub.source = None, None, None
             sub.sequences.clear()
@@ -262,9 +265,14 @@ class ValveNode(Node):
             result = self.access.send_key(int(req["Key"]), now)
         else:
             result = self.access.lock()
-        # a service tool that has unlocked the valve may command it too (the calibration drives the spool)
-        commanders = frozenset({self._controller, *((decoded.source,) if self.access.unlocked else ())})
-        self._avc.sources = self._jvr.sources = commanders
+        # the service tool that unlocked the valve may command it too (the calibration drives the spool), until
+        # the session ends: its own lock, or a request that locks the valve again
+        if result == UnlockResult.Granted:
+            self._service_tool = decoded.source
+        elif not self.access.unlocked:
+            self._service_tool = None
+        tool = (self._service_tool,) if self._service_tool is not None else ()
+        self._avc.sources = self._jvr.sources = frozenset({self._controller, *tool})
         self.send("machine", f"ServiceUnlockResponse_{self.settings.number}", {
             "Result": result, "Counter": int(req["Counter"]), "Seed": seed, "AttemptsLeft": self.access.attempts_left})
 

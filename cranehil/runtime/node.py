@@ -128,6 +128,7 @@ class Node:
         self._hooks_sent = type(self).on_sent is not Node.on_sent
         self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int]] = {}
         self.sent: Counter[str] = Counter()
+        self.sent_own: Counter[str] = Counter()   # of those, the bus's own frames (`Codec.is_own`): lockstep's
         self.errors: Counter[tuple[str, str]] = Counter()
         self.now = 0.0
         self._next_step: float | None = None
@@ -221,6 +222,8 @@ class Node:
 
     def _transmit(self, bus: str, msg: can.Message) -> bool:
         self.sent[bus] += 1
+        if self.codecs[bus].is_own(msg.arbitration_id, msg.is_extended_id):
+            self.sent_own[bus] += 1
         if self._hooks_sent:
             self.on_sent(bus, msg)
         return self.ports[bus].send(msg, self.inboxes[bus])

@@ -229,3 +229,20 @@ def test_a_commit_whose_folder_fsync_fails_after_the_rename_is_committed_and_say
     assert "committed, but the folder's fsync failed" in caplog.text
     monkeypatch.setattr(os, "fsync", real_fsync)
     assert make_valve(store).params.values["JointKp"] == 3.0   # what the next start loads
+
+
+def test_only_the_tool_that_unlocked_the_valve_may_command_it_besides_the_controller(tmp_path):
+    """A stranger's wrong key after the service tool's unlock does not make it a commander (nor take the right
+    from the tool); the tool's lock ends its right."""
+    from cranehil.dbc.codec import Decoded
+    from cranehil.dbc.vocabulary import UnlockStep
+
+    valve = make_valve(tmp_path / "v.json")
+    assert [r.status for r in run_service(valve, lambda c: [c.unlock()])] == ["Granted"]
+    commanders = valve.subscription("machine", "AuxValveCommand_1").sources
+    assert commanders == {0x20, 0xF9}
+    for step in (UnlockStep.RequestSeed, UnlockStep.SendKey):
+        valve._on_unlock(Decoded("ServiceUnlockRequest_1", {"Step": step, "Key": 1, "Counter": 3}, 0x99, 0x81), 9.0)
+    assert valve.subscription("machine", "AuxValveCommand_1").sources == {0x20, 0xF9}
+    run_service(valve, lambda c: [c.lock()])
+    assert valve.subscription("machine", "AuxValveCommand_1").sources == {0x20}

@@ -34,7 +34,7 @@ def valve(tmp_path):
 
     thread = threading.Thread(target=serve, daemon=True)
     thread.start()
-    ready.wait(10)
+    assert ready.wait(10)
     yield node, f"virtual:{tag}-machine", tmp_path / "shoulder.json"
     stop.set()
     thread.join(10)
@@ -86,7 +86,29 @@ def test_export_then_import_brings_a_set_back(valve, tmp_path, capsys):
     (["get"], "name at least one parameter"),
     (["commit", "now"], "commit takes no arguments"),
     (["import", "/nonexistent/file.json"], "not a parameter export"),
+    (["--timeout", "-1", "list"], "--timeout -1: must be above 0 s"),
+    (["--valve", "wrist", "list"], "invalid choice: 'wrist'"),
 ])
 def test_bad_input_is_exit_2_before_anything_is_sent(args, named, capsys):
-    assert main(["param", "--bus", "virtual:nobody-listens", "--valve", "shoulder", *args]) == 2
-    assert named in capsys.readouterr().err
+    code = None
+    try:
+        code = main(["param", "--bus", "virtual:nobody-listens", "--valve", "shoulder", *args])
+    except SystemExit as exc:   # argparse's own refusals
+        code = exc.code
+    assert code == 2 and named in capsys.readouterr().err
+
+
+def test_a_refused_write_commits_nothing_and_an_unanswered_export_replaces_nothing(valve, tmp_path, capsys):
+    _, bus, store = valve
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"valve": 1, "parameters": {"JointKp": 2.0, "CommandTimeout": 99.0}}))
+    assert param(bus, "import", str(bad)) == 1
+    assert "nothing committed" in capsys.readouterr().err and ParamStore(store).load() is None
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"valve": 2, "parameters": {"JointKp": 2.0}}))
+    assert param(bus, "import", str(other)) == 2 and "not valve 1" in capsys.readouterr().err
+    good = tmp_path / "good.json"
+    good.write_text("the last good export")
+    assert main(["param", "--bus", "virtual:nobody-listens", "--valve", "shoulder", "--timeout", "0.05",
+                 "export", str(good)]) == 1
+    assert good.read_text() == "the last good export" and not (tmp_path / ".good.json.part").exists()
