@@ -55,6 +55,8 @@ def _interrupted(code: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    global _terminated
+    _terminated = False
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser(argv).parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)  # SIGTERM ends a command as Ctrl-C does

@@ -12,6 +12,7 @@ tables are on `SignalSpec.choices`.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -172,9 +173,11 @@ def _check_copy(first: MessageSpec, copy: MessageSpec) -> None:
     """A second message on a PGN must be the first one again, for another sender (J1939 PGNs such as DM1 and
     AddressClaimed that many nodes send are spelt out per sender so that tools matching whole identifiers decode
     them)."""
-    layout = [(g.name, g.start, g.length, g.scale, g.offset) for g in first.signals]
-    if [(g.name, g.start, g.length, g.scale, g.offset) for g in copy.signals] != layout:
-        raise ValueError(f"{copy.name} shares PGN 0x{copy.key:X} with {first.name} but not its signals")
+    def layout(spec: MessageSpec) -> list:
+        return [dataclasses.replace(g, comment="") for g in spec.signals]
+
+    if copy.length != first.length or layout(copy) != layout(first):
+        raise ValueError(f"{copy.name} shares PGN 0x{copy.key:X} with {first.name} but not its length and signals")
 
 
 class Codec:

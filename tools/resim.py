@@ -194,7 +194,7 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
     """Re-run the recording at `path` with the current code; `mode` is "plant" or "sensors"."""
     if mode not in MODES:
         raise ResimError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
-    log = LogFrames(path)
+    log = LogFrames(path, foreign=False)   # the rig's frames: foreign ones are no node's to reproduce
     buses = set(log.topics.values())
     if "machine" not in buses and len(buses) != 1:
         raise ResimError(f"{path}: no machine bus, and more than one bus to choose from ({', '.join(sorted(buses))})")

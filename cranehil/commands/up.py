@@ -77,7 +77,7 @@ def _one_process_only(scenario: Scenario) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import default_out
+    from cranehil.rig.system.assembly import default_out, refuse_over_partial
     scenario = load_scenario(args.scenario, args.overrides)
     _one_process_only(scenario)
     names = emulated_nodes(args.emulate)
@@ -88,6 +88,7 @@ def main(args: argparse.Namespace) -> int:
     with bus_ports(args.bus, args.rig_bus):   # a bus that does not open is said once, before any node starts
         pass
     out = args.out or default_out(scenario)
+    refuse_over_partial(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
     def argv(name: str) -> list[str]:

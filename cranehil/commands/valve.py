@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.dbc import dm1
     from cranehil.dbc.codec import bus_codecs
     from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
     from cranehil.rig.system.buses import bus_ports
@@ -51,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
     valve = ValveNode(joint, settings, codecs)
     if valve.param_fault:   # as DM1 says on the bus: the stored set is unusable, the defaults are in use
         print(f"valve {number}: {settings.store_path} is unusable ({valve.param_fault_reason}); running on the "
-              "factory defaults (DM1 SPN 520196)", file=sys.stderr, flush=True)
+              f"factory defaults (DM1 SPN {dm1.SPN_PARAMETERS})", file=sys.stderr, flush=True)
     with bus_ports(args.bus, args.rig_bus) as ports:
         print(f"valve {number} ({args.name}) at address 0x{settings.source_address:02X} on {args.bus} / "
               f"{args.rig_bus}, parameters {settings.store_path} (version {valve.params.version})", flush=True)

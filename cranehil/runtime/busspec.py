@@ -9,6 +9,7 @@ else python-can opens. `default` (or `None`) means python-can's own configuratio
 
 from __future__ import annotations
 
+import errno
 from dataclasses import dataclass
 
 import can
@@ -77,12 +78,12 @@ def _hint(spec: BusSpec, exc: BaseException) -> str:
     """What to do about the usual reasons a SocketCAN bus does not open."""
     if spec.interface != "socketcan":
         return ""
-    errno = getattr(exc, "errno", None) or getattr(exc.__cause__, "errno", None)
+    code = getattr(exc, "errno", None) or getattr(exc.__cause__, "errno", None)
     text = str(exc)
-    if errno == 97 or "Address family not supported" in text:
+    if code == errno.EAFNOSUPPORT or "Address family not supported" in text:
         return (" (this kernel has no SocketCAN: load it with `modprobe can_raw vcan`, or run in the test VM: "
                 "`python -m tests.vcan.vm -- COMMAND`)")
-    if errno == 19 or "No such device" in text:
+    if code == errno.ENODEV or "No such device" in text:
         return (f" (no interface {spec.channel}: for a virtual one, `ip link add dev {spec.channel} type vcan && "
                 f"ip link set up {spec.channel}`)")
     return ""

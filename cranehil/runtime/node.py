@@ -168,7 +168,10 @@ class Node:
     def dbc_senders(self, bus: str, name: str) -> frozenset[int]:
         """The source addresses of the nodes the DBC has sending `name`."""
         codec = self.codecs[bus]
-        return frozenset(codec.node_addresses[n] for n in codec.message(name).senders if n in codec.node_addresses)
+        senders = frozenset(codec.node_addresses[n] for n in codec.message(name).senders if n in codec.node_addresses)
+        if not senders:
+            raise ValueError(f"{name}: the DBC gives none of its senders an address")
+        return senders
 
     def foreign_recently(self, now: float, window_s: float = FOREIGN_WINDOW_S) -> bool:
         """Whether a frame from a sender this node does not take arrived within the last `window_s`."""

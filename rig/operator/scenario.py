@@ -36,7 +36,7 @@ from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
 
 from .bundled import SCENARIO_DIR
-from .reach import first_unreachable
+from .reach import first_unreachable, reachable
 
 SEEK_TIMEOUT = 3.0   # a sought leg that takes this many times its scripted time is given up
 SEED_MAX = 2**32 - 1
@@ -153,7 +153,7 @@ def _segments(path: Config, steps: Steps | None) -> tuple[list[Segment], list[tu
     segments, points = (_step_group(steps) if steps else []), [(0.0, 0.0)]
     for leg in legs:
         if not (isinstance(leg, list) and len(leg) in (2, 3) and all(isinstance(v, int | float) for v in leg)
-                and (len(leg) == 2 or 0 < leg[2] <= 1.0)):
+                and all(math.isfinite(v) for v in leg) and (len(leg) == 2 or 0 < leg[2] <= 1.0)):
             raise ConfigError(f"{path.source}: [{path.path}] legs_m entries must be [dx, dy] or [dx, dy, speed_m_s] "
                               f"(speed in (0, 1]), got {leg!r}")
         dx, dy = float(leg[0]), float(leg[1])
@@ -302,6 +302,9 @@ def _bounds(table: Config) -> dict[str, float]:
 
 def _check_reach(cfg: Config, crane: CraneSpec, waypoints: list[tuple[float, float]]) -> None:
     """Every point of the path (start included) within a pose the joints' ranges allow."""
+    if not reachable(crane, *waypoints[0]):
+        raise ConfigError(f"{cfg.source}: [start] ({waypoints[0][0]:.2f}, {waypoints[0][1]:.2f}) m is out of the "
+                          f"reach of {crane.name}: no pose within its joints' ranges puts the tool centre there")
     out = first_unreachable(crane, waypoints) if len(waypoints) > 1 else None
     if out is not None:
         leg, x, y = out

@@ -19,7 +19,7 @@ from can.io.generic import BinaryIOMessageWriter, MessageReader
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json, frame_message
+from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, RAW_TOPICS, frame_json, frame_message
 
 
 class McapCanWriter(BinaryIOMessageWriter):
@@ -57,7 +57,7 @@ class McapCanReader(MessageReader):
         if summary is None:
             raise ValueError(f"{getattr(self.file, 'name', 'mcap')}: no summary (run `cranehil recover` first)")
         topics = [ch.topic for ch in summary.channels.values()
-                  if ch.topic.endswith("/frames") and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME]
+                  if ch.topic.endswith(RAW_TOPICS) and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME]
         for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
             yield frame_message(message.data, channel.topic.strip("/").split("/")[0])
 

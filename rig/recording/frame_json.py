@@ -13,6 +13,7 @@ import json
 import can
 
 FRAME_SCHEMA_NAME = "cranehil.CanFrame"
+RAW_TOPICS = ("/frames", "/foreign")   # how raw-frame channels end: a bus's own frames, and those from outside the rig
 FRAME_SCHEMA = {
     "title": FRAME_SCHEMA_NAME,
     "type": "object",

@@ -19,7 +19,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.recording.frame_json import FRAME_SCHEMA_NAME, frame_message
+from cranehil.rig.recording.frame_json import FRAME_SCHEMA_NAME, RAW_TOPICS, frame_message
 
 
 class LogError(ValueError):
@@ -46,7 +46,9 @@ class FrameFilter:
 
 
 class LogFrames:
-    def __init__(self, path: str | Path, selection: FrameFilter | None = None):
+    def __init__(self, path: str | Path, selection: FrameFilter | None = None, *, foreign: bool = True):
+        """The recording's raw frames, the foreign ones (`/BUS/foreign`) among them unless `foreign` is False
+        (a re-simulation takes only the rig's)."""
         self.path = Path(path)
         self.selection = selection or FrameFilter()
         if not self.path.exists():
@@ -61,8 +63,9 @@ class LogFrames:
         if summary is None:
             raise LogError(f"{self.path}: no summary, the recording was cut short (run `cranehil recover` first)")
         self.summary = summary
+        kinds = RAW_TOPICS if foreign else RAW_TOPICS[:1]
         self.topics = {ch.topic: ch.topic.strip("/").split("/")[0] for ch in summary.channels.values()
-                       if ch.topic.endswith("/frames") and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME}
+                       if ch.topic.endswith(kinds) and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME}
         if not self.topics:
             raise LogError(f"{self.path}: no raw-frame channels (/<bus>/frames) in this MCAP file")
         counts = summary.statistics.channel_message_counts if summary.statistics else {}

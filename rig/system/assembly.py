@@ -38,6 +38,7 @@ from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.rig.recording.mcap_layout import Attachment
 from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.runtime.clock import TICK_S
+from cranehil.runtime.config import ConfigError
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner, RunStats
 
@@ -102,6 +103,14 @@ def partial_path(out: Path) -> Path:
     return out.with_name(f"{out.stem}.partial{out.suffix or '.mcap'}")
 
 
+def refuse_over_partial(out: Path) -> None:
+    """Refuse to record at `out` while a run that did not finish has left its partial file there (all that is
+    left of that run)."""
+    if partial_path(out).exists():
+        raise ConfigError(f"{partial_path(out)}: the recording of a run that did not finish; `cranehil recover` "
+                          "it (or remove it) before recording there again")
+
+
 def settle_recording(out: Path, recorder: RecorderNode, finished: bool) -> None:
     """Once the recorder has closed: a finished run's file replaces `out`; a run that did not finish leaves `out`
     as it was and its partial file beside it for `cranehil recover` (none if it recorded nothing)."""
@@ -157,6 +166,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     if not record:
         return nodes, operator, None
     out.parent.mkdir(parents=True, exist_ok=True)
+    refuse_over_partial(out)
     recorder = RecorderNode(codecs, partial_path(out), attachments=attachments(scenario),
                             metadata=run_metadata(scenario), sim_time=not realtime, background=writer_process,
                             faults=[f.as_dict() for f in scenario.faults])

@@ -52,6 +52,9 @@ def test_overrides_and_their_errors(tmp_path):
     # L1 + L2 at full extension = 10.2 m reach 10.09 m out at 1.5 m height: the first 2 cm step beyond it
     (["path.legs_m=[[20.0, 0.0, 1.0]]"], r"legs_m\[0\] leaves the reach of hmf680 at \(10\.(0[5-9]|10), 1.50\) m"),
     (["path.legs_m=[[1.0, 0.0], [0.0, 9.0]]"], r"legs_m\[1\] leaves the reach"),
+    (["path.legs_m=[[inf, 0.0]]"], "legs_m entries must be"),
+    (["path.legs_m=[[nan, 0.0]]"], "legs_m entries must be"),
+    (["start.x_m=100"], r"\[start\] \(100.00, 1.50\) m is out of the reach of hmf680"),
     (["load_kg=nan"], "key 'load_kg' must be a finite number, got nan"),
     (["load_kg=inf"], "key 'load_kg' must be a finite number"),
     (["load_kg=501"], r"'load_kg' = 501 kg is above what hmf680 may lift: rated 400 kg, 500 kg in a static test"),
@@ -140,3 +143,16 @@ def test_elbow_steps_scheduled_strain_damping_takes_out_most_of_the_ringing(tmp_
     assert max(off) > 0.05
     assert max(on) < 0.01 and sum(on) < 0.2 * sum(off), (on, off)
     assert all(a < 0.7 * b for a, b in zip(on, off, strict=True)), (on, off)
+
+
+@pytest.mark.slow
+def test_the_metrics_bounds_may_name_are_those_runs_report(tmp_path):
+    from cranehil.rig.operator.path_metrics import METRIC_KEYS
+
+    short = ["path.legs_m=[[0.2, 0.0]]", "path.pause_s=0", "settle_s=0.5", "lead_in_s=0.5"]
+    reported = set()
+    for name, extra in (("rectangle", []), ("shoulder-steps", ["steps.rest_s=1.0", "steps.move_s=0.3"])):
+        result = run_scenario(load_scenario(name, [*short, *extra]), RunOptions(out=tmp_path / f"{name}.mcap"))
+        reported |= {k for k, v in result.items() if isinstance(v, int | float) and not isinstance(v, bool)
+                     and k not in ("seed", "ticks", "sim_time_s", "wall_time_s")}
+    assert reported == set(METRIC_KEYS)

@@ -134,3 +134,13 @@ def test_a_run_that_cannot_start_keeps_the_last_recording_and_says_so_once(tmp_p
                           capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 2 and proc.stderr.count("cannot open bus socketcan:vcan9") == 1, proc.stderr
     assert out.read_bytes() == b"the last good run" and sorted(p.name for p in tmp_path.iterdir()) == [out.name]
+
+
+def test_a_partial_recording_left_by_a_killed_run_is_not_recorded_over(tmp_path, capsys):
+    from cranehil.cli import main
+
+    part = tmp_path / "line.partial.mcap"
+    part.write_bytes(b"\x89MCAP0\r\n what a killed run left")
+    assert main(["run", "line", "--out", str(tmp_path / "line.mcap")]) == 2
+    assert "`cranehil recover` it" in capsys.readouterr().err
+    assert part.read_bytes() == b"\x89MCAP0\r\n what a killed run left" and not (tmp_path / "line.mcap").exists()

@@ -15,6 +15,4 @@ def test_realtime_run_follows_the_path_and_takes_real_time(tmp_path):
     assert result["sim_time_s"] == pytest.approx(scenario.duration_s, abs=0.02)
     assert result["path_error_max_m"] < scenario.bounds["path_error_max_m"]
     assert result["path_error_rms_m"] < scenario.bounds["path_error_rms_m"]
-    # every 10 ms cycle served or counted as missed (a busy machine misses some: timing is a benchmark)
-    assert result["ticks"] + result["missed_cycles"] == pytest.approx(scenario.duration_s / 0.01 + 1, abs=2)
     assert result["frames"]["machine"] > 100

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_scenario, settle_recording
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S
@@ -167,3 +168,4 @@ def test_foreign_traffic_is_recorded_apart_and_moves_no_rig_frame(tmp_path):
     foreign = [m for m in _messages(split) if m[0] == "/machine/foreign"]
     assert 0 < len(foreign) <= 3000
     assert _messages(split, skip={"/machine/foreign"}) == _messages(local)
+    assert LogFrames(split).frame_count == LogFrames(local).frame_count + len(foreign)   # exports see them
