@@ -9,10 +9,8 @@ an error (or Ctrl-C) leaves no partial file and an earlier export in place.
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +18,7 @@ import can
 
 from cranehil.dbc.errors import ProtocolError
 from cranehil.rig.recording.log_reader import LogError, LogFrames
+from cranehil.runtime.replacing import replacing
 
 FORMATS = {".blf": can.BLFWriter, ".asc": can.ASCWriter, ".log": can.CanutilsLogWriter}
 
@@ -31,24 +30,12 @@ class ExportReport:
     undecoded: int = 0
 
 
-@contextlib.contextmanager
-def _replacing(target: Path) -> Iterator[Path]:
-    """A file beside `target` to write; renamed over it if the block ends well, removed if not."""
-    part = target.with_name(f".{target.name}.part")
-    try:
-        yield part
-    except BaseException:
-        part.unlink(missing_ok=True)
-        raise
-    os.replace(part, target)
-
-
 def export(frames: LogFrames, target: Path, progress: Callable[[int], None] | None = None) -> ExportReport:
     suffix = target.suffix.lower()
     if suffix != ".csv" and suffix not in FORMATS:
         raise LogError(f"{target}: cannot export to {suffix or 'no extension'} "
                        f"(formats: {', '.join(sorted([*FORMATS, '.csv']))})")
-    with _replacing(target) as part:
+    with replacing(target) as part:
         return _csv(frames, part, progress) if suffix == ".csv" else _frames(frames, part, suffix, progress)
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -12,6 +11,7 @@ from typing import TYPE_CHECKING
 from cranehil.commands import summary
 from cranehil.model.crane import JOINTS
 from cranehil.runtime.config import ConfigError
+from cranehil.runtime.replacing import replacing
 
 if TYPE_CHECKING:
     from cranehil.tools.service_client import Result, ServiceClient
@@ -120,9 +120,8 @@ def _requests(client: ServiceClient, action: str, writes: dict[str, float], bus:
 def _export(path: Path, valve: int, results: list[Result]) -> None:
     """The values read, written beside the target and renamed over it."""
     doc = {"valve": valve, "parameters": {r.name: r.value for r in results}}
-    tmp = path.with_name(f".{path.name}.part")
-    tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    with replacing(path) as part:
+        part.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -6,11 +6,11 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 from cranehil.commands import cluster_options, summary
 from cranehil.runtime.config import ConfigError
+from cranehil.runtime.replacing import replacing
 from cranehil.runtime.strict_json import finite
 
 
@@ -40,19 +40,6 @@ def _check_junit(path: Path | None) -> None:
         raise ConfigError(f"--junit {path}: cannot write in {folder}")
 
 
-def _write(path: Path, data: bytes) -> None:
-    """Write beside the target and rename, so a failed write leaves the old file; the file gets the mode the
-    umask gives a new one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-
-
 def main(args: argparse.Namespace) -> int:
     from cranehil.tools.batch import BatchInterrupted, batch
     from cranehil.tools.suite import junit_xml, plan_cases, results_of, run_case, table
@@ -73,7 +60,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"{len(results)} scenarios: {passed} passed, {len(results) - passed} failed"
               + (f"; JUnit: {args.junit}" if args.junit else ""))
     if args.junit is not None:
-        _write(args.junit, junit_xml(results))
+        with replacing(args.junit) as part:
+            part.write_bytes(junit_xml(results))
     if interrupted:
         print(f"cranehil test: interrupted after {len(results)} of {len(cases)} scenarios", file=sys.stderr)
         return 130

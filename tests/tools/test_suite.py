@@ -65,7 +65,8 @@ def test_json_and_a_passing_suite_is_exit_0(suite, capsys, dask_cluster):
 @pytest.mark.slow
 def test_a_run_that_crashes_is_an_error_testcase(suite, tmp_path, dask_cluster):
     (suite / "b-tight.toml").write_text(DROP.replace('name = "command-drop"', 'name = "far"').replace(
-        "x_m = 5.0", "x_m = 30.0"))   # out of reach: the run raises
+        "x_m = 5.0", "x_m = 9.0").replace("shoulder_deg = 30.0", "shoulder_deg = 80.0"))
+    # within reach, but not with the shoulder at 80°: the extension would start past its end, and the run raises
     junit = tmp_path / "suite.xml"
     assert main(["test", str(suite), "--junit", str(junit), "--scheduler", dask_cluster.scheduler.address]) == 1
     root = ET.parse(junit).getroot()
