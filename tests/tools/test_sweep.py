@@ -86,14 +86,15 @@ def test_a_sweep_writes_a_row_per_run_and_exit_1_names_what_failed(tmp_path, cap
 @pytest.mark.slow
 def test_a_run_that_raises_is_a_row_with_its_error_and_the_others_run(tmp_path, capsys):
     out = tmp_path / "sweep"
-    code = main(["sweep", "line", *SHORT, "--grid", "start.x_m=5.0,30.0", "--workers", "1", "--out", str(out),
+    # 1.5 m out is within the crane's reach, but not with the shoulder at the line's 25°: that run raises
+    code = main(["sweep", "line", *SHORT, "--grid", "start.x_m=5.0,1.5", "--workers", "1", "--out", str(out),
                  "--keep-mcap", "--json"])
     rows = json.loads(capsys.readouterr().out)["runs"]
     assert code == 1
     good, bad = rows
     assert good["ok"] and good["error"] is None and Path(good["mcap"]).stat().st_size > 10_000
     assert not bad["ok"] and "outside its range" in bad["error"] and bad["metrics"] == {}
-    assert bad.keys() == good.keys() and bad["params"] == {"seed": "1", "start.x_m": "30.0"}   # the same columns
+    assert bad.keys() == good.keys() and bad["params"] == {"seed": "1", "start.x_m": "1.5"}   # the same columns
 
 
 def _free_port() -> int:
