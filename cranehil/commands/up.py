@@ -77,7 +77,7 @@ def _one_process_only(scenario: Scenario) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import default_out, refuse_over_partial
+    from cranehil.rig.system.assembly import default_out, partial_path, refuse_over_partial
     scenario = load_scenario(args.scenario, args.overrides)
     _one_process_only(scenario)
     names = emulated_nodes(args.emulate)
@@ -116,7 +116,8 @@ def main(args: argparse.Namespace) -> int:
             raise NodeDied(name, code if code is not None else 0)
         status = 0
     except NodeDied as exc:
-        print(f"cranehil up: {exc}; stopping the rig", file=sys.stderr)
+        print(f"cranehil up: {exc}; stopping the rig (the recording so far stays in {partial_path(out)})",
+              file=sys.stderr)
         return 3
     except KeyboardInterrupt:
         print("cranehil up: interrupted; stopping every node", file=sys.stderr)

@@ -118,7 +118,9 @@ def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
             up.kill()
     assert up.returncode == 3, rest
     assert "node Valve2 died (killed by signal 9)" in rest
-    with open(out, "rb") as f:   # the recorder got SIGTERM and finished the file
+    part = tmp_path / "killed.partial.mcap"   # the run did not finish: its recording stays beside the output
+    assert str(part) in rest and not out.exists()
+    with open(part, "rb") as f:   # the recorder got SIGTERM and finished the file
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics.message_count > 100
 
