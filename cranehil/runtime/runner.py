@@ -88,16 +88,14 @@ class LocalRunner:
         parts = [LockstepParticipant(n, self.period_s) for n in self.nodes]
         n_ticks = round(duration_s / self.period_s) + 1
         t0 = time.perf_counter()
-        try:
-            for _ in range(n_ticks):
-                master.send_tick()
-                for p in parts:
-                    p.run_tick(self.pump)
-                master.collect(self.pump)
-                if until is not None and until():
-                    break
-        finally:
-            master.stop()
+        for _ in range(n_ticks):   # on an error (a node that died, a time-out) no stop: nobody ends as finished
+            master.send_tick()
+            for p in parts:
+                p.run_tick(self.pump)
+            master.collect(self.pump)
+            if until is not None and until():
+                break
+        master.stop()
         for p in parts:  # hand every node the frames of the last tick, as a separate process would get them
             p.run_tick(self.pump)
         return RunStats(master.tick, (master.tick - 1) * self.period_s, time.perf_counter() - t0)
