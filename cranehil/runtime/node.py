@@ -218,7 +218,8 @@ class Node:
 
     def send_frame(self, bus: str, msg: can.Message) -> bool:
         """Send a frame as it is, through the transceiver if there is one; only the frames that reach the bus
-        are counted (lockstep waits for those). False when the interface refused one."""
+        are counted (`sent`, and `sent_own` for the bus's own, which lockstep waits for). False when the
+        interface refused one."""
         if self.transceiver is not None:
             return all([self._transmit(bus, out) for out in self.transceiver.outgoing(bus, msg, self.now)])
         return self._transmit(bus, msg)
