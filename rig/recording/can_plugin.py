@@ -2,24 +2,28 @@
 
 With cranehil installed, `can.Logger("x.mcap")`, `can.LogReader("x.mcap")`,
 `can_logger -f x.mcap`, `can_player x.mcap` and `can_logconvert` work
-unchanged. The writer puts each frame on `/<channel>/frames` (`/can/frames`
-when the frame has no channel) in the recorder's raw-frame format; the reader
-yields the raw frames of every such channel of any cranehil recording, in
-log-time order, with the bus name as the message's channel.
+unchanged. The writer puts the frames on `/<channel>/frames` (`/can/frames`
+when the frame has no channel) in the recorder's raw-frame format 2
+(`frame_batch`): frames that follow each other on one channel are batched
+over up to `BATCH_S` of bus time, each batch logged at its first frame's time
+stamp, so that the file's order is the order the frames came in. The reader yields the raw
+frames of every such channel of any cranehil recording (format 1 or 2) in
+file order, as `LogFrames` does, with the bus name as the message's channel.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import can
 from can.io.generic import BinaryIOMessageWriter, MessageReader
-from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, RAW_TOPICS, frame_json, frame_message
+from . import frame_batch
+from .log_reader import LogFrames
+
+BATCH_S = 0.01
 
 
 class McapCanWriter(BinaryIOMessageWriter):
@@ -27,40 +31,53 @@ class McapCanWriter(BinaryIOMessageWriter):
         super().__init__(file, mode="wb")
         self._writer = Writer(self.file, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="cranehil python-can plugin")
-        self._schema = self._writer.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
+        self._writer.add_metadata(frame_batch.FORMAT_METADATA, {"format": str(frame_batch.FORMAT_VERSION)})
+        self._schema = self._writer.register_schema(frame_batch.SCHEMA_NAME, frame_batch.SCHEMA_ENCODING,
+                                                    frame_batch.SCHEMA_TEXT)
         self._channels: dict[str, int] = {}
+        self._batch: list = []
+        self._batch_channel = -1
         self._seq: dict[int, int] = {}
+        self._frames: dict[str, int] = {}
 
     def on_message_received(self, msg: can.Message) -> None:
         name = str(msg.channel) if msg.channel is not None else "can"
         channel = self._channels.get(name)
         if channel is None:
-            channel = self._channels[name] = self._writer.register_channel(f"/{name}/frames", "json", self._schema)
+            channel = self._channels[name] = self._writer.register_channel(
+                f"/{name}/frames", frame_batch.MESSAGE_ENCODING, self._schema)
+        if self._batch and (channel != self._batch_channel or msg.timestamp - self._batch[0][0] >= BATCH_S):
+            self._write()
+        self._batch_channel = channel
+        fd = (frame_batch.FD if msg.is_fd else 0) | (frame_batch.BRS if msg.bitrate_switch else 0) | (
+            frame_batch.ESI if msg.error_state_indicator else 0)
+        self._batch.append((msg.timestamp, frame_batch.can_id(
+            msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame), msg.dlc,
+            bytes(msg.data), fd))
+        self._frames[f"/{name}/frames"] = self._frames.get(f"/{name}/frames", 0) + 1
+
+    def _write(self) -> None:
+        batch, channel, self._batch = self._batch, self._batch_channel, []
         seq = self._seq.get(channel, 0)
         self._seq[channel] = seq + 1
-        t_ns = max(0, round(msg.timestamp * 1e9))
-        self._writer.add_message(channel, t_ns, frame_json(msg, msg.timestamp), t_ns, seq)
+        t_ns = max(0, round(batch[0][0] * 1e9))
+        self._writer.add_message(channel, t_ns, frame_batch.encode_batch(batch), t_ns, seq)
 
     def stop(self) -> None:
+        if self._batch:
+            self._write()
+        self._writer.add_metadata(frame_batch.FRAMES_METADATA, {t: str(n) for t, n in self._frames.items()})
         self._writer.finish()
         super().stop()
 
 
 class McapCanReader(MessageReader):
     def __init__(self, file: str | Path | BinaryIO, **kwargs: Any) -> None:
-        self._owned = isinstance(file, str | Path)
-        self.file = open(file, "rb") if self._owned else file  # noqa: SIM115 - closed in stop()
+        """Reads the file by name (`LogFrames`): an open file is read through its name."""
+        self._frames = LogFrames(file if isinstance(file, str | Path) else file.name)
 
     def __iter__(self):
-        reader = make_reader(self.file)
-        summary = reader.get_summary()
-        if summary is None:
-            raise ValueError(f"{getattr(self.file, 'name', 'mcap')}: no summary (run `cranehil recover` first)")
-        topics = [ch.topic for ch in summary.channels.values()
-                  if ch.topic.endswith(RAW_TOPICS) and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME]
-        for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
-            yield frame_message(message.data, channel.topic.strip("/").split("/")[0])
+        return iter(self._frames)
 
     def stop(self) -> None:
-        if self._owned:
-            self.file.close()
+        pass

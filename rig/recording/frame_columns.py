@@ -3,12 +3,14 @@
 Reading 1 M frames through `mcap.reader` and `json.loads` costs several µs a
 frame; analysis needs them far faster. This reader takes the summary's chunk
 index, reads and decompresses one chunk at a time (zstd or lz4, as the MCAP
-specification allows), and a compiled scan walks the chunk's records: for each
-Message record on a raw-frame channel it parses the flat JSON frame (keys in
-any order; the value types of `frame_json.FRAME_SCHEMA`) into fixed columns.
+specification allows), and a compiled scan walks the chunk's records: each
+Message record on a raw-frame channel is a batch of fixed binary records
+(format 2, `frame_batch`), copied into the columns, or in a format-1 file one
+flat JSON frame (keys in any order), parsed into them.
 Memory is one chunk plus its columns. Frames come in file order, which for
 the recorder and the `.mcap` plugin is time order; a frame whose JSON cannot
-be parsed is counted in `bad`, not yielded. A file without a summary (cut
+be parsed, or a batch whose records do not fit its header, is counted in
+`bad`, not yielded. A file without a summary (cut
 short) is refused with the file named, as `LogFrames` does.
 """
 
@@ -23,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from .log_reader import FrameFilter, LogFrames
+from .raw_channels import raw_format
 
 MAX_DATA = 64   # CAN FD's largest payload
 OP_MESSAGE = 0x05
@@ -169,8 +172,39 @@ def _frame(buf, p, end, row, ts, arb, ext, err, rem, dlc, data):
 
 
 @njit(cache=True)
-def _scan(buf, bus_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time):
-    """Walk a chunk's records; returns (frames, bad frames)."""
+def _batch(buf, p, end, n, ts, arb, ext, err, rem, dlc, data, bus, log_time, bus_id, t):
+    """Unpack a format-2 batch (`frame_batch`) in buf[p:end] from row n; the next row, or -1 when malformed."""
+    if end - p < 4 or buf[p] != 2 or (buf[p + 1] != 8 and buf[p + 1] != 64):
+        return -1
+    width = np.int64(buf[p + 1])
+    size = 16 + width
+    p += 4
+    if (end - p) % size:
+        return -1
+    for q in range(p + 12, end, size):   # every length fits the width (a remote frame's is its DLC)
+        if buf[q] > width and not buf[q - 1] & 0x40:
+            return -1
+    while p < end:
+        ident = np.int64(buf[p + 8]) | (np.int64(buf[p + 9]) << 8) | (np.int64(buf[p + 10]) << 16) | (
+            np.int64(buf[p + 11]) << 24)
+        length = buf[p + 12]
+        ts[n] = buf[p:p + 8].view(np.float64)[0]
+        arb[n] = ident & 0x1FFFFFFF
+        ext[n] = (ident & 0x80000000) != 0
+        rem[n] = (ident & 0x40000000) != 0
+        err[n] = (ident & 0x20000000) != 0
+        dlc[n] = length
+        data[n, :width] = buf[p + 16:p + 16 + width]
+        bus[n] = bus_id
+        log_time[n] = t
+        n += 1
+        p += size
+    return n
+
+
+@njit(cache=True)
+def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time):
+    """Walk a chunk's records; returns (frames, bad frames or batches)."""
     n, bad, p, size = 0, 0, 0, len(buf)
     while p + 9 <= size:
         op = buf[p]
@@ -187,7 +221,14 @@ def _scan(buf, bus_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time)
         t = 0
         for i in range(8):
             t |= np.int64(buf[body + 6 + i]) << (8 * i)
-        if _frame(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data):
+        if format_of_channel[channel] == 2:
+            after = _batch(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data, bus, log_time,
+                           bus_of_channel[channel], t)
+            if after < 0:
+                bad += 1
+            else:
+                n = after
+        elif _frame(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data):
             bus[n] = bus_of_channel[channel]
             log_time[n] = t
             n += 1
@@ -200,8 +241,11 @@ def _scan(buf, bus_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time)
 class FrameReader:
     """Iterate a recording's raw frames as `FrameColumns`, one chunk at a time."""
 
-    def __init__(self, path: str | Path, buses: set[str] | None = None):
-        self.log = LogFrames(path, FrameFilter(buses=buses))   # checks the file and finds the frame channels
+    def __init__(self, path: str | Path, buses: set[str] | None = None, *, log: LogFrames | None = None,
+                 window_ns: tuple[int | None, int | None] = (None, None)):
+        """The raw frames of `buses` (default all) of the file, or of the already opened `log`; chunks wholly
+        outside `window_ns` (log times, inclusive) are skipped."""
+        self.log = log or LogFrames(path, FrameFilter(buses=buses))   # checks the file, finds the frame channels
         self.path = self.log.path
         summary = self.log.summary
         wanted = {t for t, b in self.log.topics.items() if buses is None or b in buses}
@@ -209,9 +253,15 @@ class FrameReader:
         channels = {cid: self.buses.index(self.log.topics[ch.topic]) for cid, ch in summary.channels.items()
                     if ch.topic in wanted}
         self._bus_of_channel = np.full(max(summary.channels) + 1, -1, np.int8)
+        self._format_of_channel = np.zeros(max(summary.channels) + 1, np.int8)
         for cid, b in channels.items():
             self._bus_of_channel[cid] = b
-        self._chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+            self._format_of_channel[cid] = raw_format(summary.schemas.get(summary.channels[cid].schema_id))
+        start, end = window_ns
+        self._chunks = sorted((c for c in summary.chunk_indexes
+                               if (start is None or c.message_end_time >= start)
+                               and (end is None or c.message_start_time <= end)),
+                              key=lambda c: c.chunk_start_offset)
         self._wanted = set(channels)
         self.frame_count = self.log.frame_count
         self.bad = 0
@@ -240,12 +290,12 @@ class FrameReader:
             yield _join(pending)
 
     def _columns(self, buf: np.ndarray) -> FrameColumns:
-        cap = max(len(buf) // 60, 1)   # a JSON frame is at least ~90 bytes with its record header
+        cap = max(len(buf) // 24, 1)   # a frame takes at least a 24 B record (format 2), with a batch header
         cols = FrameColumns(np.zeros(cap, np.int8), np.zeros(cap, np.int64), np.zeros(cap), np.zeros(cap, np.int64),
                             np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, np.int16),
                             np.zeros((cap, MAX_DATA), np.uint8))
-        n, bad = _scan(buf, self._bus_of_channel, cols.timestamp_s, cols.arbitration_id, cols.extended, cols.error,
-                       cols.remote, cols.dlc, cols.data, cols.bus, cols.log_time_ns)
+        n, bad = _scan(buf, self._bus_of_channel, self._format_of_channel, cols.timestamp_s, cols.arbitration_id,
+                       cols.extended, cols.error, cols.remote, cols.dlc, cols.data, cols.bus, cols.log_time_ns)
         self.bad += bad
         return FrameColumns(*(getattr(cols, k)[:n] for k in FrameColumns.__dataclass_fields__))
 

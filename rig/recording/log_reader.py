@@ -14,12 +14,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
+import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.recording.frame_json import FRAME_SCHEMA_NAME, RAW_TOPICS, frame_message
+from cranehil.rig.recording.frame_batch import FORMAT_VERSION
+from cranehil.rig.recording.raw_channels import frame_count, newer_format, raw_topics
+
+BATCH_FRAMES = 4096   # frames made messages a batch at a time: the first comes soon, numpy pays per batch
 
 
 class LogError(ValueError):
@@ -56,20 +60,24 @@ class LogFrames:
         self.codecs = bus_codecs()
         with open(self.path, "rb") as f:
             try:
-                summary = make_reader(f).get_summary()
+                reader = make_reader(f)
+                summary = reader.get_summary()
+                metadata = {r.name: r.metadata for r in reader.iter_metadata()} if summary is not None else {}
             except (McapError, ValueError, OSError) as exc:
                 raise LogError(f"{self.path}: not a readable MCAP file ({exc}); if the recording was cut short, "
                                "`cranehil recover` makes it whole") from None
         if summary is None:
             raise LogError(f"{self.path}: no summary, the recording was cut short (run `cranehil recover` first)")
+        newer = newer_format(metadata)
+        if newer is not None:
+            raise LogError(f"{self.path}: recording format {newer!r}, newer than this cranehil reads "
+                           f"(up to {FORMAT_VERSION}); update cranehil")
         self.summary = summary
-        kinds = RAW_TOPICS if foreign else RAW_TOPICS[:1]
-        self.topics = {ch.topic: ch.topic.strip("/").split("/")[0] for ch in summary.channels.values()
-                       if ch.topic.endswith(kinds) and summary.schemas[ch.schema_id].name == FRAME_SCHEMA_NAME}
+        self._formats = raw_topics(summary, foreign)
+        self.topics = {topic: bus for topic, (bus, _) in self._formats.items()}
         if not self.topics:
             raise LogError(f"{self.path}: no raw-frame channels (/<bus>/frames) in this MCAP file")
-        counts = summary.statistics.channel_message_counts if summary.statistics else {}
-        self.frame_count = sum(n for cid, n in counts.items() if summary.channels[cid].topic in self.topics)
+        self.frame_count = frame_count(summary, metadata, self._formats)   # None: unknown (a recovered file)
         self.start_ns = summary.statistics.message_start_time if summary.statistics else 0
         self.end_ns = summary.statistics.message_end_time if summary.statistics else 0
         unknown = (self.selection.buses or set()) - set(self.topics.values())
@@ -78,14 +86,43 @@ class LogFrames:
                            f"(buses: {', '.join(sorted(self.topics.values()))})")
 
     def __iter__(self) -> Iterator[can.Message]:
+        """The frames in file order (time order for the recorder's files and the plugin's), read as columns
+        (`frame_columns`) and made `can.Message`s as they are yielded."""
+        from cranehil.rig.recording.frame_columns import FrameReader  # numba: only for reading frames
+
         sel = self.selection
-        topics = [t for t, bus in self.topics.items() if sel.buses is None or bus in sel.buses]
-        start_ns = None if sel.start_s is None else self.start_ns + round(sel.start_s * 1e9)
-        end_ns = None if sel.end_s is None else self.start_ns + round(sel.end_s * 1e9)
-        with open(self.path, "rb") as f:
-            for _, channel, message in make_reader(f).iter_messages(topics=topics, starting_at=start_ns,
-                                                                     ending_at=end_ns, log_time_order=True):
-                bus = self.topics[channel.topic]
-                msg = frame_message(message.data, bus)
-                if sel.wants_message(self.codecs.get(bus), msg):
-                    yield msg
+        window = (None if sel.start_s is None else self.start_ns + round(sel.start_s * 1e9),
+                  None if sel.end_s is None else self.start_ns + round(sel.end_s * 1e9))
+        reader = FrameReader(self.path, sel.buses, log=self, window_ns=window)
+        for cols in reader.batches(BATCH_FRAMES):
+            keep = np.ones(len(cols), bool)
+            if window[0] is not None:
+                keep &= cols.log_time_ns >= window[0]
+            if window[1] is not None:
+                keep &= cols.log_time_ns <= window[1]
+            if sel.messages is not None:
+                keep &= self._wanted_messages(cols, reader.buses)
+            yield from _messages(cols, np.flatnonzero(keep), reader.buses)
+
+    def _wanted_messages(self, cols, buses: list[str]) -> np.ndarray:
+        """Which frames carry a message of the selection, looked up once per identifier."""
+        keep = np.zeros(len(cols), bool)
+        for i, bus in enumerate(buses):
+            on_bus = cols.bus == i
+            ids = zip(cols.arbitration_id[on_bus].tolist(), cols.extended[on_bus].tolist(), strict=True)
+            for ident, ext in set(ids):
+                if self.selection.wants_message(self.codecs.get(bus), can.Message(arbitration_id=ident,
+                                                                                  is_extended_id=ext)):
+                    keep |= on_bus & (cols.arbitration_id == ident) & (cols.extended == ext)
+        return keep
+
+
+def _messages(cols, rows: np.ndarray, buses: list[str]) -> Iterator[can.Message]:
+    data = cols.data[rows]
+    for k, (bus, t, ident, ext, remote, error, dlc) in enumerate(zip(
+            cols.bus[rows].tolist(), cols.timestamp_s[rows].tolist(), cols.arbitration_id[rows].tolist(),
+            cols.extended[rows].tolist(), cols.remote[rows].tolist(), cols.error[rows].tolist(),
+            cols.dlc[rows].tolist(), strict=True)):
+        yield can.Message(timestamp=t, arbitration_id=ident, is_extended_id=ext, is_remote_frame=remote,
+                          is_error_frame=error, dlc=dlc, data=b"" if remote else data[k, :dlc].tobytes(),
+                          is_fd=dlc > 8, channel=buses[bus])

@@ -25,12 +25,12 @@ from typing import BinaryIO
 
 from mcap.writer import CompressionType
 
-from cranehil.dbc.codec import Codec, MessageSpec
+from cranehil.dbc.codec import Codec, MessageSpec, SignalSpec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.runtime.strict_json import finite
 
+from . import frame_batch
 from .batch_writer import BatchWriter
-from .frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_fields_json
 
 FAULT_SCHEMA = {
     "title": "cranehil.Fault",
@@ -62,12 +62,28 @@ def _json(payload: dict) -> bytes:
     return json.dumps(payload, separators=(",", ":")).encode()
 
 
+def _decimals(spec: SignalSpec) -> int | None:
+    """The decimals that print every value of an integer-coded signal exactly (raw × scale + offset), or None."""
+    if spec.is_float:
+        return None
+    for d in range(13):
+        if all(abs(x * 10**d - round(x * 10**d)) <= 1e-9 * max(1.0, abs(x * 10**d)) for x in (spec.scale, spec.offset)):
+            return d
+    return None
+
+
+def _field(spec: SignalSpec) -> str:
+    d = _decimals(spec)
+    return f'"{spec.name}":' + ("%r" if d is None else f"%.{d}f")
+
+
 def values_serializer(spec: MessageSpec) -> Callable[[int | None, dict[str, float]], bytes]:
-    """JSON for a decoded message; a fixed template unless the signals present depend on a multiplexer."""
+    """JSON for a decoded message, each value at its signal's resolution (0.6485, not 0.6485000000000001); a fixed
+    template unless the signals present depend on a multiplexer."""
     if spec.multiplexer is not None:
         return lambda source, values: _json({"source": source, **values})
     names = [s.name for s in spec.signals]
-    template = '{"source":%s,' + ",".join(f'"{n}":%r' for n in names) + "}"
+    template = '{"source":%s,' + ",".join(_field(s) for s in spec.signals) + "}"
     pick = operator.itemgetter(*names)
     if len(names) == 1:
         return lambda source, values: (template % ("null" if source is None else source, pick(values))).encode()
@@ -110,6 +126,7 @@ class Recording:
         self.error: RecordingError | None = None
         self._unknown_logged: set[tuple[str, int]] = set()
         self._seq: dict[int, int] = {}
+        self._frames: dict[str, int] = {}   # raw frames written, by entries' bus name
         self._closed = False
         self.writer = BatchWriter(stream, chunk_size=CHUNK_SIZE_B, compression=CompressionType.ZSTD)
         try:
@@ -120,10 +137,12 @@ class Recording:
     def _start(self, attachments: list[Attachment], metadata: dict[str, str], faults: list[dict]) -> None:
         w = self.writer
         w.start(profile="", library="cranehil")
-        frame_schema = w.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
-        self._raw = {bus: w.register_channel(f"/{bus}/frames", "json", frame_schema) for bus in self.codecs}
-        self._raw.update({foreign_bus(bus): w.register_channel(f"/{bus}/foreign", "json", frame_schema)
-                          for bus in self.codecs})
+        frame_schema = w.register_schema(frame_batch.SCHEMA_NAME, frame_batch.SCHEMA_ENCODING,
+                                         frame_batch.SCHEMA_TEXT)
+        self._topics = {bus: f"/{bus}/frames" for bus in self.codecs}
+        self._topics.update({foreign_bus(bus): f"/{foreign_bus(bus)}" for bus in self.codecs})
+        self._raw = {bus: w.register_channel(topic, frame_batch.MESSAGE_ENCODING, frame_schema)
+                     for bus, topic in self._topics.items()}
         log_schema = w.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
         self._log = w.register_channel("/log", "json", log_schema)
         self._decoded: dict[tuple[str, str], tuple[int, Callable]] = {}
@@ -139,6 +158,7 @@ class Recording:
             w.add_messages(round(fault["start_s"] * 1e9), [(fault_channel, n, _json(finite(fault)))])
         for a in attachments:
             w.add_attachment(0, 0, a.name, a.media_type, a.data)
+        w.add_metadata(frame_batch.FORMAT_METADATA, {"format": str(frame_batch.FORMAT_VERSION)})
         w.add_metadata("run", metadata)
 
     def _stopped(self, exc: OSError, what: str) -> None:
@@ -169,39 +189,51 @@ class Recording:
 
     def _write(self, entries: list[Entry]) -> None:
         entries.sort(key=lambda e: e[:4])
-        seq = self._seq
         group: list[tuple[int, int, bytes]] = []
-        group_ns = None
+        batch: list[tuple[float, int, int, bytes, int]] = []
+        group_ns, batch_bus = None, None
         for time_ns, _, arb_id, _, bus, ext, remote, error, dlc, data, timestamp in entries:
+            if time_ns != group_ns or bus != batch_bus:
+                self._add_batch(group, batch_bus, batch)
+                batch, batch_bus = [], bus
             if time_ns != group_ns:
                 if group:
                     self.writer.add_messages(group_ns, group)
                 group, group_ns = [], time_ns
-            raw = self._raw[bus]
-            n = seq.get(raw, 0)
-            seq[raw] = n + 1
-            group.append((raw, n, frame_fields_json(arb_id, ext, dlc, data, error, remote,
-                                                    time_ns / 1e9 if self.sim_time else timestamp)))
-            if error or remote or bus not in self.codecs:   # a foreign frame is kept raw only
-                continue
-            try:
-                decoded = self.codecs[bus].decode(arb_id, data, ext)
-            except ProtocolError as exc:
-                if (bus, arb_id) not in self._unknown_logged:
-                    self._unknown_logged.add((bus, arb_id))
-                    group.append(self._log_line(f"{bus}: {exc}"))
-                continue
-            channel, serialize = self._decoded[(bus, decoded.name)]
-            n = seq.get(channel, 0)
-            seq[channel] = n + 1
-            group.append((channel, n, serialize(decoded.source, decoded.values)))
+            batch.append((time_ns / 1e9 if self.sim_time else timestamp, frame_batch.can_id(arb_id, ext, remote, error),
+                          dlc, data, 0))
+            if not (error or remote or bus not in self.codecs):   # a foreign frame is kept raw only
+                self._add_decoded(group, bus, arb_id, data, ext)
+        self._add_batch(group, batch_bus, batch)
         if group:
             self.writer.add_messages(group_ns, group)
 
+    def _next(self, channel: int) -> int:
+        n = self._seq.get(channel, 0)
+        self._seq[channel] = n + 1
+        return n
+
+    def _add_batch(self, group: list[tuple[int, int, bytes]], bus: str | None, batch: list) -> None:
+        """One bus's frames of one tick as one raw-frame message, after their decoded messages."""
+        if batch:
+            raw = self._raw[bus]
+            group.append((raw, self._next(raw), frame_batch.encode_batch(batch)))
+            self._frames[bus] = self._frames.get(bus, 0) + len(batch)
+
+    def _add_decoded(self, group: list[tuple[int, int, bytes]], bus: str, arb_id: int, data: bytes,
+                     ext: bool) -> None:
+        try:
+            decoded = self.codecs[bus].decode(arb_id, data, ext)
+        except ProtocolError as exc:
+            if (bus, arb_id) not in self._unknown_logged:
+                self._unknown_logged.add((bus, arb_id))
+                group.append(self._log_line(f"{bus}: {exc}"))
+            return
+        channel, serialize = self._decoded[(bus, decoded.name)]
+        group.append((channel, self._next(channel), serialize(decoded.source, decoded.values)))
+
     def _log_line(self, text: str) -> tuple[int, int, bytes]:
-        n = self._seq.get(self._log, 0)
-        self._seq[self._log] = n + 1
-        return self._log, n, _json({"level": "warning", "name": "Recorder", "message": text})
+        return self._log, self._next(self._log), _json({"level": "warning", "name": "Recorder", "message": text})
 
     def close(self) -> None:
         """Finish the file (summary, indexes) unless the recording stopped; close the stream."""
@@ -210,6 +242,8 @@ class Recording:
         self._closed = True
         try:
             if self.error is None:
+                self.writer.add_metadata(frame_batch.FRAMES_METADATA, {
+                    self._topics[bus]: str(n) for bus, n in self._frames.items()})
                 self.writer.finish()
         except OSError as exc:
             self.error = RecordingError(f"{self.name}: could not finish the file: {exc.strerror or exc}; "

@@ -11,14 +11,22 @@ import pytest
 from mcap.writer import CompressionType, Writer
 
 from cranehil.dbc.checksum import message_checksum
-from cranehil.dbc.codec import machine_codec
+from cranehil.dbc.codec import bus_codecs, machine_codec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.rig.recording.frame_columns import FrameReader
-from cranehil.rig.recording.frame_json import FRAME_SCHEMA, FRAME_SCHEMA_NAME, frame_json
-from cranehil.rig.recording.log_reader import LogError, LogFrames
+from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.recording.signal_columns import SignalColumns
+from tests.rig.recording.raw_frames import raw_frames
 
-FIXTURE = Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap"
+FIXTURE = Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap"   # recording format 1 (JSON)
+FORMAT_1 = "cranehil.CanFrame"
+
+
+def _json_frame(msg: can.Message) -> bytes:
+    """A frame as format 1 wrote it."""
+    return json.dumps({"timestamp": msg.timestamp, "id": msg.arbitration_id, "extended": msg.is_extended_id,
+                       "dlc": msg.dlc, "data": bytes(msg.data).hex(), "error": msg.is_error_frame,
+                       "remote": msg.is_remote_frame}).encode()
 
 
 def _columnar(path, min_frames=1 << 16):
@@ -33,11 +41,12 @@ def _columnar(path, min_frames=1 << 16):
 
 
 def _per_frame(path):
-    frames = LogFrames(path)
+    """The reference: frames read independently (`raw_frames`), decoded one by one by the codec."""
+    codecs = bus_codecs()
     values, rejected = defaultdict(list), Counter()
-    for msg in frames:
+    for msg in raw_frames(path):
         try:
-            d = frames.codecs[msg.channel].decode_message(msg)
+            d = codecs[msg.channel].decode_message(msg)
         except ProtocolError:
             rejected[msg.channel] += 1
             continue
@@ -86,10 +95,10 @@ def test_bad_frames_are_rejected_as_the_codec_does_under_any_compression(tmp_pat
     with open(path, "wb") as f:
         w = Writer(f, compression=compression, chunk_size=512)
         w.start()
-        sid = w.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
+        sid = w.register_schema(FORMAT_1, "jsonschema", b"{}")
         cid = w.register_channel("/machine/frames", "json", sid)
         for k, msg in enumerate(_frames(codec)):
-            w.add_message(cid, round(msg.timestamp * 1e9), frame_json(msg, msg.timestamp), 0, k)
+            w.add_message(cid, round(msg.timestamp * 1e9), _json_frame(msg), 0, k)
         w.finish()
     reader, decoders, got = _columnar(path)
     want, rejected = _per_frame(path)
@@ -111,7 +120,7 @@ def test_json_in_any_key_order_and_broken_json(tmp_path):
     with open(path, "wb") as f:
         w = Writer(f)
         w.start()
-        sid = w.register_schema(FRAME_SCHEMA_NAME, "jsonschema", json.dumps(FRAME_SCHEMA).encode())
+        sid = w.register_schema(FORMAT_1, "jsonschema", b"{}")
         cid = w.register_channel("/machine/frames", "json", sid)
         for k, text in enumerate(texts):
             w.add_message(cid, (k + 1) * 10_000_000, text, 0, k)

@@ -1,6 +1,7 @@
 """The MCAP recording: valid JSON on every channel, decoded channels agree with the raw frames, schemas from the DBC."""
 
 import json
+import re
 from collections import Counter
 
 import cantools
@@ -10,6 +11,7 @@ from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from tests.rig.recording.raw_frames import format_2 as raw_frames_of
 from tests.rig.system.test_rectangle_run import SHORT
 
 
@@ -26,14 +28,16 @@ def test_decoded_channels_match_raw_frames_decoded_by_cantools(tmp_path):
     with open(result["mcap"], "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
-            payload = json.loads(message.data)
             bus, name = channel.topic.strip("/").split("/")
             if name == "frames":
-                raw_count[bus] += 1
-                spec = codecs[bus].lookup(payload["id"], payload["extended"])
-                values = dbs[bus].decode_message(spec.frame_id, bytes.fromhex(payload["data"]), decode_choices=False)
-                expected[(bus, spec.name, message.log_time, _norm(values))] += 1
+                for frame in raw_frames_of(message.data, bus):
+                    raw_count[bus] += 1
+                    spec = codecs[bus].lookup(frame.arbitration_id, frame.is_extended_id)
+                    values = dbs[bus].decode_message(spec.frame_id, frame.data, decode_choices=False)
+                    expected[(bus, spec.name, message.log_time, _norm(values))] += 1
             elif bus in codecs:
+                payload = json.loads(message.data)
+                assert not re.search(rb"\.\d{12}", message.data), message.data   # at the signal's resolution
                 assert set(json.loads(schema.data)["properties"]) == {"source", *payload}
                 values = {k: v for k, v in payload.items() if k != "source"}
                 decoded[(bus, name, message.log_time, _norm(values))] = 1

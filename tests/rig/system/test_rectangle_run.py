@@ -20,6 +20,7 @@ from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
+from tests.rig.recording.raw_frames import raw_frames
 
 SHORT = ["path.legs_m=[[0.3, 0.0], [0.0, 0.2]]", "path.pause_s=0.5", "settle_s=0.5"]
 
@@ -51,7 +52,9 @@ def test_rectangle_cli_json_and_recording(tmp_path):
     topics, counts, attachments, metadata = read_mcap(result["mcap"])
     assert {"/machine/frames", "/rig/frames", "/machine/AuxValveCommand_2", "/rig/PlantTool",
             "/machine/ControllerStatus"} <= topics
-    assert counts["/machine/frames"] == result["frames"]["machine"]
+    assert counts["/machine/frames"] <= 41 * 100 + 1 < result["frames"]["machine"]   # a batch a tick at most
+    assert metadata["cranehil.frames"]["/machine/frames"] == str(result["frames"]["machine"])
+    assert metadata["cranehil.recording"] == {"format": "2"}
     # every cyclic message at its DBC rate: 50 Hz commands over 41 s
     assert counts["/machine/AuxValveCommand_2"] == pytest.approx(41 * 50, abs=3)
     assert {"crane.dbc", "rig.dbc", "hmf680.toml", "scenario-rectangle.toml"} <= attachments
@@ -165,7 +168,7 @@ def test_foreign_traffic_is_recorded_apart_and_moves_no_rig_frame(tmp_path):
     assert len(_foreign_ids()) > 100
     served, ticks = _split_run(scenario, split, foreign=3000)
     assert served == [ticks] * len(served)
-    foreign = [m for m in _messages(split) if m[0] == "/machine/foreign"]
-    assert 0 < len(foreign) <= 3000
+    foreign = raw_frames(split, topics=("/foreign",))
+    assert 0 < len(foreign) <= 3000 and {m.channel for m in foreign} == {"machine"}
     assert _messages(split, skip={"/machine/foreign"}) == _messages(local)
     assert LogFrames(split).frame_count == LogFrames(local).frame_count + len(foreign)   # exports see them
