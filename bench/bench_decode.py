@@ -5,8 +5,9 @@ faster, memory flat); the per-frame path (`LogFrames` and the codec) is shown to
 The frames are the rectangle run's, repeated with shifted timestamps to 1 M,
 written once as MCAP (python-can's `.mcap` writer, raw frames) and once as BLF.
 Each side counts the signal values it decoded. Memory is the resident set's
-growth while decoding. The columnar side's time includes loading its compiled
-scanner from numba's cache.
+growth while decoding. The columnar scanner is compiled (or loaded from
+numba's cache) on a warm-up read before the timed runs; that time is printed
+apart.
 """
 
 import contextlib

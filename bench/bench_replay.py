@@ -3,13 +3,17 @@
 
 The error of a frame is its arrival (monotonic) minus its due time, start +
 (t − t_first); both players run 8 s of the rectangle's machine-bus frames at
-speed 1. The drift is the error of the last frames: it grows with the log's
-length when each frame is slept for on its own.
+speed 1, each reading its file as it plays (cranehil the MCAP, `MessageSync`
+a BLF export of the same frames, as `can_player` would). Every frame must
+arrive, in order, or the benchmark fails. The drift is the error of the last
+frames: it grows with the log's length when each frame is slept for on its own.
 """
 
 import statistics
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import can
 
@@ -21,7 +25,8 @@ from .bench_recorder import recorded_rectangle
 SECONDS = 8.0
 
 
-def _measure(play) -> list[float]:
+def _measure(play, expected: list[can.Message]) -> list[float]:
+    """Each frame's arrival minus its due time; a frame lost, added or out of order fails the benchmark."""
     rx = can.Bus(interface="virtual", channel="bench-replay")
     tx = can.Bus(interface="virtual", channel="bench-replay")
     arrivals = []
@@ -31,18 +36,25 @@ def _measure(play) -> list[float]:
         while not done.is_set():
             msg = rx.recv(0.1)
             if msg is not None:
-                arrivals.append(time.monotonic())
+                arrivals.append((time.monotonic(), msg.arbitration_id, bytes(msg.data)))
 
     t = threading.Thread(target=listen)
     t.start()
     start = time.monotonic()
-    offsets = play(tx)
+    play(tx)
     time.sleep(0.2)
     done.set()
     t.join()
     rx.shutdown()
     tx.shutdown()
-    return [a - (start + o) for a, o in zip(arrivals, offsets, strict=False)]
+    got = [(ident, data) for _, ident, data in arrivals]
+    want = [(m.arbitration_id, bytes(m.data)) for m in expected]
+    if got != want:
+        lost = len(want) - len(got)
+        raise RuntimeError(f"replay: {len(got)} frames arrived of {len(want)} sent ({lost:+d} lost), or not in "
+                           f"their order: the timing below would compare the wrong frames")
+    t0 = expected[0].timestamp
+    return [a - (start + m.timestamp - t0) for (a, _, _), m in zip(arrivals, expected, strict=True)]
 
 
 def _report(name: str, errors: list[float]) -> float:
@@ -54,23 +66,16 @@ def _report(name: str, errors: list[float]) -> float:
 
 
 def main() -> None:
-    with recorded_rectangle() as path:
-        frames = [m for m in LogFrames(path, FrameFilter(buses={"machine"})) if m.timestamp < SECONDS]
-    t0 = frames[0].timestamp
-    offsets = [m.timestamp - t0 for m in frames]
-
-    def ours(bus):
-        replay(lambda: [can.Message(timestamp=m.timestamp, arbitration_id=m.arbitration_id, data=m.data,
-                                    is_extended_id=m.is_extended_id) for m in frames], bus.send)
-        return offsets
-
-    def message_sync(bus):
-        for msg in can.MessageSync([can.Message(timestamp=m.timestamp, arbitration_id=m.arbitration_id,
-                                                data=m.data, is_extended_id=m.is_extended_id) for m in frames]):
-            bus.send(msg)
-        return offsets
-
-    print(f"{len(frames)} frames over {offsets[-1]:.1f} s")
-    mine = _report("cranehil replay (absolute schedule)", _measure(ours))
-    base = _report("can.MessageSync (can_player)", _measure(message_sync))
+    with recorded_rectangle() as path, tempfile.TemporaryDirectory() as tmp:
+        selection = FrameFilter(buses={"machine"}, end_s=SECONDS)
+        frames = list(LogFrames(path, selection))
+        blf = Path(tmp) / "machine.blf"
+        with can.BLFWriter(str(blf)) as writer:
+            for msg in frames:
+                writer.on_message_received(msg)
+        print(f"{len(frames)} frames over {frames[-1].timestamp - frames[0].timestamp:.1f} s")
+        mine = _report("cranehil replay (absolute schedule)",
+                       _measure(lambda bus: replay(lambda: iter(LogFrames(path, selection)), bus.send), frames))
+        base = _report("can.MessageSync (can_player)", _measure(
+            lambda bus: [bus.send(msg) for msg in can.MessageSync(can.BLFReader(str(blf)))], frames))
     print(f"ratio of the end-of-log error, MessageSync / cranehil: {base / max(mine, 1e-3):.1f}")

@@ -14,31 +14,17 @@ import time
 from pathlib import Path
 
 from cranehil.rig.operator.scenario import load_scenario
-from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.rig.system import assembly
 
 
 def _run(out: Path, recorder: str) -> tuple[float, float, float, int]:
-    """(simulated s, run-loop wall s, whole-call wall s, frames) with recorder "process", "inline" or "none"."""
-    scenario = load_scenario("rectangle")
-    real_build, real_recorder = assembly.build_nodes, assembly.RecorderNode
-
-    def build_without_recorder(*args, **kwargs):
-        nodes, operator, rec = real_build(*args, **kwargs)
-        rec.close()
-        return [n for n in nodes if n is not rec], operator, rec
-
-    if recorder == "none":
-        assembly.build_nodes = build_without_recorder
-    elif recorder == "inline":
-        assembly.RecorderNode = lambda *args, **kwargs: RecorderNode(*args, background=False, **kwargs)
-    try:
-        t = time.perf_counter()
-        result = assembly.run_scenario(scenario, assembly.RunOptions(out=out))
-        whole = time.perf_counter() - t
-    finally:
-        assembly.build_nodes, assembly.RecorderNode = real_build, real_recorder
-    return result["sim_time_s"], result["wall_time_s"], whole, result["frames"]["machine"] + result["frames"]["rig"]
+    """(simulated s, run-loop wall s, whole-call wall s, frames recorded) with recorder "process" (the writer in
+    a forked process), "inline" (writing in this process) or "none" (no recorder built, no file)."""
+    options = assembly.RunOptions(out=out, record=recorder != "none", writer_process=recorder == "process")
+    t = time.perf_counter()
+    result = assembly.run_scenario(load_scenario("rectangle"), options)
+    whole = time.perf_counter() - t
+    return result["sim_time_s"], result["wall_time_s"], whole, sum(result.get("frames", {}).values())
 
 
 def main() -> None:
