@@ -5,7 +5,7 @@ With cranehil installed, `can.Logger("x.mcap")`, `can.LogReader("x.mcap")`,
 unchanged. The writer puts the frames on `/<channel>/frames` (`/can/frames`
 when the frame has no channel) in the recorder's raw-frame format 2
 (`frame_batch`): frames that follow each other on one channel are batched
-over up to `BATCH_S` of bus time, each batch logged at its first frame's time
+over up to `BATCH_NS` of bus time, each batch logged at its first frame's time
 stamp, so that the file's order is the order the frames came in. The reader yields the raw
 frames of every such channel of any cranehil recording (format 1 or 2) in
 file order, as `LogFrames` does, with the bus name as the message's channel.
@@ -23,7 +23,7 @@ from mcap.writer import CompressionType, Writer
 from . import frame_batch
 from .log_reader import LogFrames
 
-BATCH_S = 0.01
+BATCH_NS = 10_000_000
 
 
 class McapCanWriter(BinaryIOMessageWriter):
@@ -46,12 +46,13 @@ class McapCanWriter(BinaryIOMessageWriter):
         if channel is None:
             channel = self._channels[name] = self._writer.register_channel(
                 f"/{name}/frames", frame_batch.MESSAGE_ENCODING, self._schema)
-        if self._batch and (channel != self._batch_channel or msg.timestamp - self._batch[0][0] >= BATCH_S):
+        t_ns = round(msg.timestamp * 1e9)
+        if self._batch and (channel != self._batch_channel or t_ns - self._batch[0][0] >= BATCH_NS):
             self._write()
         self._batch_channel = channel
         fd = (frame_batch.FD if msg.is_fd else 0) | (frame_batch.BRS if msg.bitrate_switch else 0) | (
             frame_batch.ESI if msg.error_state_indicator else 0)
-        self._batch.append((msg.timestamp, frame_batch.can_id(
+        self._batch.append((t_ns, frame_batch.can_id(
             msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame), msg.dlc,
             bytes(msg.data), fd))
         self._frames[f"/{name}/frames"] = self._frames.get(f"/{name}/frames", 0) + 1
@@ -60,8 +61,8 @@ class McapCanWriter(BinaryIOMessageWriter):
         batch, channel, self._batch = self._batch, self._batch_channel, []
         seq = self._seq.get(channel, 0)
         self._seq[channel] = seq + 1
-        t_ns = max(0, round(batch[0][0] * 1e9))
-        self._writer.add_message(channel, t_ns, frame_batch.encode_batch(batch), t_ns, seq)
+        t_ns = max(0, batch[0][0])
+        self._writer.add_message(channel, t_ns, frame_batch.encode_batch(t_ns, batch), t_ns, seq)
 
     def stop(self) -> None:
         if self._batch:

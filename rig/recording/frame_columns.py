@@ -4,8 +4,8 @@ Reading 1 M frames through `mcap.reader` and `json.loads` costs several µs a
 frame; analysis needs them far faster. This reader takes the summary's chunk
 index, reads and decompresses one chunk at a time (zstd or lz4, as the MCAP
 specification allows), and a compiled scan walks the chunk's records: each
-Message record on a raw-frame channel is a batch of fixed binary records
-(format 2, `frame_batch`), copied into the columns, or in a format-1 file one
+Message record on a raw-frame channel is a batch of binary columns (format
+2, `frame_batch`), copied into the columns, or in a format-1 file one
 flat JSON frame (keys in any order), parsed into them.
 Memory is one chunk plus its columns. Frames come in file order, which for
 the recorder and the `.mcap` plugin is time order; a frame whose JSON cannot
@@ -172,33 +172,41 @@ def _frame(buf, p, end, row, ts, arb, ext, err, rem, dlc, data):
 
 
 @njit(cache=True)
+def _le(buf, p, size):
+    """The little-endian unsigned integer of `size` bytes at p."""
+    value = np.int64(0)
+    for i in range(size):
+        value |= np.int64(buf[p + i]) << (8 * i)
+    return value
+
+
+@njit(cache=True)
 def _batch(buf, p, end, n, ts, arb, ext, err, rem, dlc, data, bus, log_time, bus_id, t):
     """Unpack a format-2 batch (`frame_batch`) in buf[p:end] from row n; the next row, or -1 when malformed."""
-    if end - p < 4 or buf[p] != 2 or (buf[p + 1] != 8 and buf[p + 1] != 64):
+    if end - p < 8 or buf[p] != 2 or (buf[p + 1] != 8 and buf[p + 1] != 64):
         return -1
     width = np.int64(buf[p + 1])
-    size = 16 + width
-    p += 4
-    if (end - p) % size:
+    count = _le(buf, p + 4, 4)
+    offsets, idents = p + 8, p + 8 + 8 * count
+    lengths = idents + 4 * count
+    payload = lengths + 2 * count
+    if payload + width * count != end:
         return -1
-    for q in range(p + 12, end, size):   # every length fits the width (a remote frame's is its DLC)
-        if buf[q] > width and not buf[q - 1] & 0x40:
+    for k in range(count):   # every length fits the width (a remote frame's is its DLC)
+        if buf[lengths + k] > width and not buf[idents + 4 * k + 3] & 0x40:
             return -1
-    while p < end:
-        ident = np.int64(buf[p + 8]) | (np.int64(buf[p + 9]) << 8) | (np.int64(buf[p + 10]) << 16) | (
-            np.int64(buf[p + 11]) << 24)
-        length = buf[p + 12]
-        ts[n] = buf[p:p + 8].view(np.float64)[0]
+    for k in range(count):
+        ident = _le(buf, idents + 4 * k, 4)
+        ts[n] = (t + buf[offsets + 8 * k:offsets + 8 * k + 8].view(np.int64)[0]) / 1e9
         arb[n] = ident & 0x1FFFFFFF
         ext[n] = (ident & 0x80000000) != 0
         rem[n] = (ident & 0x40000000) != 0
         err[n] = (ident & 0x20000000) != 0
-        dlc[n] = length
-        data[n, :width] = buf[p + 16:p + 16 + width]
+        dlc[n] = buf[lengths + k]
+        data[n, :width] = buf[payload + width * k:payload + width * (k + 1)]
         bus[n] = bus_id
         log_time[n] = t
         n += 1
-        p += size
     return n
 
 
@@ -208,9 +216,7 @@ def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, d
     n, bad, p, size = 0, 0, 0, len(buf)
     while p + 9 <= size:
         op = buf[p]
-        length = 0
-        for i in range(8):
-            length |= np.int64(buf[p + 1 + i]) << (8 * i)
+        length = _le(buf, p + 1, 8)
         body = p + 9
         p = body + length
         if op != OP_MESSAGE or length < 22 or p > size:
@@ -218,9 +224,7 @@ def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, d
         channel = np.int64(buf[body]) | (np.int64(buf[body + 1]) << 8)
         if channel >= len(bus_of_channel) or bus_of_channel[channel] < 0:
             continue
-        t = 0
-        for i in range(8):
-            t |= np.int64(buf[body + 6 + i]) << (8 * i)
+        t = _le(buf, body + 6, 8)
         if format_of_channel[channel] == 2:
             after = _batch(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data, bus, log_time,
                            bus_of_channel[channel], t)
@@ -290,7 +294,7 @@ class FrameReader:
             yield _join(pending)
 
     def _columns(self, buf: np.ndarray) -> FrameColumns:
-        cap = max(len(buf) // 24, 1)   # a frame takes at least a 24 B record (format 2), with a batch header
+        cap = max(len(buf) // 22, 1)   # a frame takes at least 22 B (format 2), with its batch's header
         cols = FrameColumns(np.zeros(cap, np.int8), np.zeros(cap, np.int64), np.zeros(cap), np.zeros(cap, np.int64),
                             np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, np.int16),
                             np.zeros((cap, MAX_DATA), np.uint8))

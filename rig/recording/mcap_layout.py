@@ -1,11 +1,12 @@
 """One run's MCAP file: the recorder's frame entries in, raw and decoded channels out (and foreign frames, not the
 rig's, on a raw channel of their own per bus).
 
-Channels: `/<bus>/frames` holds the raw frames (id, extended flag, DLC, data,
-error/remote flags, bus timestamp); `/<bus>/<Message>` holds the decoded
-signals of each DBC message, with a JSON schema generated from the DBC, so
-Foxglove plots them directly; plant truth and controller internals are among
-them (PlantTool, ControllerStatus, ...); `/log` holds protocol errors. The DBC
+Channels: `/<bus>/frames` holds the raw frames, a binary batch per tick
+(`frame_batch`, recording format 2); `/<bus>/signals` the same tick's
+messages decoded through the DBC, one JSON object with a member per message
+(`signals_json`), so Foxglove plots them directly; plant truth and
+controller internals are among them (PlantTool, ControllerStatus, ...);
+`/log` holds protocol errors. The DBC
 files and configs are attachments; versions, seed and git revision are
 metadata. Entries are plain tuples (`Entry`), so they cross to a writer
 process cheaply; each batch is written in (log time, bus, identifier, arrival)
@@ -18,18 +19,16 @@ from __future__ import annotations
 
 import contextlib
 import json
-import operator
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import BinaryIO
 
 from mcap.writer import CompressionType
 
-from cranehil.dbc.codec import Codec, MessageSpec, SignalSpec
+from cranehil.dbc.codec import Codec
 from cranehil.dbc.errors import ProtocolError
 from cranehil.runtime.strict_json import finite
 
-from . import frame_batch
+from . import frame_batch, signals_json
 from .batch_writer import BatchWriter
 
 FAULT_SCHEMA = {
@@ -60,44 +59,6 @@ def foreign_bus(bus: str) -> str:
 
 def _json(payload: dict) -> bytes:
     return json.dumps(payload, separators=(",", ":")).encode()
-
-
-def _decimals(spec: SignalSpec) -> int | None:
-    """The decimals that print every value of an integer-coded signal exactly (raw × scale + offset), or None."""
-    if spec.is_float:
-        return None
-    for d in range(13):
-        if all(abs(x * 10**d - round(x * 10**d)) <= 1e-9 * max(1.0, abs(x * 10**d)) for x in (spec.scale, spec.offset)):
-            return d
-    return None
-
-
-def _field(spec: SignalSpec) -> str:
-    d = _decimals(spec)
-    return f'"{spec.name}":' + ("%r" if d is None else f"%.{d}f")
-
-
-def values_serializer(spec: MessageSpec) -> Callable[[int | None, dict[str, float]], bytes]:
-    """JSON for a decoded message, each value at its signal's resolution (0.6485, not 0.6485000000000001); a fixed
-    template unless the signals present depend on a multiplexer."""
-    if spec.multiplexer is not None:
-        return lambda source, values: _json({"source": source, **values})
-    names = [s.name for s in spec.signals]
-    template = '{"source":%s,' + ",".join(_field(s) for s in spec.signals) + "}"
-    pick = operator.itemgetter(*names)
-    if len(names) == 1:
-        return lambda source, values: (template % ("null" if source is None else source, pick(values))).encode()
-    return lambda source, values: (template % ("null" if source is None else source, *pick(values))).encode()
-
-
-def message_schema(bus: str, spec: MessageSpec) -> dict:
-    props: dict = {"source": {"type": ["integer", "null"], "description": "sender's J1939 source address"}}
-    for s in spec.signals:
-        desc = s.comment + (f" [{s.unit}]" if s.unit else "")
-        if s.choices:
-            desc += " (" + ", ".join(f"{k} {v}" for k, v in sorted(s.choices.items())) + ")"
-        props[s.name] = {"type": "number", "description": desc}
-    return {"title": f"cranehil.{bus}.{spec.name}", "type": "object", "properties": props}
 
 
 @dataclass(frozen=True)
@@ -145,13 +106,13 @@ class Recording:
                      for bus, topic in self._topics.items()}
         log_schema = w.register_schema("cranehil.Log", "jsonschema", json.dumps(LOG_SCHEMA).encode())
         self._log = w.register_channel("/log", "json", log_schema)
-        self._decoded: dict[tuple[str, str], tuple[int, Callable]] = {}
+        self._signals: dict[str, int] = {}
         for bus, codec in self.codecs.items():
-            for spec in codec.messages.values():
-                sid = w.register_schema(f"cranehil.{bus}.{spec.name}", "jsonschema",
-                                        json.dumps(message_schema(bus, spec)).encode())
-                channel = w.register_channel(f"/{bus}/{spec.name}", "json", sid)
-                self._decoded[(bus, spec.name)] = (channel, values_serializer(spec))
+            sid = w.register_schema(f"cranehil.{bus}.signals", "jsonschema",
+                                    json.dumps(signals_json.bus_schema(bus, codec)).encode())
+            self._signals[bus] = w.register_channel(f"/{bus}/{signals_json.TOPIC}", "json", sid)
+        self._serializers = {(bus, spec.name): signals_json.values_serializer(spec)
+                             for bus, codec in self.codecs.items() for spec in codec.messages.values()}
         fault_schema = w.register_schema("cranehil.Fault", "jsonschema", json.dumps(FAULT_SCHEMA).encode())
         fault_channel = w.register_channel("/faults", "json", fault_schema)
         for n, fault in enumerate(faults):
@@ -189,22 +150,23 @@ class Recording:
 
     def _write(self, entries: list[Entry]) -> None:
         entries.sort(key=lambda e: e[:4])
-        group: list[tuple[int, int, bytes]] = []
-        batch: list[tuple[float, int, int, bytes, int]] = []
+        group: list[tuple[int, int, bytes]] = []   # the messages of one log time
+        batch: list[frame_batch.Frame] = []   # the raw frames of one bus at that time
+        members: list[tuple[str, bytes]] = []   # and their decoded messages
         group_ns, batch_bus = None, None
         for time_ns, _, arb_id, _, bus, ext, remote, error, dlc, data, timestamp in entries:
             if time_ns != group_ns or bus != batch_bus:
-                self._add_batch(group, batch_bus, batch)
-                batch, batch_bus = [], bus
+                self._end_bus(group, group_ns, batch_bus, batch, members)
+                batch, members, batch_bus = [], [], bus
             if time_ns != group_ns:
                 if group:
                     self.writer.add_messages(group_ns, group)
                 group, group_ns = [], time_ns
-            batch.append((time_ns / 1e9 if self.sim_time else timestamp, frame_batch.can_id(arb_id, ext, remote, error),
-                          dlc, data, 0))
+            batch.append((time_ns if self.sim_time else round(timestamp * 1e9),
+                          frame_batch.can_id(arb_id, ext, remote, error), dlc, data, 0))
             if not (error or remote or bus not in self.codecs):   # a foreign frame is kept raw only
-                self._add_decoded(group, bus, arb_id, data, ext)
-        self._add_batch(group, batch_bus, batch)
+                self._decode(group, members, bus, arb_id, data, ext)
+        self._end_bus(group, group_ns, batch_bus, batch, members)
         if group:
             self.writer.add_messages(group_ns, group)
 
@@ -213,15 +175,19 @@ class Recording:
         self._seq[channel] = n + 1
         return n
 
-    def _add_batch(self, group: list[tuple[int, int, bytes]], bus: str | None, batch: list) -> None:
-        """One bus's frames of one tick as one raw-frame message, after their decoded messages."""
+    def _end_bus(self, group: list[tuple[int, int, bytes]], time_ns: int | None, bus: str | None,
+                 batch: list[frame_batch.Frame], members: list[tuple[str, bytes]]) -> None:
+        """One bus's tick: its decoded messages on /BUS/signals, its frames as one raw-frame message."""
+        if members:
+            signals = self._signals[bus]
+            group.extend((signals, self._next(signals), obj) for obj in signals_json.tick_objects(members))
         if batch:
             raw = self._raw[bus]
-            group.append((raw, self._next(raw), frame_batch.encode_batch(batch)))
+            group.append((raw, self._next(raw), frame_batch.encode_batch(time_ns, batch)))
             self._frames[bus] = self._frames.get(bus, 0) + len(batch)
 
-    def _add_decoded(self, group: list[tuple[int, int, bytes]], bus: str, arb_id: int, data: bytes,
-                     ext: bool) -> None:
+    def _decode(self, group: list[tuple[int, int, bytes]], members: list[tuple[str, bytes]], bus: str,
+                arb_id: int, data: bytes, ext: bool) -> None:
         try:
             decoded = self.codecs[bus].decode(arb_id, data, ext)
         except ProtocolError as exc:
@@ -229,8 +195,7 @@ class Recording:
                 self._unknown_logged.add((bus, arb_id))
                 group.append(self._log_line(f"{bus}: {exc}"))
             return
-        channel, serialize = self._decoded[(bus, decoded.name)]
-        group.append((channel, self._next(channel), serialize(decoded.source, decoded.values)))
+        members.append((decoded.name, self._serializers[(bus, decoded.name)](decoded.source, decoded.values)))
 
     def _log_line(self, text: str) -> tuple[int, int, bytes]:
         return self._log, self._next(self._log), _json({"level": "warning", "name": "Recorder", "message": text})

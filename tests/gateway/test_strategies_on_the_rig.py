@@ -1,12 +1,11 @@
 """The redundancy strategies on the rig: every one follows a short path; manual shoulder holds the tool centre."""
 
-import json
 
 import pytest
-from mcap.reader import make_reader
 
 from cranehil.rig.operator.scenario import STRATEGIES, load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from tests.rig.recording.recorded import decoded
 
 SHORT = ["path.legs_m=[[0.4, 0.0], [0.0, 0.3]]", "path.pause_s=1.0", "settle_s=1.0"]
 
@@ -23,8 +22,7 @@ def test_each_strategy_follows_the_path(tmp_path, strategy):
 def test_manual_shoulder_keeps_the_tool_centre_in_a_10_cm_square_while_the_shoulder_moves(tmp_path):
     result = run_scenario(load_scenario("manual-shoulder"), RunOptions(out=tmp_path / "m.mcap"))
     assert all(result["passed"].values()), result
-    with open(result["mcap"], "rb") as f:
-        joints = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantJoints"])]
+    joints = [values for _, values in decoded(result["mcap"], "/rig/PlantJoints")]
     assert joints[-1]["ShoulderAngle"] - joints[0]["ShoulderAngle"] > 0.15  # the shoulder really moved
 
 
@@ -39,9 +37,7 @@ def test_twice_the_pump_flow_is_shared_and_the_direction_kept(tmp_path):
     assert shared["heading_error_max_deg"] <= 2.0
     assert unshared["heading_error_max_deg"] > 5 * shared["heading_error_max_deg"]
     assert unshared["path_error_max_m"] > 5 * shared["path_error_max_m"]
-    with open(shared["mcap"], "rb") as f:
-        factors = [json.loads(m.data)["FlowSharingFactor"]
-                   for _, _, m in make_reader(f).iter_messages(topics=["/machine/ControllerStatus"])]
+    factors = [values["FlowSharingFactor"] for _, values in decoded(shared["mcap"], "/machine/ControllerStatus")]
     under_way = sorted(k for k in factors if k < 1.0)
     assert 0.4 < under_way[len(under_way) // 2] < 0.7  # about half of what was asked could be given
 
@@ -51,8 +47,7 @@ def test_valves_in_the_joint_velocity_program_get_rates_and_close_their_own_loop
     result = run_scenario(load_scenario("rectangle", [*SHORT, "valve_program='JointVelocity'"]),
                           RunOptions(out=tmp_path / "jv.mcap"))
     assert result["path_error_max_m"] < 0.05 and result["path_error_rms_m"] < 0.02, result
-    with open(result["mcap"], "rb") as f:
-        summary = make_reader(f).get_summary()
-    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
-    assert counts.get("/machine/AuxValveCommand_2", 0) <= 1  # a block command before the settings arrive
-    assert counts["/machine/JointVelocityReference_2"] > 40 * result["sim_time_s"]
+    counts = {name: len(decoded(result["mcap"], f"/machine/{name}"))
+              for name in ("AuxValveCommand_2", "JointVelocityReference_2")}
+    assert counts["AuxValveCommand_2"] <= 1  # a block command before the settings arrive
+    assert counts["JointVelocityReference_2"] > 40 * result["sim_time_s"]

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
 from cranehil import cli
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
@@ -15,6 +14,7 @@ from cranehil.rig.operator.scenario import scenario_from_text
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.coupled_model import Gains
 from cranehil.tools.stability import check_point, error_levels
+from tests.rig.recording.recorded import decoded
 
 SMALL = ["--shoulder-deg=20,80", "--elbow-deg=-20,-65", "--extension-m=4.5,7", "--load-kg=200,400"]
 
@@ -103,9 +103,7 @@ def _elbow_swing(tmp_path, shoulder, elbow, extension, load, per_hz):
     text = HOLD.format(shoulder=shoulder, load=load, x=x, y=y, per_hz=per_hz)
     out = tmp_path / f"hold{shoulder}-{per_hz}.mcap"
     run_scenario(scenario_from_text(text, "hold.toml"), RunOptions(out=out))
-    with open(out, "rb") as f:
-        samples = [(m.log_time * 1e-9, json.loads(m.data)["ElbowAngle"])
-                   for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantJoints"])]
+    samples = [(t * 1e-9, values["ElbowAngle"]) for t, values in decoded(out, "/rig/PlantJoints")]
     t, e = np.array(samples).T
     return np.ptp(e[(t > 6) & (t < 8)]), np.ptp(e[t > 18])
 

@@ -22,6 +22,7 @@ from cranehil.dbc import MACHINE_DBC
 from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
+from tests.rig.recording.recorded import decoded
 from tests.vcan.vm import IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
@@ -90,9 +91,7 @@ def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path):
                                       "--json"), capture_output=True, text=True, timeout=1800, check=False)
     assert proc.returncode == 0, proc.stderr
     assert split.read_bytes() == local.read_bytes()
-    with split.open("rb") as f:
-        modes = [(m.log_time / 1e9, json.loads(m.data)["Mode"])
-                 for _, _, m in make_reader(f).iter_messages(topics=["/machine/ValveStatus_3"])]
+    modes = [(t / 1e9, values["Mode"]) for t, values in decoded(split, "/machine/ValveStatus_3")]
     assert any(mode == 2 and 1.1 <= t <= 1.6 for t, mode in modes)   # ValveMode.FailSafe during the loss
 
 

@@ -10,15 +10,14 @@ from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.resim import resimulate
+from tests.rig.recording.recorded import decoded
 
 SHORT = ["path.legs_m=[[0.6, 0.0]]", "settle_s=0.5"]
 DROP = str(SUITE_DIR / "command-drop.toml")   # AuxValveCommand_3 lost from 4 s to 6 s
 
 
 def _valve_modes(path) -> list[tuple[float, int]]:
-    with open(path, "rb") as f:
-        return [(m.log_time / 1e9, json.loads(m.data)["Mode"])
-                for _, c, m in make_reader(f).iter_messages(topics=["/machine/ValveStatus_3"])]
+    return [(t / 1e9, values["Mode"]) for t, values in decoded(path, "/machine/ValveStatus_3")]
 
 
 @pytest.fixture(scope="module")

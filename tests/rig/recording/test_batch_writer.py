@@ -18,9 +18,9 @@ def _messages(n=3000):
             for k in range(n)]
 
 
-def _write(cls, batched: bool, compression=CompressionType.ZSTD) -> bytes:
+def _write(cls, batched: bool, compression=CompressionType.ZSTD, chunk_size=4096) -> bytes:
     out = io.BytesIO()
-    w = cls(out, chunk_size=4096, compression=compression)
+    w = cls(out, chunk_size=chunk_size, compression=compression)
     w.start(profile="", library="test")
     sid = w.register_schema("s", "jsonschema", b"{}")
     channels = [w.register_channel(f"/c{i}", "json", sid) for i in range(2)]
@@ -40,9 +40,28 @@ def _write(cls, batched: bool, compression=CompressionType.ZSTD) -> bytes:
     return out.getvalue()
 
 
-def test_one_message_at_a_time_gives_the_same_bytes_as_mcaps_writer():
-    assert _write(BatchWriter, batched=False) == _write(Writer, batched=False)
+def _records(data: bytes) -> list:
+    """The file's records with every chunk decompressed: what it holds, whatever the compression level."""
+    out = []
+    for record in StreamReader(io.BytesIO(data), emit_chunks=True).records:
+        if isinstance(record, Chunk):
+            out.append(zstandard.ZstdDecompressor().decompress(record.data, max_output_size=record.uncompressed_size))
+        elif type(record).__name__ not in ("ChunkIndex", "SummaryOffset", "Footer", "DataEnd"):   # file offsets
+            out.append(record)
+    return out
+
+
+def _compressed(data: bytes) -> int:
+    return sum(c.compressed_size for c in make_reader(io.BytesIO(data)).get_summary().chunk_indexes)
+
+
+def test_one_message_at_a_time_gives_what_mcaps_writer_gives_smaller():
     assert _write(BatchWriter, False, CompressionType.NONE) == _write(Writer, False, CompressionType.NONE)
+    ours, theirs = _write(BatchWriter, batched=False), _write(Writer, batched=False)
+    assert _records(ours) == _records(theirs)
+    ours, theirs = _write(BatchWriter, False, chunk_size=1 << 18), _write(Writer, False, chunk_size=1 << 18)
+    assert _records(ours) == _records(theirs)
+    assert _compressed(ours) < 0.9 * _compressed(theirs)   # zstd level 9 on chunks of the recorder's size, not 3
 
 
 def test_batches_read_back_in_order_with_statistics_and_message_indexes():

@@ -12,10 +12,17 @@ from cranehil.rig.recording import frame_batch
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import LogError, LogFrames
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from tests.rig.recording.raw_frames import raw_frames
+from tests.rig.recording.recorded import raw_frames
 from tests.rig.system.test_rectangle_run import SHORT
 
-RECORD = struct.Struct("<dIBBH8s")
+
+def _batch(frames, width=8, version=2, count=None):
+    """Frames (time offset ns, identifier with flags, length, data) in the published columns, built here."""
+    n = len(frames)
+    offsets, idents, lengths, data = zip(*frames, strict=True)
+    return (struct.pack("<BBHI", version, width, 0, n if count is None else count)
+            + struct.pack(f"<{n}q", *offsets) + struct.pack(f"<{n}I", *idents) + bytes(lengths) + bytes(n)
+            + b"".join(d.ljust(width, b"\0") for d in data))
 
 
 def _same(a: can.Message, b: can.Message) -> bool:
@@ -31,7 +38,7 @@ def test_a_recording_reads_back_as_its_published_layout_says(tmp_path):
     assert all(_same(a, b) for a, b in zip(frames, reference, strict=True))
     assert {m.channel for m in frames} == {"machine", "rig"} and any(m.is_extended_id for m in frames)
     with open(result["mcap"], "rb") as f:
-        assert b"u32 CAN identifier with SocketCAN's flags" in f.read()   # the schema is in the file
+        assert b"CAN identifier with SocketCAN's flags" in f.read()   # the schema is in the file
 
 
 def _batch_file(path, payloads, metadata=None):
@@ -48,18 +55,20 @@ def _batch_file(path, payloads, metadata=None):
 
 
 def test_bad_batches_are_counted_and_left_out(tmp_path):
-    good = struct.pack("<BBH", 2, 8, 0) + RECORD.pack(0.01, 0x80000000 | 0x0CFF80A0, 3, 0, 0, b"\x03\x00\x4c")
-    payloads = [good,
-                good[:-1],                                                      # a record cut short
-                bytes([3]) + good[1:],                                          # an unknown layout
-                bytes([2, 16]) + good[2:],                                      # a width the format has not
-                struct.pack("<BBH", 2, 8, 0) + RECORD.pack(0.04, 0x600, 9, 0, 0, bytes(8)),   # 9 bytes in 8
-                struct.pack("<BBH", 2, 8, 0) + RECORD.pack(0.05, 0x40000600, 8, 0, 0, bytes(8))]   # remote
+    good = [(-2_000_000, 0x80000000 | 0x0CFF80A0, 3, b"\x03\x00\x4c")]
+    payloads = [_batch(good),
+                _batch(good)[:-1],                                     # cut short
+                _batch(good, count=2),                                 # more frames than it holds
+                _batch(good, version=3),                               # an unknown layout
+                _batch(good, width=16),                                # a width the format has not
+                _batch([(0, 0x600, 9, bytes(8))]),                     # 9 bytes in 8
+                _batch([(0, 0x40000600, 8, b"")])]                     # a remote frame, DLC 8
     path = tmp_path / "bad.mcap"
     _batch_file(path, payloads)
     reader = FrameReader(path)
     (cols,) = list(reader.batches())
-    assert reader.bad == 4 and len(cols) == 2
+    assert reader.bad == 5 and len(cols) == 2
+    assert list(cols.timestamp_s) == pytest.approx([0.008, 0.07])   # the log time plus the offset
     assert list(cols.arbitration_id) == [0x0CFF80A0, 0x600] and list(cols.extended) == [True, False]
     assert list(cols.remote) == [False, True] and list(cols.dlc) == [3, 8]
     assert list(cols.data[0, :4]) == [3, 0, 0x4C, 0]

@@ -16,7 +16,7 @@ from cranehil.dbc.errors import ProtocolError
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.recording.signal_columns import SignalColumns
-from tests.rig.recording.raw_frames import raw_frames
+from tests.rig.recording.recorded import raw_frames
 
 FIXTURE = Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap"   # recording format 1 (JSON)
 FORMAT_1 = "cranehil.CanFrame"

@@ -1,4 +1,4 @@
-"""The MCAP recording: valid JSON on every channel, decoded channels agree with the raw frames, schemas from the DBC."""
+"""The MCAP recording: valid JSON on every decoded channel, which agrees with the raw frames; schemas from the DBC."""
 
 import json
 import re
@@ -11,7 +11,7 @@ from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from tests.rig.recording.raw_frames import format_2 as raw_frames_of
+from tests.rig.recording.recorded import format_2 as raw_frames_of
 from tests.rig.system.test_rectangle_run import SHORT
 
 
@@ -30,17 +30,18 @@ def test_decoded_channels_match_raw_frames_decoded_by_cantools(tmp_path):
         for schema, channel, message in reader.iter_messages():
             bus, name = channel.topic.strip("/").split("/")
             if name == "frames":
-                for frame in raw_frames_of(message.data, bus):
+                for frame in raw_frames_of(message.data, bus, message.log_time):
                     raw_count[bus] += 1
                     spec = codecs[bus].lookup(frame.arbitration_id, frame.is_extended_id)
                     values = dbs[bus].decode_message(spec.frame_id, frame.data, decode_choices=False)
                     expected[(bus, spec.name, message.log_time, _norm(values))] += 1
-            elif bus in codecs:
-                payload = json.loads(message.data)
+            elif name == "signals":
                 assert not re.search(rb"\.\d{12}", message.data), message.data   # at the signal's resolution
-                assert set(json.loads(schema.data)["properties"]) == {"source", *payload}
-                values = {k: v for k, v in payload.items() if k != "source"}
-                decoded[(bus, name, message.log_time, _norm(values))] = 1
+                members = json.loads(schema.data)["properties"]
+                for member, payload in json.loads(message.data).items():
+                    assert set(members[member]["properties"]) == {"source", *payload}
+                    values = {k: v for k, v in payload.items() if k != "source"}
+                    decoded[(bus, member, message.log_time, _norm(values))] = 1
     assert dict(raw_count) == result["frames"]
     mismatched = [k for k in expected if k not in decoded]
     assert not mismatched, mismatched[:3]

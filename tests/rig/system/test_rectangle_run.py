@@ -20,7 +20,7 @@ from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.port import BusPort
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
-from tests.rig.recording.raw_frames import raw_frames
+from tests.rig.recording.recorded import decoded, raw_frames
 
 SHORT = ["path.legs_m=[[0.3, 0.0], [0.0, 0.2]]", "path.pause_s=0.5", "settle_s=0.5"]
 
@@ -50,13 +50,12 @@ def test_rectangle_cli_json_and_recording(tmp_path):
     assert result["path_error_rms_m"] < 0.02 and result["path_error_max_m"] < 0.05
     assert all(result["passed"].values())
     topics, counts, attachments, metadata = read_mcap(result["mcap"])
-    assert {"/machine/frames", "/rig/frames", "/machine/AuxValveCommand_2", "/rig/PlantTool",
-            "/machine/ControllerStatus"} <= topics
+    assert {"/machine/frames", "/rig/frames", "/machine/signals", "/rig/signals"} <= topics
     assert counts["/machine/frames"] <= 41 * 100 + 1 < result["frames"]["machine"]   # a batch a tick at most
     assert metadata["cranehil.frames"]["/machine/frames"] == str(result["frames"]["machine"])
     assert metadata["cranehil.recording"] == {"format": "2"}
     # every cyclic message at its DBC rate: 50 Hz commands over 41 s
-    assert counts["/machine/AuxValveCommand_2"] == pytest.approx(41 * 50, abs=3)
+    assert len(decoded(result["mcap"], "/machine/AuxValveCommand_2")) == pytest.approx(41 * 50, abs=3)
     assert {"crane.dbc", "rig.dbc", "hmf680.toml", "scenario-rectangle.toml"} <= attachments
     assert metadata["run"]["seed"] == "4"
 
@@ -66,8 +65,7 @@ def test_tool_centre_moves_along_the_short_path_and_valves_follow(tmp_path):
     result = run_scenario(scenario, RunOptions(out=tmp_path / "short.mcap"))
     assert result["path_error_max_m"] < scenario.bounds["path_error_max_m"]
     assert result["path_error_rms_m"] < scenario.bounds["path_error_rms_m"]
-    with open(result["mcap"], "rb") as f:
-        tool = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/rig/PlantTool"])]
+    tool = [values for _, values in decoded(result["mcap"], "/rig/PlantTool")]
     start, end = tool[0], tool[-1]
     # the path is a +x leg and a +y leg: the tool centre ends 0.3 m out and 0.2 m up
     assert end["ToolX"] - start["ToolX"] == pytest.approx(0.3, abs=0.01)

@@ -1,0 +1,62 @@
+"""A recording read without cranehil's readers, so the tests have an independent reference: the official mcap
+reader, then for raw frames `json` (format 1) or `struct` on the layout the format-2 schema publishes, and for
+decoded messages their members of `/<bus>/signals`."""
+
+import json
+import struct
+
+import can
+from mcap.reader import make_reader
+
+HEADER = struct.Struct("<BBHI")   # layout version, data width, reserved, frames
+
+
+def _format_1(data: bytes, bus: str) -> list[can.Message]:
+    d = json.loads(data)
+    return [can.Message(timestamp=d["timestamp"], arbitration_id=d["id"], is_extended_id=d["extended"],
+                        dlc=d["dlc"], data=bytes.fromhex(d["data"]), is_error_frame=d["error"],
+                        is_remote_frame=d["remote"], channel=bus)]
+
+
+def format_2(data: bytes, bus: str, log_time_ns: int) -> list[can.Message]:
+    version, width, _, n = HEADER.unpack_from(data)
+    assert version == 2 and width in (8, 64)
+    p = HEADER.size
+    offsets = struct.unpack_from(f"<{n}q", data, p)
+    idents = struct.unpack_from(f"<{n}I", data, p + 8 * n)
+    lengths = data[p + 12 * n:p + 13 * n]
+    payload = data[p + 14 * n:]
+    assert len(payload) == width * n
+    out = []
+    for k in range(n):
+        ident, length = idents[k], lengths[k]
+        remote = bool(ident & 0x40000000)
+        out.append(can.Message(timestamp=(log_time_ns + offsets[k]) / 1e9, arbitration_id=ident & 0x1FFFFFFF,
+                               is_extended_id=bool(ident >> 31), is_remote_frame=remote,
+                               is_error_frame=bool(ident & 0x20000000), dlc=length,
+                               data=b"" if remote else payload[k * width:k * width + length], channel=bus))
+    return out
+
+
+def raw_frames(path, topics=("/frames",)) -> list[can.Message]:
+    """Every frame on the raw channels whose topic ends with one of `topics`, in file order."""
+    out = []
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if not channel.topic.endswith(topics) or schema is None:
+                continue
+            bus = channel.topic.strip("/").split("/")[0]
+            if schema.name == "cranehil.CanFrame":
+                out.extend(_format_1(message.data, bus))
+            else:
+                assert schema.name == "cranehil.CanFrameBatch"
+                out.extend(format_2(message.data, bus, message.log_time))
+    return out
+
+
+def decoded(path, topic: str) -> list[tuple[int, dict]]:
+    """(log time ns, values with "source") of every `/<bus>/<Message>` decoded in the recording, in time order."""
+    bus, name = topic.strip("/").split("/")
+    with open(path, "rb") as f:
+        return [(m.log_time, values[name]) for _, _, m in make_reader(f).iter_messages(topics=[f"/{bus}/signals"])
+                if name in (values := json.loads(m.data))]
