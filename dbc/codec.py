@@ -164,9 +164,24 @@ def _compile_message(msg) -> MessageSpec:
             raise ValueError(f"{msg.name}: Checksum must be one whole byte")
         spec.checksum_byte = checksum.start // 8
     spec.has_counter = "Counter" in spec.by_name
-    spec.encoder = build_encoder(spec)
-    spec.decoder = build_decoder(spec)
+    spec.encoder = _on_first_call(spec, "encoder", build_encoder)
+    spec.decoder = _on_first_call(spec, "decoder", build_decoder)
     return spec
+
+
+def _on_first_call(spec: MessageSpec, name: str, build: Callable[[MessageSpec], Callable]) -> Callable:
+    """A stand-in that compiles `spec`'s encoder or decoder when it is first used and puts it in its place:
+    compiling all of a DBC's costs 0.1 s at start-up, and a node uses a few."""
+    built: Callable | None = None
+
+    def first_call(arg):
+        nonlocal built
+        if built is None:
+            built = build(spec)
+            setattr(spec, name, built)
+        return built(arg)
+
+    return first_call
 
 
 def _check_copy(first: MessageSpec, copy: MessageSpec) -> None:
