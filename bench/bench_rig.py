@@ -1,6 +1,11 @@
-"""Simulated seconds per wall second of the in-process rectangle run (lockstep, recording to MCAP).
+"""Simulated seconds per wall second of the rectangle run (lockstep, recording to MCAP), as a user waits for it
+and in process.
 
-Three runs of the same scenario, after a short warm-up (numba's cache loaded):
+First `cranehil run rectangle` as a whole process timed from outside
+(start-up, numba's cache, building the nodes, the writer process, finishing
+the file: median of 3), against `python -c "import can, cantools"` in the
+same run (goal >= 20x real time). Then three runs of the same scenario in
+this process, after a short warm-up (numba's cache loaded):
 recording with the writer process (the default), recording in this process,
 and the baseline without a recorder; each gives the run loop's rate (the
 ticks alone) and the whole call's (building the nodes, opening and finishing
@@ -8,7 +13,11 @@ the file). Then the memory of a 10-minute simulated run as it goes, and the
 real-time mode's cycle lateness.
 """
 
+import json
 import multiprocessing
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -27,7 +36,28 @@ def _run(out: Path, recorder: str) -> tuple[float, float, float, int]:
     return result["sim_time_s"], result["wall_time_s"], whole, sum(result.get("frames", {}).values())
 
 
+def _wall(cmd: list[str]) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return time.perf_counter() - t0, out
+
+
+def whole_process() -> None:
+    """`cranehil run rectangle --json` from outside the process, median of 3, after one untimed run."""
+    cranehil = str(Path(sys.executable).with_name("cranehil"))
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [cranehil, "run", "rectangle", "--json", "--out", str(Path(tmp) / "rect.mcap")]
+        _wall(cmd)   # numba's cache and the OS's file cache warm, as for a user's second run
+        walls, outs = zip(*(_wall(cmd) for _ in range(3)), strict=True)
+    base = statistics.median(_wall([sys.executable, "-c", "import can, cantools"])[0] for _ in range(3))
+    wall = statistics.median(walls)
+    sim = json.loads(outs[0])["sim_time_s"]
+    print(f"cranehil run rectangle, whole process: {wall:.2f} s for {sim:.0f} s simulated = {sim / wall:.1f}x real "
+          f"time (goal >= 20x); baseline python -c 'import can, cantools' {base:.2f} s, ratio {wall / base:.1f}")
+
+
 def main() -> None:
+    whole_process()
     with tempfile.TemporaryDirectory() as tmp:
         assembly.run_scenario(load_scenario("rectangle", ["path.legs_m=[[0.05, 0.0]]", "path.pause_s=0"]),
                               assembly.RunOptions(out=Path(tmp) / "warm-up.mcap"))
