@@ -26,6 +26,8 @@ from . import MACHINE_DBC, RIG_DBC, j1939
 from .compiled import build_decoder, build_encoder
 from .errors import UnknownFrameError, UnknownMessageError
 
+MAX_OWN_IDS = 4096
+
 
 @dataclass(frozen=True, slots=True)
 class SignalSpec:
@@ -222,6 +224,7 @@ class Codec:
             if node.dbc is not None and "NmStationAddress" in node.dbc.attributes
         }
         self._node_sources = frozenset(self.node_addresses.values())
+        self._own: dict[int, bool] = {}
 
     @classmethod
     def load(cls, path: str | Path, bus: str | None = None) -> Codec:
@@ -236,7 +239,17 @@ class Codec:
 
     def is_own(self, arbitration_id: int, is_extended: bool) -> bool:
         """Whether a frame is one of this bus's: a message of the DBC, from one of its nodes where the message
-        carries a source address (J1939). Anything else is foreign: another ECU, a tester, a flood."""
+        carries a source address (J1939). Anything else is foreign: another ECU, a tester, a flood. Remembered
+        per identifier (up to `MAX_OWN_IDS`, then forgotten: a flood of random identifiers costs no memory)."""
+        key = arbitration_id if is_extended else ~arbitration_id
+        own = self._own.get(key)
+        if own is None:
+            if len(self._own) >= MAX_OWN_IDS:
+                self._own.clear()
+            own = self._own[key] = self._is_own(arbitration_id, is_extended)
+        return own
+
+    def _is_own(self, arbitration_id: int, is_extended: bool) -> bool:
         key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id
         if (is_extended, key) not in self._by_key:
             return False

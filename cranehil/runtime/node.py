@@ -126,7 +126,7 @@ class Node:
         self._cyclic: list[Cyclic] = []
         self._counters: dict[tuple[str, str], int] = {}
         self._hooks_sent = type(self).on_sent is not Node.on_sent
-        self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int]] = {}
+        self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int, bool]] = {}
         self.sent: Counter[str] = Counter()
         self.sent_own: Counter[str] = Counter()   # of those, the bus's own frames (`Codec.is_own`): lockstep's
         self.errors: Counter[tuple[str, str]] = Counter()
@@ -193,7 +193,7 @@ class Node:
         tx = self._tx.get((bus, name, source, destination))
         if tx is None:
             tx = self._transmission(bus, name, source, destination)
-        spec, arb = tx
+        spec, arb, own = tx
         if spec.has_counter and "Counter" not in values:
             key = (bus, name)
             counter = self._counters.get(key, -1) + 1 & 0xF
@@ -204,29 +204,35 @@ class Node:
         except ProtocolError as exc:
             self._count_error(bus, exc, name)
             return False
-        return self.send_frame(bus, can.Message(timestamp=self.now, arbitration_id=arb,
-                                                is_extended_id=spec.is_extended, data=data))
+        msg = can.Message(timestamp=self.now, arbitration_id=arb, is_extended_id=spec.is_extended, data=data)
+        if self.transceiver is not None:
+            return self.send_frame(bus, msg)
+        return self._transmit(bus, msg, own)
 
     def _transmission(self, bus: str, name: str, source: int | None,
-                      destination: int | None) -> tuple[MessageSpec, int]:
-        """The message and its identifier (this node's or the given source address), worked out once."""
+                      destination: int | None) -> tuple[MessageSpec, int, bool]:
+        """The message, its identifier (this node's or the given source address) and whether that is one of the
+        bus's own (`Codec.is_own`), worked out once."""
         codec = self.codecs[bus]
         spec = codec.message(name)
         src = source if source is not None else self.source_address
-        tx = self._tx[(bus, name, source, destination)] = (spec, codec.arbitration_id(spec, src, destination))
+        arb = codec.arbitration_id(spec, src, destination)
+        tx = self._tx[(bus, name, source, destination)] = (spec, arb, codec.is_own(arb, spec.is_extended))
         return tx
 
     def send_frame(self, bus: str, msg: can.Message) -> bool:
         """Send a frame as it is, through the transceiver if there is one; only the frames that reach the bus
         are counted (`sent`, and `sent_own` for the bus's own, which lockstep waits for). False when the
         interface refused one."""
+        is_own = self.codecs[bus].is_own
         if self.transceiver is not None:
-            return all([self._transmit(bus, out) for out in self.transceiver.outgoing(bus, msg, self.now)])
-        return self._transmit(bus, msg)
+            return all([self._transmit(bus, out, is_own(out.arbitration_id, out.is_extended_id))
+                        for out in self.transceiver.outgoing(bus, msg, self.now)])
+        return self._transmit(bus, msg, is_own(msg.arbitration_id, msg.is_extended_id))
 
-    def _transmit(self, bus: str, msg: can.Message) -> bool:
+    def _transmit(self, bus: str, msg: can.Message, own: bool) -> bool:
         self.sent[bus] += 1
-        if self.codecs[bus].is_own(msg.arbitration_id, msg.is_extended_id):
+        if own:
             self.sent_own[bus] += 1
         if self._hooks_sent:
             self.on_sent(bus, msg)
@@ -342,7 +348,7 @@ class Node:
         """Power up if due, send the held-back frames now due; False while the node is not running."""
         self._power_up_if_due()
         for bus, msg in self.transceiver.held(now):
-            self._transmit(bus, msg)
+            self._transmit(bus, msg, self.codecs[bus].is_own(msg.arbitration_id, msg.is_extended_id))
         return self.transceiver.running(now)
 
     def tick(self, now: float) -> None:
