@@ -43,10 +43,15 @@ def series(*stiffnesses: float) -> float:
 
 
 def natural_frequencies_hz(mass: np.ndarray, k_shoulder: float, k_elbow: float) -> tuple[float, float]:
-    """(lowest, second) natural frequency in Hz for joint stiffnesses in N m/rad."""
-    eig = np.linalg.eigvals(np.linalg.solve(mass, np.diag([k_shoulder, k_elbow])))
-    w = np.sqrt(np.sort(np.real(eig)))
-    return float(w[0] / (2 * math.pi)), float(w[1] / (2 * math.pi))
+    """(lowest, second) natural frequency in Hz for joint stiffnesses in N m/rad: ω² are the eigenvalues of
+    M⁻¹K, the roots of det(K − ω²M) = 0, a quadratic a·λ² − b·λ + c for the 2×2 M and diagonal K (both
+    positive definite: two positive roots; the smaller taken as c/λ_big, without cancellation)."""
+    m_aa, m_ab, m_bb = float(mass[0, 0]), float(mass[0, 1]), float(mass[1, 1])
+    a = m_aa * m_bb - m_ab * m_ab
+    b = k_shoulder * m_bb + k_elbow * m_aa
+    c = k_shoulder * k_elbow
+    big = (b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+    return math.sqrt(c / (a * big)) / (2 * math.pi), math.sqrt(big) / (2 * math.pi)
 
 
 def gravity_torques(l1_m: float, l2_m: float, alpha: float, beta: float, m1_kg: float, m2_kg: float,

@@ -2,7 +2,9 @@
 
 Deadlines are `start + k * period`, never `last wake-up + period`, so sleeping
 late never accumulates error. While it waits the clock hands the time to an
-`idle(timeout)` callback (the runner pumps the bus ports there), and a cycle that
+`idle(timeout)` callback (the runner pumps the bus ports there) until `SPIN_S`
+before the deadline, and spins on the clock for the rest: an OS wakes a
+sleeper up to a millisecond late, the spin costs 5 % of a core. A cycle that
 is already past when it is asked for is counted as missed and skipped.
 """
 
@@ -12,6 +14,7 @@ import time
 from collections.abc import Callable
 
 TICK_S = 0.01   # the rig's cycle and lockstep tick, s: every node's period
+SPIN_S = 0.0005  # the last part of a wait spent spinning on the clock, s
 
 
 class RealTimeClock:
@@ -42,7 +45,9 @@ class RealTimeClock:
             self.missed += skipped
             self.cycle += skipped
             target = self.deadline(self.cycle)
-        while (remaining := target - self.now()) > 0:
-            idle(remaining)
+        while (remaining := target - self.now()) > SPIN_S:
+            idle(remaining - SPIN_S)
+        while self.now() < target:
+            pass
         self.lateness.append(self.now() - target)
         return target

@@ -6,12 +6,17 @@ processes on the same buses can take part. In process: when every node is
 here, the runner itself hands each node the frames of the previous tick
 (counted at the start of the tick) and ticks it, the same cut as lockstep's
 without the clock's frames. Real time: the nodes are ticked on a drift-free
-monotonic schedule while the bus ports are pumped in between.
+monotonic schedule while the bus ports are pumped in between. In every mode
+the objects of the start-up (modules, codecs, numba's) are frozen out of the
+garbage collector's way for the run (`frozen_heap`): its collections walk only
+what the run allocates, where a full one over the start-up's heap would stall
+a real-time cycle for milliseconds.
 """
 
 from __future__ import annotations
 
 import contextlib
+import gc
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -20,6 +25,15 @@ from .clock import RealTimeClock
 from .lockstep import LockstepMaster, LockstepParticipant
 from .node import Node
 from .port import BusPort
+
+
+@contextlib.contextmanager
+def frozen_heap() -> Iterator[None]:
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 @dataclass
@@ -87,6 +101,11 @@ class LocalRunner:
         master = LockstepMaster(self.clock_node, names, self.period_s, self.ack_timeout_s)
         parts = [LockstepParticipant(n, self.period_s) for n in self.nodes]
         n_ticks = round(duration_s / self.period_s) + 1
+        with frozen_heap():
+            return self._lockstep_ticks(master, parts, n_ticks, until)
+
+    def _lockstep_ticks(self, master: LockstepMaster, parts: list[LockstepParticipant], n_ticks: int,
+                        until: Callable[[], bool] | None) -> RunStats:
         t0 = time.perf_counter()
         for _ in range(n_ticks):   # on an error (a node that died, a time-out) no stop: nobody ends as finished
             master.send_tick()
@@ -102,7 +121,7 @@ class LocalRunner:
 
     def run_in_process(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
         """Lockstep for nodes that all live in this process: each gets, at tick k, the frames of tick k-1."""
-        with self._routed():
+        with self._routed(), frozen_heap():
             return self._ticks_in_process(round(duration_s / self.period_s) + 1, until)
 
     @contextlib.contextmanager
@@ -138,7 +157,7 @@ class LocalRunner:
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
-        with self._routed():
+        with self._routed(), frozen_heap():
             return self._ticks_realtime(duration_s, until)
 
     def _ticks_realtime(self, duration_s: float, until: Callable[[], bool] | None) -> RunStats:

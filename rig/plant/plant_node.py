@@ -28,7 +28,7 @@ from . import dynamics
 from .as_built import AsBuilt
 from .crane_plant import CranePlant
 from .physics import wire_lengths
-from .sensors import SensorModel
+from .sensors import Noise, SensorModel
 
 if TYPE_CHECKING:
     from cranehil.rig.faults.plant_faults import PlantFaults
@@ -48,7 +48,7 @@ class PlantNode(Node):
         self.crane = built.crane(crane)
         self.plant = CranePlant(self.crane, load_kg, physics=built.physics(self.crane), tick_s=self.period_s)
         self.plant.reset(initial)
-        self.rng = np.random.default_rng(seed)
+        self.noise = Noise(np.random.default_rng(seed))
         spec = self.plant.physics.sensors
         self.position_sensors = {
             j: SensorModel(spec.length_noise_m if j == "extension" else spec.angle_noise_rad,
@@ -98,7 +98,7 @@ class PlantNode(Node):
             self.faults.update(self.plant, now)
             refs = self.faults.spool_references(refs, now, self.period_s)
         self.plant.advance(refs)
-        self._measured = {j: self.position_sensors[j].measure(v, self.rng)
+        self._measured = {j: self.position_sensors[j].measure(v, self.noise)
                           for j, v in self.plant.joint_sensors().items()}
 
     def tool_centre(self) -> tuple[float, float]:
@@ -108,13 +108,13 @@ class PlantNode(Node):
 
     def _position(self, joint: str) -> float:
         if not self._measured:
-            self._measured = {j: self.position_sensors[j].measure(v, self.rng)
+            self._measured = {j: self.position_sensors[j].measure(v, self.noise)
                               for j, v in self.plant.joint_sensors().items()}
         return self._measured[joint]
 
     def _strain(self) -> float:
         lo, hi = self._strain_range
-        return min(max(self.strain_sensor.measure(self.plant.strain(), self.rng), lo), hi)
+        return min(max(self.strain_sensor.measure(self.plant.strain(), self.noise), lo), hi)
 
     def _position_producer(self, name: str, joint: str):
         def produce(now: float) -> dict[str, float]:
@@ -131,7 +131,7 @@ class PlantNode(Node):
             q = self.plant.valve_flow(joint)  # + extend: into A at the valve, out of B
             burst = self.plant.burst_ports(joint)   # a burst hose's line is open to tank at the valve's end
             values = (pa, pb, tank if burst[0] else pa + hose * q, tank if burst[1] else pb - hose * q)
-            clipped = [min(max(self.pressure_sensor.measure(v, self.rng), lo), hi)
+            clipped = [min(max(self.pressure_sensor.measure(v, self.noise), lo), hi)
                        for v, (lo, hi) in zip(values, ranges, strict=True)]
             return dict(zip(PRESSURE_SIGNALS, clipped, strict=True))
         return produce
@@ -144,7 +144,7 @@ class PlantNode(Node):
                 force = analog.STRAIN.to_volts(self._strain())
             else:
                 force = analog.PRESSURE.to_volts(self.pressure_sensor.measure(self.plant.pressures(joint)[0],
-                                                                              self.rng))
+                                                                              self.noise))
             return {"SpoolPosition": self.plant.spool(joint),
                     "AnalogInput1": position_scale.to_volts(self._position(joint)), "AnalogInput2": force}
         return produce
@@ -162,8 +162,8 @@ class PlantNode(Node):
 
     def _wires(self, now: float) -> dict[str, float]:
         d1, d2 = wire_lengths(*self.tool_centre(), self.plant.physics.sensors.wire_base_m)
-        return {"WireLength1": self.wire_sensor.measure(d1, self.rng),
-                "WireLength2": self.wire_sensor.measure(d2, self.rng)}
+        return {"WireLength1": self.wire_sensor.measure(d1, self.noise),
+                "WireLength2": self.wire_sensor.measure(d2, self.noise)}
 
     def _hydraulics(self, now: float) -> dict[str, float]:
         flow_min, flow_max = self._pump_flow_range

@@ -18,6 +18,7 @@ error (`error`) and keeps what was written.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import BinaryIO
 
@@ -71,17 +72,36 @@ class RecorderNode(Node):
         return is_extended or (bus, arbitration_id) not in self._clock_ids
 
     def handle_frame(self, bus: str, msg: can.Message) -> None:
-        if not self.hears(bus, msg.is_extended_id, msg.arbitration_id):
-            return
-        self._arrival += 1
-        if self.codecs[bus].is_own(msg.arbitration_id, msg.is_extended_id):
-            self.frames[bus] += 1
-        else:   # another ECU's, a tester's: recorded, marked as not the rig's
-            self.foreign[bus] += 1
-            bus = foreign_bus(bus)
-        self._batch.append((round(self.now * 1e9), BUS_ORDER.get(bus, 9), msg.arbitration_id, self._arrival, bus,
-                            msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame, msg.dlc, bytes(msg.data),
-                            msg.timestamp))
+        self._record(bus, (msg,))
+
+    def drain(self, bus: str, limit: int | None = None) -> int:
+        """Record up to `limit` frames waiting in the inbox (all when None) in one pass: the recorder hears every
+        frame of the run, and a method call per frame costs it more than the recording does."""
+        inbox = self.inboxes.get(bus)
+        if not inbox or self.transceiver is not None:
+            return super().drain(bus, limit)
+        n = len(inbox) if limit is None else min(limit, len(inbox))
+        self._record(bus, [inbox.popleft() for _ in range(n)])
+        return n
+
+    def _record(self, bus: str, frames: Iterable[can.Message]) -> None:
+        is_own, hears, foreign = self.codecs[bus].is_own, self.hears, foreign_bus(bus)
+        time_ns = round(self.now * 1e9)
+        own_order, foreign_order = BUS_ORDER.get(bus, 9), BUS_ORDER.get(foreign, 9)
+        append = self._batch.append
+        for msg in frames:
+            ident, ext = msg.arbitration_id, msg.is_extended_id
+            if not hears(bus, ext, ident):
+                continue
+            self._arrival += 1
+            if is_own(ident, ext):
+                self.frames[bus] += 1
+                order, name = own_order, bus
+            else:   # another ECU's, a tester's: recorded, marked as not the rig's
+                self.foreign[bus] += 1
+                order, name = foreign_order, foreign
+            append((time_ns, order, ident, self._arrival, name, ext, msg.is_remote_frame, msg.is_error_frame, msg.dlc,
+                    bytes(msg.data), msg.timestamp))
 
     def on_sent(self, bus: str, msg: can.Message) -> None:
         self.handle_frame(bus, msg)

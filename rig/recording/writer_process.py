@@ -9,12 +9,15 @@ and reports a stopped recording (a full disk) back, which `poll` picks up. The
 file is the same as one written in the process. The child ignores SIGINT and
 SIGTERM: the parent's close finishes the file, and if the parent dies (even by
 SIGKILL, or in the middle of a send) the pipe's end-of-file makes the child
-finish it with every entry it received whole.
+finish it with every entry it received whole. The parent's objects are frozen
+for the fork (`gc.freeze`), so that the child's garbage collections do not
+copy the pages they share.
 """
 
 from __future__ import annotations
 
 import contextlib
+import gc
 import multiprocessing
 import select
 import signal
@@ -70,7 +73,11 @@ class RecordingProcess:
         self._readable.register(self._rx.fileno(), select.POLLIN)
         self._child = ctx.Process(target=_serve, args=(make, inbox, self._tx, outbox), name="cranehil-recording",
                                   daemon=False)
-        self._child.start()
+        gc.freeze()   # the child's collections then leave the parent's objects, and so their shared pages, alone
+        try:
+            self._child.start()
+        finally:
+            gc.unfreeze()
         inbox.close()
         outbox.close()
         self._closed = False

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from cranehil.model.natural_frequency import hydraulic_stiffness, mass_matrix, natural_frequencies_hz, series
 
@@ -34,3 +35,14 @@ def test_frequency_falls_with_load_and_rises_with_stiffness():
     loaded = natural_frequencies_hz(mass_matrix(3.2, 6.0, -0.6, 300, 350, 400), 5e6, 1e6)[0]
     stiffer = natural_frequencies_hz(mass_matrix(3.2, 6.0, -0.6, 300, 350, 400), 5e6, 4e6)[0]
     assert loaded < base and stiffer > loaded
+
+
+def test_the_closed_form_gives_the_generalized_eigenvalues_scipy_gives():
+    """ω² of K x = ω² M x, from scipy's symmetric-definite solver, over masses and stiffnesses a crane spans
+    (a stiff shoulder against a soft elbow and back)."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        m = mass_matrix(*rng.uniform([2, 3, -2.5, 100, 100, 0], [5, 9, 0.5, 900, 900, 1500]))
+        k = rng.uniform(1e4, 1e8, 2)
+        want = np.sqrt(scipy.linalg.eigh(np.diag(k), m, eigvals_only=True)) / (2 * np.pi)
+        assert natural_frequencies_hz(m, *k) == pytest.approx(tuple(want), rel=1e-9)

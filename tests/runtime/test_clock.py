@@ -8,17 +8,21 @@ from cranehil.runtime.clock import RealTimeClock
 
 
 class FakeTime:
-    """A monotonic clock whose sleeps overshoot by a seeded random amount, like a loaded OS."""
+    """A monotonic clock whose sleeps overshoot by a seeded random amount, like a loaded OS; reading it takes
+    a microsecond."""
 
     def __init__(self, seed: int, max_overshoot_s: float):
         self.t = 100.0
         self.rng = np.random.default_rng(seed)
         self.max_overshoot_s = max_overshoot_s
+        self.sleeps = 0
 
     def monotonic(self) -> float:
+        self.t += 1e-6
         return self.t
 
     def sleep(self, dt: float) -> None:
+        self.sleeps += 1
         self.t += dt + self.rng.uniform(0.0, self.max_overshoot_s)
 
 
@@ -31,6 +35,16 @@ def test_no_drift_over_many_cycles_despite_late_wakeups():
     assert max(clock.lateness) <= 0.004 + 1e-9
     assert clock.now() - deadlines[-1] <= 0.004 + 1e-9
     assert clock.missed == 0
+
+
+def test_a_wake_up_up_to_the_spin_late_is_on_time():
+    """Sleeps that overshoot by up to 0.4 ms end before the deadline: the clock spins the rest, so every cycle
+    starts within a few clock reads of it."""
+    fake = FakeTime(seed=4, max_overshoot_s=0.0004)
+    clock = RealTimeClock(0.01, monotonic=fake.monotonic)
+    for _ in range(1000):
+        clock.wait_next(fake.sleep)
+    assert max(clock.lateness) < 1e-5 and fake.sleeps == 1000
 
 
 def test_a_stall_is_counted_as_missed_cycles_and_the_schedule_resumes_on_the_grid():
