@@ -27,13 +27,12 @@ from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.crane_plant import CranePlant
 from cranehil.rig.plant.dynamics import ALPHA_D, BETA_D
 from cranehil.tools.batch import batch, values
+from cranehil.tools.envelope import ENVELOPE
 
 if TYPE_CHECKING:
     from distributed import Client
 
 SAMPLE_S = 0.01
-GRID = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
-        "load_kg": (0, 200, 400)}
 
 
 @dataclass(frozen=True)
@@ -106,7 +105,7 @@ def identify(crane: CraneSpec, grid: dict[str, tuple] | None = None, seconds: fl
              client: Client | None = None) -> list[Identified]:
     """Impulse tests of `crane` as `built` (None: the data sheet exactly) against the data sheet's estimate, one
     Dask task each (on `client`'s cluster, or on a local one for the call)."""
-    grid = grid or GRID
+    grid = grid or ENVELOPE
     built = built or AsBuilt()
     tests = [ImpulseTest(crane, built, a, b, l2, load, seconds) for a, b, l2, load in itertools.product(
         grid["shoulder_deg"], grid["elbow_deg"], grid["extension_m"], grid["load_kg"])]

@@ -29,10 +29,9 @@ from cranehil.model.structure import StructureSpec
 from cranehil.model.valve_dynamics import ValveDynamics
 
 from .coupled_model import Gains, operating_point, system_matrix
+from .envelope import ENVELOPE
 from .kharitonov import coefficients_from_roots, kharitonov_polynomials, roots_of
 
-ENVELOPE = {"shoulder_deg": (-10, 20, 50, 80), "elbow_deg": (-20, -65, -110, -150), "extension_m": (2.0, 4.5, 7.0),
-            "load_kg": (0, 200, 400)}   # Münzer §4.3.2: -10..80°, -20..-150°, 2..7 m, 0..400 kg
 N_ERRORS = 5   # flow gain ×2, geometry term ×2, natural-frequency estimate
 
 

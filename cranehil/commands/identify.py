@@ -7,16 +7,9 @@ import json
 import math
 from pathlib import Path
 
-from tqdm import tqdm
-
 from cranehil.commands import cluster_options, summary
-from cranehil.model.crane import load_crane
-from cranehil.model.identified import IdentifiedModel
-from cranehil.rig.operator.scenario import apply_override
-from cranehil.rig.plant.as_built import as_built
 from cranehil.runtime.config import Config, ConfigError
-from cranehil.tools.batch import dask_client
-from cranehil.tools.identify import GRID, frequency_scale, identify
+from cranehil.tools.envelope import ENVELOPE
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -42,7 +35,7 @@ def grid_of(args: argparse.Namespace, grid: dict[str, tuple[float, ...]]) -> tup
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("identify", help=summary("identify"))
     p.add_argument("--crane", default="hmf680", help="crane set (bundled name or TOML path)")
-    add_grid_options(p, GRID)
+    add_grid_options(p, ENVELOPE)
     p.add_argument("--seconds", type=float, default=10.0, help="strain record after each impulse")
     p.add_argument("--tolerance", type=float, default=1.0,
                    help="the plant as built: the spread's width (0: the data sheet exactly; default 1)")
@@ -59,10 +52,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from cranehil.model.crane import load_crane
+    from cranehil.model.identified import IdentifiedModel
+    from cranehil.rig.operator.scenario import apply_override
+    from cranehil.rig.plant.as_built import as_built
+    from cranehil.tools.batch import dask_client
+    from cranehil.tools.identify import frequency_scale, identify
     if args.write_model is not None and not args.write_model.parent.is_dir():
         raise ConfigError(f"--write-model {args.write_model}: no folder {args.write_model.parent}")
     crane = load_crane(args.crane)
-    grid, total = grid_of(args, GRID)
+    grid, total = grid_of(args, ENVELOPE)
     table: dict = {"tolerance": args.tolerance}
     for assignment in args.plant:
         apply_override(table, assignment)

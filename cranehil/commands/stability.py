@@ -13,15 +13,14 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING
 
 from cranehil.commands import summary
-from cranehil.gateway.gain_schedule import DampingSchedule
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
-from cranehil.model.crane import load_crane
-from cranehil.tools.coupled_model import Gains
-from cranehil.tools.stability import ENVELOPE, Checked, check_envelope
+from cranehil.tools.envelope import ENVELOPE
+
+if TYPE_CHECKING:
+    from cranehil.tools.stability import Checked
 
 from .identify import add_grid_options, grid_of
 
@@ -44,6 +43,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from cranehil.gateway.gain_schedule import DampingSchedule
+    from cranehil.model.crane import load_crane
+    from cranehil.tools.coupled_model import Gains
+    from cranehil.tools.stability import check_envelope
     if not 0.0 <= args.estimation_error < 1.0:
         raise SystemExit(f"cranehil stability: --estimation-error must be in [0, 1), not {args.estimation_error}")
     crane = load_crane(args.crane)

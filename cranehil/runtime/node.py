@@ -361,11 +361,12 @@ class Node:
             for c in self._cyclic:
                 c.next_due = now
             self.start(now)
-        if now + _EPS >= self._next_step:
+        reached = now + _EPS
+        if reached >= self._next_step:
             self.step(now)
             self._next_step = _next_due(self._next_step, self.period_s, now)
         for c in self._cyclic:
-            if now + _EPS >= c.next_due:
+            if reached >= c.next_due:
                 values = c.producer(now)
                 if values is not None and self.value_filter is not None:
                     values = self.value_filter(c.bus, c.spec.name, values, now)

@@ -145,7 +145,8 @@ class LocalRunner:
             for node, counts in due:
                 node.now = now
                 for bus, count in counts:
-                    node.drain(bus, count)
+                    if count:
+                        node.drain(bus, count)
                 node.tick(now)
             ticks += 1
             if until is not None and until():
