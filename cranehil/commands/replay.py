@@ -42,6 +42,7 @@ def main(args: argparse.Namespace) -> int:
     finally:
         for bus in buses.values():
             bus.shutdown()
-    print(f"{args.log}: {stats.frames} frames replayed in {stats.passes} pass(es), "
-          f"worst lateness {stats.max_lateness_s * 1e3:.2f} ms")
+    p50, p99 = (stats.lateness_quantile_s(q) * 1e3 for q in (0.5, 0.99))
+    print(f"{args.log}: {stats.frames} frames replayed in {stats.passes} pass(es), lateness p50 {p50:.2f} ms, "
+          f"p99 {p99:.2f} ms, worst {stats.max_lateness_s * 1e3:.2f} ms")
     return 0

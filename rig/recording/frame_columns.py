@@ -50,7 +50,7 @@ class FrameColumns:
         return len(self.bus)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _number(buf, p, end):
     """A JSON number at p: (value, next position); next = -1 when there is none."""
     sign = 1.0
@@ -94,7 +94,7 @@ def _number(buf, p, end):
     return sign * value, p
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hex(c):
     if 48 <= c <= 57:
         return c - 48
@@ -105,7 +105,7 @@ def _hex(c):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _frame(buf, p, end, row, ts, arb, ext, err, rem, dlc, data):
     """Parse one flat JSON frame object in buf[p:end] into row `row`; False when it is not one."""
     found = 0
@@ -171,7 +171,7 @@ def _frame(buf, p, end, row, ts, arb, ext, err, rem, dlc, data):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _le(buf, p, size):
     """The little-endian unsigned integer of `size` bytes at p."""
     value = np.int64(0)
@@ -180,7 +180,7 @@ def _le(buf, p, size):
     return value
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _batch(buf, p, end, n, ts, arb, ext, err, rem, dlc, data, bus, log_time, bus_id, t):
     """Unpack a format-2 batch (`frame_batch`) in buf[p:end] from row n; the next row, or -1 when malformed."""
     if end - p < 8 or buf[p] != 2 or (buf[p + 1] != 8 and buf[p + 1] != 64):
@@ -210,7 +210,7 @@ def _batch(buf, p, end, n, ts, arb, ext, err, rem, dlc, data, bus, log_time, bus
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time):
     """Walk a chunk's records; returns (frames, bad frames or batches)."""
     n, bad, p, size = 0, 0, 0, len(buf)

@@ -9,9 +9,12 @@ named: not there, not MCAP, cut short (then `cranehil recover` first).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import queue
+import threading
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import can
 import numpy as np
@@ -23,6 +26,8 @@ from cranehil.dbc.errors import ProtocolError
 from cranehil.rig.recording.frame_batch import FORMAT_VERSION
 from cranehil.rig.recording.raw_channels import frame_count, newer_format, raw_topics
 
+T = TypeVar("T")
+_END = object()
 BATCH_FRAMES = 4096   # frames made messages a batch at a time: the first comes soon, numpy pays per batch
 
 
@@ -94,7 +99,7 @@ class LogFrames:
         window = (None if sel.start_s is None else self.start_ns + round(sel.start_s * 1e9),
                   None if sel.end_s is None else self.start_ns + round(sel.end_s * 1e9))
         reader = FrameReader(self.path, sel.buses, log=self, window_ns=window)
-        for cols in reader.batches(BATCH_FRAMES):
+        for cols in _read_ahead(reader.batches(BATCH_FRAMES)):
             keep = np.ones(len(cols), bool)
             if window[0] is not None:
                 keep &= cols.log_time_ns >= window[0]
@@ -115,6 +120,41 @@ class LogFrames:
                                                                                   is_extended_id=ext)):
                     keep |= on_bus & (cols.arbitration_id == ident) & (cols.extended == ext)
         return keep
+
+
+def _read_ahead(batches: Iterable[T], depth: int = 2) -> Iterator[T]:
+    """`batches` taken by a thread up to `depth` ahead of the caller: zstd and the compiled scan let go of the
+    GIL, so the next chunks are read while this one's frames are used (a replay's frames do not wait on the
+    file). An error in the thread comes out here; a caller that stops early stops the thread."""
+    ahead: queue.Queue = queue.Queue(depth)
+    stop = threading.Event()
+
+    def put(item: object) -> None:
+        while not stop.is_set():
+            try:
+                ahead.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def read() -> None:
+        try:
+            for item in batches:
+                put(item)
+                if stop.is_set():
+                    return
+            put(_END)
+        except BaseException as exc:
+            put(exc)
+
+    threading.Thread(target=read, name="cranehil-log-read-ahead", daemon=True).start()
+    try:
+        while (item := ahead.get()) is not _END:
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
 
 
 def _messages(cols, rows: np.ndarray, buses: list[str]) -> Iterator[can.Message]:

@@ -39,10 +39,12 @@ def test_the_schedule_is_absolute_so_a_late_frame_does_not_shift_the_rest():
     clock.hiccup_at = 100.3
     sent = []
     stats = replay(frames([10.0 + 0.1 * k for k in range(10)]), lambda m: sent.append(clock.t), clock=clock,
-                   sleep=clock.sleep, keep_lateness=True)
-    lateness = stats.lateness_s
-    assert stats.frames == 10 and stats.max_lateness_s == pytest.approx(0.05 - 0.1 + 0.1, abs=0.06)
+                   sleep=clock.sleep)
+    lateness = [t - (100.0 + 0.1 * k) for k, t in enumerate(sent)]
+    assert stats.frames == 10 and stats.max_lateness_s == pytest.approx(max(lateness), abs=1e-4)
+    assert 0.0 < max(lateness) <= 0.05   # the frame the hiccup caught
     assert max(lateness[5:]) < 1e-4   # back on schedule right after the hiccup
+    assert stats.lateness_quantile_s(0.5) <= 2e-5 and stats.lateness_quantile_s(1.0) >= stats.max_lateness_s
     assert sent[-1] - 100.0 == pytest.approx(0.9, abs=1e-3)
 
 
