@@ -1,4 +1,5 @@
-"""Decoding a log for analysis: 1 M frames to signals, streamed from MCAP in columns (`FrameReader` batches,
+"""Reading a log back: 1 M raw frames as they are (against python-can's BLF reader, goal >= 3x faster), then
+decoding them for analysis: to signals, streamed from MCAP in columns (`FrameReader` batches,
 `SignalColumns`), against python-can's BLF reader plus cantools' `decode_message` on the same frames (goal >= 2x
 faster, memory flat); the per-frame path (`LogFrames` and the codec) is shown too.
 
@@ -99,6 +100,25 @@ def _baseline(path: Path) -> tuple[float, int, float]:
     return time.perf_counter() - t0, signals, peak
 
 
+def _raw_reads(mcap_path: Path, blf_path: Path) -> None:
+    """The raw frames alone read back: in columns, as `can.Message`s, and python-can's BLF reader (goal: >= 3x
+    faster than it); each must give every frame."""
+    reads = [("cranehil: raw frames in columns", lambda: sum(len(c) for c in FrameReader(mcap_path).batches())),
+             ("cranehil: raw frames as can.Message", lambda: sum(1 for _ in LogFrames(mcap_path))),
+             ("baseline: can.BLFReader", lambda: sum(1 for _ in can.BLFReader(str(blf_path))))]
+    seconds = []
+    for label, read in reads:
+        t0 = time.perf_counter()
+        n = read()
+        seconds.append(time.perf_counter() - t0)
+        if n != TARGET_FRAMES:
+            raise RuntimeError(f"{label}: {n} frames read of {TARGET_FRAMES} written")
+        print(f"{label:36s} {n / seconds[-1]:12,.0f} frames/s ({seconds[-1]:.2f} s)")
+    print(f"raw read ratio to the BLF reader: columns {seconds[2] / seconds[0]:.1f}x, messages "
+          f"{seconds[2] / seconds[1]:.1f}x; file sizes MCAP {mcap_path.stat().st_size / 1e6:.1f} MB (raw only, the "
+          f"python-can plugin's), BLF {blf_path.stat().st_size / 1e6:.1f} MB")
+
+
 def main() -> None:
     with recorded_rectangle() as source:
         frames = list(can.LogReader(str(source)))
@@ -108,6 +128,7 @@ def main() -> None:
     print(f"column scanner ready in {time.perf_counter() - warm:.2f} s (compile or cache load, not timed below)")
     with tempfile.TemporaryDirectory() as tmp:
         mcap_path, blf_path = _write(frames, Path(tmp))
+        _raw_reads(mcap_path, blf_path)
         rows = [("cranehil: MCAP in columns", _columns(mcap_path)),
                 ("cranehil: MCAP per frame", _per_frame(mcap_path)),
                 ("baseline: BLF + cantools", _baseline(blf_path))]

@@ -2,7 +2,8 @@
 
 Each message becomes two small straight-line Python functions (one shift, mask
 and scale per signal, integer range checks, the checksum with the PGN's CRC
-state precomputed), built once when the codec loads. This is what makes the
+state precomputed), built once, when the codec first encodes or decodes that
+message. This is what makes the
 codec cheaper per frame than a generic loop over signal objects. The generated
 source is kept on the function (`__source__`) for inspection.
 """

@@ -17,10 +17,8 @@ from dataclasses import dataclass, field
 
 import can
 
+from cranehil.runtime.clock import SPIN_S
 from cranehil.runtime.runner import frozen_heap
-
-SPIN_S = 0.0005
-
 
 BIN_S = 1e-5   # lateness is counted in 10 µs bins: quantiles of a replay that loops for hours in bounded memory
 

@@ -126,6 +126,7 @@ class Node:
         self._cyclic: list[Cyclic] = []
         self._counters: dict[tuple[str, str], int] = {}
         self._hooks_sent = type(self).on_sent is not Node.on_sent
+        self._own_send_frame = type(self).send_frame is not Node.send_frame   # then every frame goes through it
         self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int, bool]] = {}
         self.sent: Counter[str] = Counter()
         self.sent_own: Counter[str] = Counter()   # of those, the bus's own frames (`Codec.is_own`): lockstep's
@@ -205,7 +206,7 @@ class Node:
             self._count_error(bus, exc, name)
             return False
         msg = can.Message(timestamp=self.now, arbitration_id=arb, is_extended_id=spec.is_extended, data=data)
-        if self.transceiver is not None:
+        if self.transceiver is not None or self._own_send_frame:
             return self.send_frame(bus, msg)
         return self._transmit(bus, msg, own)
 

@@ -29,11 +29,15 @@ from .port import BusPort
 
 @contextlib.contextmanager
 def frozen_heap() -> Iterator[None]:
+    """The objects there are now frozen out of the garbage collector's way until the end (where this is the
+    outermost freeze: `gc.unfreeze` thaws all)."""
+    outermost = gc.get_freeze_count() == 0
     gc.freeze()
     try:
         yield
     finally:
-        gc.unfreeze()
+        if outermost:
+            gc.unfreeze()
 
 
 @dataclass

@@ -50,11 +50,10 @@ class McapCanWriter(BinaryIOMessageWriter):
         if self._batch and (channel != self._batch_channel or t_ns - self._batch[0][0] >= BATCH_NS):
             self._write()
         self._batch_channel = channel
-        fd = (frame_batch.FD if msg.is_fd else 0) | (frame_batch.BRS if msg.bitrate_switch else 0) | (
-            frame_batch.ESI if msg.error_state_indicator else 0)
-        self._batch.append((t_ns, frame_batch.can_id(
-            msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame), msg.dlc,
-            bytes(msg.data), fd))
+        self._batch.append((t_ns, t_ns, frame_batch.can_id(msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame,
+                                                           msg.is_error_frame),
+                            msg.dlc, bytes(msg.data), frame_batch.fd_flags(msg.is_fd, msg.bitrate_switch,
+                                                                           msg.error_state_indicator)))
         self._frames[f"/{name}/frames"] = self._frames.get(f"/{name}/frames", 0) + 1
 
     def _write(self) -> None:
@@ -74,8 +73,11 @@ class McapCanWriter(BinaryIOMessageWriter):
 
 class McapCanReader(MessageReader):
     def __init__(self, file: str | Path | BinaryIO, **kwargs: Any) -> None:
-        """Reads the file by name (`LogFrames`): an open file is read through its name."""
-        self._frames = LogFrames(file if isinstance(file, str | Path) else file.name)
+        """Reads the file by name (`LogFrames`): an open file through its name."""
+        name = file if isinstance(file, str | Path) else getattr(file, "name", None)
+        if not isinstance(name, str | Path):
+            raise ValueError("the .mcap reader reads a file by its name, not a stream without one")
+        self._frames = LogFrames(name)
 
     def __iter__(self):
         return iter(self._frames)

@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from .frame_batch import MAX_DATA
 from .log_reader import FrameFilter, LogFrames
 from .raw_channels import raw_format
 
-MAX_DATA = 64   # CAN FD's largest payload
 OP_MESSAGE = 0x05
 _CHUNK_HEAD = struct.Struct("<BQQQQI")   # opcode, record length, start, end, uncompressed size, crc
 
@@ -44,6 +44,7 @@ class FrameColumns:
     error: np.ndarray        # bool
     remote: np.ndarray       # bool
     dlc: np.ndarray          # int16: the data length in bytes
+    fd_flags: np.ndarray     # uint8: `frame_batch.FD`, `BRS`, `ESI` (format 1: FD when longer than 8 bytes)
     data: np.ndarray         # uint8, (n, 64), zero past the data
 
     def __len__(self) -> int:
@@ -181,15 +182,18 @@ def _le(buf, p, size):
 
 
 @njit(cache=True, nogil=True)
-def _batch(buf, p, end, n, ts, arb, ext, err, rem, dlc, data, bus, log_time, bus_id, t):
+def _batch(buf, p, end, n, cols, bus_id, t):
     """Unpack a format-2 batch (`frame_batch`) in buf[p:end] from row n; the next row, or -1 when malformed."""
+    ts, arb, ext, err, rem, dlc, fd, data, bus, log_time = cols
     if end - p < 8 or buf[p] != 2 or (buf[p + 1] != 8 and buf[p + 1] != 64):
         return -1
     width = np.int64(buf[p + 1])
     count = _le(buf, p + 4, 4)
-    offsets, idents = p + 8, p + 8 + 8 * count
+    logged, stamps = p + 8, p + 8 + 8 * count
+    idents = stamps + 8 * count
     lengths = idents + 4 * count
-    payload = lengths + 2 * count
+    flags = lengths + count
+    payload = flags + count
     if payload + width * count != end:
         return -1
     for k in range(count):   # every length fits the width (a remote frame's is its DLC)
@@ -197,22 +201,24 @@ def _batch(buf, p, end, n, ts, arb, ext, err, rem, dlc, data, bus, log_time, bus
             return -1
     for k in range(count):
         ident = _le(buf, idents + 4 * k, 4)
-        ts[n] = (t + buf[offsets + 8 * k:offsets + 8 * k + 8].view(np.int64)[0]) / 1e9
+        log_time[n] = t + buf[logged + 8 * k:logged + 8 * k + 8].view(np.int64)[0]
+        ts[n] = (log_time[n] + buf[stamps + 8 * k:stamps + 8 * k + 8].view(np.int64)[0]) / 1e9
         arb[n] = ident & 0x1FFFFFFF
         ext[n] = (ident & 0x80000000) != 0
         rem[n] = (ident & 0x40000000) != 0
         err[n] = (ident & 0x20000000) != 0
         dlc[n] = buf[lengths + k]
+        fd[n] = buf[flags + k]
         data[n, :width] = buf[payload + width * k:payload + width * (k + 1)]
         bus[n] = bus_id
-        log_time[n] = t
         n += 1
     return n
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, data, bus, log_time):
-    """Walk a chunk's records; returns (frames, bad frames or batches)."""
+def _scan(buf, bus_of_channel, format_of_channel, cols):
+    """Walk a chunk's records into the columns (`_COLUMNS`' order); returns (frames, bad frames or batches)."""
+    ts, arb, ext, err, rem, dlc, fd, data, bus, log_time = cols
     n, bad, p, size = 0, 0, 0, len(buf)
     while p + 9 <= size:
         op = buf[p]
@@ -226,8 +232,7 @@ def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, d
             continue
         t = _le(buf, body + 6, 8)
         if format_of_channel[channel] == 2:
-            after = _batch(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data, bus, log_time,
-                           bus_of_channel[channel], t)
+            after = _batch(buf, body + 22, p, n, cols, bus_of_channel[channel], t)
             if after < 0:
                 bad += 1
             else:
@@ -235,6 +240,7 @@ def _scan(buf, bus_of_channel, format_of_channel, ts, arb, ext, err, rem, dlc, d
         elif _frame(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data):
             bus[n] = bus_of_channel[channel]
             log_time[n] = t
+            fd[n] = 1 if dlc[n] > 8 else 0
             n += 1
         else:
             data[n, :] = 0
@@ -294,14 +300,17 @@ class FrameReader:
             yield _join(pending)
 
     def _columns(self, buf: np.ndarray) -> FrameColumns:
-        cap = max(len(buf) // 22, 1)   # a frame takes at least 22 B (format 2), with its batch's header
+        cap = max(len(buf) // 30, 1)   # a frame takes at least 30 B (format 2: 22 B and 8 of data)
         cols = FrameColumns(np.zeros(cap, np.int8), np.zeros(cap, np.int64), np.zeros(cap), np.zeros(cap, np.int64),
                             np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, np.int16),
-                            np.zeros((cap, MAX_DATA), np.uint8))
-        n, bad = _scan(buf, self._bus_of_channel, self._format_of_channel, cols.timestamp_s, cols.arbitration_id,
-                       cols.extended, cols.error, cols.remote, cols.dlc, cols.data, cols.bus, cols.log_time_ns)
+                            np.zeros(cap, np.uint8), np.zeros((cap, MAX_DATA), np.uint8))
+        n, bad = _scan(buf, self._bus_of_channel, self._format_of_channel, tuple(getattr(cols, k) for k in _COLUMNS))
         self.bad += bad
         return FrameColumns(*(getattr(cols, k)[:n] for k in FrameColumns.__dataclass_fields__))
+
+
+_COLUMNS = ("timestamp_s", "arbitration_id", "extended", "error", "remote", "dlc", "fd_flags", "data", "bus",
+            "log_time_ns")   # the order the scan takes them in
 
 
 def _join(parts: list[FrameColumns]) -> FrameColumns:

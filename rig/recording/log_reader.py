@@ -1,14 +1,18 @@
-"""The raw frames of a recording, streamed in time order with filters, for the tools that read logs.
+"""The raw frames of a recording, streamed with filters, for the tools that read logs.
 
-Any cranehil MCAP (or one written by `can_logger -f x.mcap`) has one raw-frame
-channel per bus; `LogFrames` yields them as `can.Message`s whose channel is the
-bus name, without loading the file, filtered by bus, time window (s from the
-first frame) and message name (through the DBC). Bad input fails with the file
-named: not there, not MCAP, cut short (then `cranehil recover` first).
+Any cranehil MCAP (or one written by `can_logger -f x.mcap`), of recording
+format 1 or 2, has one raw-frame channel per bus; `LogFrames` yields them in
+file order (time order for the recorder's and the plugin's files) as
+`can.Message`s whose channel is the bus name, without loading the file,
+filtered by bus, time window (s from the first frame, on each frame's log
+time) and message name (through the DBC). Bad input fails with the file
+named: not there, not MCAP, cut short (then `cranehil recover` first), of a
+newer format; malformed frames inside are left out with a warning.
 """
 
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 from collections.abc import Iterable, Iterator
@@ -23,9 +27,10 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.recording.frame_batch import FORMAT_VERSION
+from cranehil.rig.recording.frame_batch import BRS, ESI, FD, FORMAT_VERSION
 from cranehil.rig.recording.raw_channels import frame_count, newer_format, raw_topics
 
+log = logging.getLogger(__name__)
 T = TypeVar("T")
 _END = object()
 BATCH_FRAMES = 4096   # frames made messages a batch at a time: the first comes soon, numpy pays per batch
@@ -108,6 +113,8 @@ class LogFrames:
             if sel.messages is not None:
                 keep &= self._wanted_messages(cols, reader.buses)
             yield from _messages(cols, np.flatnonzero(keep), reader.buses)
+        if reader.bad:
+            log.warning("%s: %d malformed frame(s) or frame batch(es) left out", self.path, reader.bad)
 
     def _wanted_messages(self, cols, buses: list[str]) -> np.ndarray:
         """Which frames carry a message of the selection, looked up once per identifier."""
@@ -159,10 +166,11 @@ def _read_ahead(batches: Iterable[T], depth: int = 2) -> Iterator[T]:
 
 def _messages(cols, rows: np.ndarray, buses: list[str]) -> Iterator[can.Message]:
     data = cols.data[rows]
-    for k, (bus, t, ident, ext, remote, error, dlc) in enumerate(zip(
+    for k, (bus, t, ident, ext, remote, error, dlc, fd) in enumerate(zip(
             cols.bus[rows].tolist(), cols.timestamp_s[rows].tolist(), cols.arbitration_id[rows].tolist(),
             cols.extended[rows].tolist(), cols.remote[rows].tolist(), cols.error[rows].tolist(),
-            cols.dlc[rows].tolist(), strict=True)):
+            cols.dlc[rows].tolist(), cols.fd_flags[rows].tolist(), strict=True)):
         yield can.Message(timestamp=t, arbitration_id=ident, is_extended_id=ext, is_remote_frame=remote,
                           is_error_frame=error, dlc=dlc, data=b"" if remote else data[k, :dlc].tobytes(),
-                          is_fd=dlc > 8, channel=buses[bus])
+                          is_fd=bool(fd & FD), bitrate_switch=bool(fd & BRS), error_state_indicator=bool(fd & ESI),
+                          channel=buses[bus])

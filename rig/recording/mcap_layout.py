@@ -43,7 +43,7 @@ LOG_SCHEMA = {
     "type": "object",
     "properties": {"level": {"type": "string"}, "name": {"type": "string"}, "message": {"type": "string"}},
 }
-BUS_ORDER = {"machine": 0, "rig": 1}
+BUS_ORDER = {"machine": 0, "rig": 1, "machine/foreign": 2, "rig/foreign": 3}   # a tick's order, by entries' bus
 CHUNK_SIZE_B = 256 * 1024
 
 #: (log time ns, bus order, identifier, arrival number, bus, extended, remote, error, DLC, data, bus timestamp s);
@@ -162,7 +162,7 @@ class Recording:
                 if group:
                     self.writer.add_messages(group_ns, group)
                 group, group_ns = [], time_ns
-            batch.append((time_ns if self.sim_time else round(timestamp * 1e9),
+            batch.append((time_ns, time_ns if self.sim_time else round(timestamp * 1e9),
                           frame_batch.can_id(arb_id, ext, remote, error), dlc, data, 0))
             if not (error or remote or bus not in self.codecs):   # a foreign frame is kept raw only
                 self._decode(group, members, bus, arb_id, data, ext)

@@ -17,12 +17,13 @@ copy the pages they share.
 from __future__ import annotations
 
 import contextlib
-import gc
 import multiprocessing
 import select
 import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
+
+from cranehil.runtime.runner import frozen_heap
 
 from .mcap_layout import Entry, Recording, RecordingError
 
@@ -73,11 +74,8 @@ class RecordingProcess:
         self._readable.register(self._rx.fileno(), select.POLLIN)
         self._child = ctx.Process(target=_serve, args=(make, inbox, self._tx, outbox), name="cranehil-recording",
                                   daemon=False)
-        gc.freeze()   # the child's collections then leave the parent's objects, and so their shared pages, alone
-        try:
+        with frozen_heap():   # the child's collections then leave the parent's objects, and their shared pages, alone
             self._child.start()
-        finally:
-            gc.unfreeze()
         inbox.close()
         outbox.close()
         self._closed = False

@@ -78,3 +78,23 @@ def test_malformed_unknown_and_out_of_sequence_frames_are_counted_not_raised():
     assert listener.errors[("SequenceError", "OperatorCommand")] == 1
     assert listener.cmd.count == 2 and listener.cmd.rejected == 1
     assert listener.angle.count == 0
+
+
+def test_a_node_that_overrides_send_frame_gets_every_frame_it_sends():
+    """`send` (and so every cyclic message) goes through an overridden `send_frame`: the rig's observer, which
+    must never send, relies on it."""
+    class Quiet(Sensor):
+        def __init__(self):
+            super().__init__()
+            self.held = []
+
+        def send_frame(self, bus, msg):
+            self.held.append(msg.arbitration_id)
+            return True
+
+    ports = private_ports()
+    quiet, listener = Quiet(), Listener()
+    quiet.attach(ports)
+    listener.attach(ports)
+    run([quiet, listener], 0.0, 0.1)
+    assert len(quiet.held) == 6 and not listener.seen and quiet.sent["machine"] == 0   # 20 ms over 0.1 s

@@ -22,19 +22,23 @@ def format_2(data: bytes, bus: str, log_time_ns: int) -> list[can.Message]:
     version, width, _, n = HEADER.unpack_from(data)
     assert version == 2 and width in (8, 64)
     p = HEADER.size
-    offsets = struct.unpack_from(f"<{n}q", data, p)
-    idents = struct.unpack_from(f"<{n}I", data, p + 8 * n)
-    lengths = data[p + 12 * n:p + 13 * n]
-    payload = data[p + 14 * n:]
+    logged = struct.unpack_from(f"<{n}q", data, p)
+    stamps = struct.unpack_from(f"<{n}q", data, p + 8 * n)
+    idents = struct.unpack_from(f"<{n}I", data, p + 16 * n)
+    lengths = data[p + 20 * n:p + 21 * n]
+    flags = data[p + 21 * n:p + 22 * n]
+    payload = data[p + 22 * n:]
     assert len(payload) == width * n
     out = []
     for k in range(n):
         ident, length = idents[k], lengths[k]
         remote = bool(ident & 0x40000000)
-        out.append(can.Message(timestamp=(log_time_ns + offsets[k]) / 1e9, arbitration_id=ident & 0x1FFFFFFF,
-                               is_extended_id=bool(ident >> 31), is_remote_frame=remote,
-                               is_error_frame=bool(ident & 0x20000000), dlc=length,
-                               data=b"" if remote else payload[k * width:k * width + length], channel=bus))
+        out.append(can.Message(timestamp=(log_time_ns + logged[k] + stamps[k]) / 1e9,
+                               arbitration_id=ident & 0x1FFFFFFF, is_extended_id=bool(ident >> 31),
+                               is_remote_frame=remote, is_error_frame=bool(ident & 0x20000000), dlc=length,
+                               data=b"" if remote else payload[k * width:k * width + length], is_fd=bool(flags[k] & 1),
+                               bitrate_switch=bool(flags[k] & 2), error_state_indicator=bool(flags[k] & 4),
+                               channel=bus))
     return out
 
 

@@ -6,6 +6,8 @@ import sys
 import can
 
 from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.frame_columns import FrameReader
+from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 FRAMES = [
@@ -14,6 +16,9 @@ FRAMES = [
     can.Message(timestamp=0.003, arbitration_id=0x18EAFF20, is_remote_frame=True, dlc=3, channel="machine"),
     can.Message(timestamp=0.004, arbitration_id=0x0, is_error_frame=True, dlc=0, channel="machine"),
     can.Message(timestamp=0.005, arbitration_id=0x18FF8120, data=b"", channel=None),
+    can.Message(timestamp=0.006, arbitration_id=0x18FF8220, data=b"\x01\x02", is_fd=True, bitrate_switch=True,
+                error_state_indicator=True, channel="machine"),   # CAN FD no longer than a classic frame
+    can.Message(timestamp=0.017, arbitration_id=0x18FF8320, data=bytes(range(12)), is_fd=True, channel="machine"),
 ]
 
 
@@ -54,3 +59,17 @@ def test_a_rig_recording_reads_as_a_python_can_log(tmp_path):
     assert {f.channel for f in frames} == {"machine", "rig"}
     times = [f.timestamp for f in frames]
     assert times == sorted(times)
+
+
+def test_frames_batched_by_the_writer_keep_their_own_log_times(tmp_path):
+    """500 frames a second on one channel, batched 10 ms at a time: each frame keeps its own log time, so a time
+    window cuts between frames of a batch."""
+    path = tmp_path / "fast.mcap"
+    with can.Logger(str(path)) as logger:
+        for k in range(200):
+            logger(can.Message(timestamp=1.0 + 0.002 * k, arbitration_id=0x100 + k, is_extended_id=False,
+                               channel="machine"))
+    (cols,) = list(FrameReader(path).batches())
+    assert len(set(cols.log_time_ns.tolist())) == 200
+    window = LogFrames(path, FrameFilter(start_s=0.105, end_s=0.2))
+    assert [m.arbitration_id - 0x100 for m in window] == list(range(53, 101))   # 1.106 s to 1.200 s

@@ -17,11 +17,13 @@ from tests.rig.system.test_rectangle_run import SHORT
 
 
 def _batch(frames, width=8, version=2, count=None):
-    """Frames (time offset ns, identifier with flags, length, data) in the published columns, built here."""
+    """Frames (log time offset ns, identifier with flags, length, data) in the published columns, built here;
+    the bus timestamps 1 ms after the log times."""
     n = len(frames)
-    offsets, idents, lengths, data = zip(*frames, strict=True)
+    logged, idents, lengths, data = zip(*frames, strict=True)
     return (struct.pack("<BBHI", version, width, 0, n if count is None else count)
-            + struct.pack(f"<{n}q", *offsets) + struct.pack(f"<{n}I", *idents) + bytes(lengths) + bytes(n)
+            + struct.pack(f"<{n}q", *logged) + struct.pack(f"<{n}q", *[1_000_000] * n)
+            + struct.pack(f"<{n}I", *idents) + bytes(lengths) + bytes(n)
             + b"".join(d.ljust(width, b"\0") for d in data))
 
 
@@ -68,7 +70,8 @@ def test_bad_batches_are_counted_and_left_out(tmp_path):
     reader = FrameReader(path)
     (cols,) = list(reader.batches())
     assert reader.bad == 5 and len(cols) == 2
-    assert list(cols.timestamp_s) == pytest.approx([0.008, 0.07])   # the log time plus the offset
+    assert list(cols.log_time_ns) == [8_000_000, 70_000_000]   # the message's log time plus the frame's offset
+    assert list(cols.timestamp_s) == pytest.approx([0.009, 0.071])   # and the bus timestamp 1 ms later
     assert list(cols.arbitration_id) == [0x0CFF80A0, 0x600] and list(cols.extended) == [True, False]
     assert list(cols.remote) == [False, True] and list(cols.dlc) == [3, 8]
     assert list(cols.data[0, :4]) == [3, 0, 0x4C, 0]
@@ -82,3 +85,16 @@ def test_a_newer_recording_format_is_refused_by_name(tmp_path):
     _batch_file(path, [], metadata={"format": "3"})
     with pytest.raises(LogError, match=r"future\.mcap: recording format '3'"):
         LogFrames(path)
+
+
+def test_data_past_a_frames_length_is_not_kept_and_never_spoils_its_batch(tmp_path):
+    """A frame that claims 8 bytes and carries 12 (python-can lets it, unchecked) is kept with its 8; the frames
+    beside it in the batch read back whole."""
+    path = tmp_path / "odd.mcap"
+    with can.Logger(str(path)) as logger:
+        logger(can.Message(timestamp=1.0, arbitration_id=0x100, is_extended_id=False, dlc=8, data=bytes(range(12)),
+                           check=False, channel="machine"))
+        logger(can.Message(timestamp=1.001, arbitration_id=0x101, is_extended_id=False, data=b"\x07",
+                           channel="machine"))
+    frames = list(LogFrames(path))
+    assert [(m.arbitration_id, bytes(m.data)) for m in frames] == [(0x100, bytes(range(8))), (0x101, b"\x07")]
