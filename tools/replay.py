@@ -10,6 +10,7 @@ again from its start, each pass scheduled after the previous one.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
@@ -20,6 +21,7 @@ import can
 from cranehil.runtime.clock import SPIN_S
 from cranehil.runtime.runner import frozen_heap
 
+SWITCH_S = 2e-4   # the GIL's switch interval while playing (Python's 5 ms): the log's read-ahead waits, not a frame
 BIN_S = 1e-5   # lateness is counted in 10 µs bins: quantiles of a replay that loops for hours in bounded memory
 
 
@@ -52,8 +54,13 @@ def replay(frames: Callable[[], Iterable[can.Message]], send: Callable[[can.Mess
     if speed <= 0:
         raise ValueError(f"replay speed {speed} must be positive")
     stats = ReplayStats()
-    with frozen_heap():   # the log's and the interpreter's objects out of the collector's way while it plays
-        return _play(frames, send, speed, loops, clock, sleep, stats)
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_S)
+    try:
+        with frozen_heap():   # the log's and the interpreter's objects out of the collector's way while it plays
+            return _play(frames, send, speed, loops, clock, sleep, stats)
+    finally:
+        sys.setswitchinterval(switch)
 
 
 def _play(frames: Callable[[], Iterable[can.Message]], send: Callable[[can.Message], None], speed: float, loops: int,
