@@ -1,8 +1,9 @@
 """Replay timing error: `cranehil replay`'s absolute monotonic schedule against python-can's `MessageSync`
 (what `can_player` uses, python-can #1372) on the same recorded frames, sent to a virtual bus.
 
-The error of a frame is its arrival (monotonic) minus its due time, start +
-(t − t_first); both players run 8 s of the rectangle's machine-bus frames at
+The error of a frame is its arrival (monotonic) minus its recorded time, less
+the least such difference of the run: how far it comes after the log's spacing,
+whatever each player takes to open its file; both players run 8 s of the rectangle's machine-bus frames at
 speed 1, each reading its file as it plays (cranehil the MCAP, `MessageSync`
 a BLF export of the same frames, as `can_player` would). Every frame must
 arrive, in order, or the benchmark fails. The drift is the error of the last
@@ -40,7 +41,6 @@ def _measure(play, expected: list[can.Message]) -> list[float]:
 
     t = threading.Thread(target=listen)
     t.start()
-    start = time.monotonic()
     play(tx)
     time.sleep(0.2)
     done.set()
@@ -53,8 +53,8 @@ def _measure(play, expected: list[can.Message]) -> list[float]:
         lost = len(want) - len(got)
         raise RuntimeError(f"replay: {len(got)} frames arrived of {len(want)} sent ({lost:+d} lost), or not in "
                            f"their order: the timing below would compare the wrong frames")
-    t0 = expected[0].timestamp
-    return [a - (start + m.timestamp - t0) for (a, _, _), m in zip(arrivals, expected, strict=True)]
+    spacing = [a - m.timestamp for (a, _, _), m in zip(arrivals, expected, strict=True)]
+    return [x - min(spacing) for x in spacing]
 
 
 def _report(name: str, errors: list[float]) -> float:
