@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.operator.scenario import Scenario, load_scenario
 from cranehil.rig.system import assembly
 
 
@@ -87,11 +87,16 @@ def _memory_mb(pid: int | str = "self") -> tuple[float, float]:
     return fields["Rss"], fields["Pss"]
 
 
+def ten_minute_line() -> Scenario:
+    """The line scenario back and forth for 579 s."""
+    legs = "[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]"
+    return load_scenario("line", [f"path.legs_m={legs}", "path.pause_s=1.0", "path.speed_m_s=0.1"])
+
+
 def long_run_memory() -> None:
     """A 10-minute simulated run (a line back and forth, recorded): resident memory of the run's process and of
     the recorder's writer process, sampled as it goes."""
-    legs = "[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]"
-    scenario = load_scenario("line", [f"path.legs_m={legs}", "path.pause_s=1.0", "path.speed_m_s=0.1"])
+    scenario = ten_minute_line()
     samples: list[tuple[float, float, float]] = []   # (rss, rss of the writer, pss of both)
     real_run = assembly.LocalRunner.run_in_process
 
