@@ -13,16 +13,22 @@ $(BIN)/python:
 	  else sudo apt-get update -qq && sudo apt-get install -y -qq python3-venv; fi; \
 	  rm -rf $(VENV); $(PYTHON) -m venv $(VENV); }
 
+# The editable install leaves the project's own modules uncompiled; compiling them here, as pip does for
+# what it installs, spares every process (and the test VM's, 13x slower) compiling them at each start where
+# PYTHONDONTWRITEBYTECODE keeps Python from caching them itself.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m compileall -q -j 0 cranehil dbc gateway firmware_sim rig tools tests bench
 	@touch $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/cranehil run rectangle
 
 # The bundled fault suite runs through `cranehil test` (JUnit in out/fault-suite.xml). The SocketCAN tests need
-# vcan0/vcan1: run directly where the kernel has them, else in a small VM.
+# vcan0/vcan1: run directly where the kernel has them, else in a small VM. There a test
+# that hangs is stopped after 15 min with its stack (the longest takes 6), so the
+# ones after it still run and the guest's own limit is not what ends the suite.
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 	$(BIN)/cranehil test --junit out/fault-suite.xml
@@ -30,7 +36,7 @@ test: $(STAMP)
 	  echo "vcan0/vcan1 present: the SocketCAN tests ran above"; \
 	else \
 	  $(BIN)/python -m tests.vcan.vm --timeout 2400 -- \
-	    $(BIN)/python -m pytest -q -p no:cacheprovider --color=no -m vcan tests/vcan; \
+	    $(BIN)/python -m pytest -q -p no:cacheprovider --color=no --timeout 900 -m vcan tests/vcan; \
 	fi
 
 bench: $(STAMP)

@@ -4,9 +4,13 @@ when that command runs (the others are listed by their one-line help)."""
 from __future__ import annotations
 
 import argparse
+import atexit
 import logging
+import os
 import signal
 import sys
+import threading
+from typing import NoReturn
 
 from .commands import SUMMARIES, load
 
@@ -78,5 +82,26 @@ def main(argv: list[str] | None = None) -> int:
         raise
 
 
+def run() -> NoReturn:
+    """The console entry point: `main`, then the process ends without tearing the interpreter down.
+
+    A run leaves some 10^5 objects and numba's compiled code behind; freeing them one by one at interpreter
+    exit takes 0.1-0.2 s of every command, for nothing. So once the command is done the exit handlers run
+    (logging flushes, multiprocessing reaps its children, Dask closes), the standard streams are flushed and
+    the process exits at once. Where another non-daemon thread still runs, the exit is the ordinary one,
+    which waits for it."""
+    code = main()
+    if threading.active_count() > 1 and any(not t.daemon for t in threading.enumerate()
+                                            if t is not threading.main_thread()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):   # a closed pipe or stream: what Python's own exit reports as status 120
+        code = code or 120
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

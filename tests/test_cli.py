@@ -31,3 +31,29 @@ def test_every_listed_command_has_a_module_that_registers_it():
         parser = build_parser([name])
         commands = next(a for a in parser._actions if a.dest == "command")
         assert len(commands.choices[name]._actions) > 1, name   # its own options or verbs, not the listing's stub
+
+
+def _run_entry(argv: list[str], before: str = "") -> subprocess.CompletedProcess:
+    """`cranehil.cli.run` in a fresh interpreter, with an exit handler and an object that says when the
+    interpreter is torn down."""
+    code = ("import atexit, sys\n"
+            "class Witness:\n    def __del__(self):\n        print('torn down')\n"
+            "witness = Witness()\natexit.register(print, 'exit handler ran')\n"
+            f"{before}\nsys.argv = ['cranehil', *{argv!r}]\nfrom cranehil.cli import run\nrun()\n")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+
+
+def test_the_entry_point_skips_the_teardown_but_not_the_exit_handlers_nor_the_output():
+    done = _run_entry(["protocol", "busload"])
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert len(lines) > 5 and lines[-1] == "exit handler ran" and "torn down" not in lines
+    assert _run_entry(["run", "no-such-scenario"]).returncode == 2
+
+
+def test_the_entry_point_exits_the_ordinary_way_while_another_thread_runs():
+    thread = ("import threading, time\n"
+              "threading.Thread(target=lambda: (time.sleep(0.3), print('thread done', flush=True))).start()")
+    done = _run_entry(["protocol", "busload"], before=thread)
+    assert done.returncode == 0, done.stderr
+    assert "thread done" in done.stdout and "torn down" in done.stdout

@@ -22,7 +22,7 @@ from cranehil.dbc import MACHINE_DBC
 from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from tests.rig.recording.recorded import decoded
+from tests.rig.recording.recorded import decoded, first_difference
 from tests.vcan.vm import IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
@@ -61,20 +61,35 @@ def cranehil_up(*args: str) -> list[str]:
             "--ready-timeout", "900", "--tick-timeout", "120"]
 
 
+def run_up(*args: str, timeout_s: float = 1800) -> subprocess.CompletedProcess:
+    """`cranehil up` in a session of its own; past `timeout_s`, or when the test is stopped (pytest-timeout), the
+    whole session is killed, its node processes with it, so none is left to load the guest for the tests after."""
+    proc = subprocess.Popen(cranehil_up(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    except BaseException as exc:
+        os.killpg(proc.pid, signal.SIGKILL)
+        err = proc.communicate()[1]
+        if isinstance(exc, subprocess.TimeoutExpired):
+            pytest.fail(f"cranehil up did not finish within {timeout_s:g} s: {err[-3000:]}")
+        raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
 @pytest.mark.slow
 def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path):
     local = tmp_path / "local.mcap"
     run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=local))
     split = tmp_path / "split.mcap"
     sets = [a for o in SHORT for a in ("--set", o)]
-    proc = subprocess.run(cranehil_up("rectangle", *sets, "--out", str(split), "--json"), capture_output=True,
-                          text=True, timeout=1800, check=False)
+    proc = run_up("rectangle", *sets, "--out", str(split), "--json")
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.splitlines()[-1])
     print(f"cranehil up on vcan0/vcan1: {result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s "
           f"({result['sim_time_s'] / result['wall_time_s']:.2f}x real time, {result['processes']} processes)")
     assert result["processes"] == 8 and all(result["passed"].values()), result
-    assert split.read_bytes() == local.read_bytes()
+    assert first_difference(split, local) is None
 
 
 @pytest.mark.slow
@@ -87,10 +102,9 @@ def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path):
     local = tmp_path / "local.mcap"
     run_scenario(load_scenario(scenario, sets), RunOptions(out=local))
     split = tmp_path / "split.mcap"
-    proc = subprocess.run(cranehil_up(scenario, *[a for o in sets for a in ("--set", o)], "--out", str(split),
-                                      "--json"), capture_output=True, text=True, timeout=1800, check=False)
+    proc = run_up(scenario, *[a for o in sets for a in ("--set", o)], "--out", str(split), "--json")
     assert proc.returncode == 0, proc.stderr
-    assert split.read_bytes() == local.read_bytes()
+    assert first_difference(split, local) is None
     modes = [(t / 1e9, values["Mode"]) for t, values in decoded(split, "/machine/ValveStatus_3")]
     assert any(mode == 2 and 1.1 <= t <= 1.6 for t, mode in modes)   # ValveMode.FailSafe during the loss
 
@@ -99,7 +113,7 @@ def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path):
 def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
     out = tmp_path / "killed.mcap"
     up = subprocess.Popen(cranehil_up("rectangle", "--out", str(out)), stderr=subprocess.PIPE,
-                          stdout=subprocess.PIPE, text=True)
+                          stdout=subprocess.PIPE, text=True, start_new_session=True)
     pid = None
     lines = []
     try:
@@ -114,7 +128,7 @@ def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
         rest = up.communicate(timeout=600)[1]
     finally:
         if up.poll() is None:
-            up.kill()
+            os.killpg(up.pid, signal.SIGKILL)   # with its node processes
     assert up.returncode == 3, rest
     assert "node Valve2 died (killed by signal 9)" in rest
     part = tmp_path / "killed.partial.mcap"   # the run did not finish: its recording stays beside the output
@@ -179,13 +193,17 @@ def test_a_valve_survives_cangen_traffic_and_still_obeys_commands():
 
     valve.attach({"machine": BusPort("machine", open_bus(parse_bus_spec("virtual:cangen-m"))),
                   "rig": BusPort("rig", open_bus(parse_bus_spec("virtual:cangen-r")))})
-    for k in range(4):
-        data = codec.encode(spec.name, {"PortFlowCommand": 40, "ValveState": 1, "FailSafeMode": 0,
-                                        "PortFlowCommandExt": 40, "Counter": k})
-        valve.handle_frame("machine", can.Message(arbitration_id=codec.arbitration_id(spec, 0x20), data=data,
-                                                  is_extended_id=True))
-        t += 0.01
-        valve.tick(t)
+    try:
+        for k in range(4):
+            data = codec.encode(spec.name, {"PortFlowCommand": 40, "ValveState": 1, "FailSafeMode": 0,
+                                            "PortFlowCommandExt": 40, "Counter": k})
+            valve.handle_frame("machine", can.Message(arbitration_id=codec.arbitration_id(spec, 0x20), data=data,
+                                                      is_extended_id=True))
+            t += 0.01
+            valve.tick(t)
+    finally:
+        for port in valve.ports.values():
+            port.close()
     assert valve.mode == ValveMode.Operational and valve.spool_reference > 0.15
 
 

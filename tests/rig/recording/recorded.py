@@ -64,3 +64,22 @@ def decoded(path, topic: str) -> list[tuple[int, dict]]:
     with open(path, "rb") as f:
         return [(m.log_time, values[name]) for _, _, m in make_reader(f).iter_messages(topics=[f"/{bus}/signals"])
                 if name in (values := json.loads(m.data))]
+
+
+def first_difference(path_a, path_b) -> str | None:
+    """None when the two files are the same bytes; otherwise where they part: the first MCAP message (topic, log
+    time, payload) that differs, or the counts when one has more (a readable failure, not a megabyte diff)."""
+    with open(path_a, "rb") as fa, open(path_b, "rb") as fb:
+        if fa.read() == fb.read():
+            return None
+        fa.seek(0)
+        fb.seek(0)
+        a = make_reader(fa).iter_messages(log_time_order=False)
+        b = make_reader(fb).iter_messages(log_time_order=False)
+        for k, ((_, ca, ma), (_, cb, mb)) in enumerate(zip(a, b, strict=False)):
+            if (ca.topic, ma.log_time, ma.data) != (cb.topic, mb.log_time, mb.data):
+                at = next((i for i, (x, y) in enumerate(zip(ma.data, mb.data, strict=False)) if x != y), 0)
+                near = slice(max(0, at - 60), at + 120)
+                return (f"message {k}: {ca.topic} at {ma.log_time / 1e9:.3f} s, byte {at}: {ma.data[near]!r} against "
+                        f"{cb.topic} at {mb.log_time / 1e9:.3f} s: {mb.data[near]!r}")
+        return f"the messages agree as far as the shorter file goes; {sum(1 for _ in a)} vs {sum(1 for _ in b)} more"
