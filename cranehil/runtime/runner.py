@@ -6,7 +6,8 @@ processes on the same buses can take part. In process: when every node is
 here, the runner itself hands each node the frames of the previous tick
 (counted at the start of the tick) and ticks it, the same cut as lockstep's
 without the clock's frames. Real time: the nodes are ticked on a drift-free
-monotonic schedule while the bus ports are pumped in between. In every mode
+monotonic schedule while the bus ports are pumped in between, and the garbage
+is collected there too (`idle_gc`). In every mode
 the objects of the start-up (modules, codecs, numba's) are frozen out of the
 garbage collector's way for the run (`frozen_heap`): its collections walk only
 what the run allocates, where a full one over the start-up's heap would stall
@@ -22,6 +23,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from .clock import RealTimeClock
+from .idle_gc import IdleCollector, collecting_when_idle
 from .lockstep import LockstepMaster, LockstepParticipant
 from .node import Node
 from .port import BusPort
@@ -162,11 +164,16 @@ class LocalRunner:
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
-        with self._routed(), frozen_heap():
-            return self._ticks_realtime(duration_s, until)
+        with self._routed(), frozen_heap(), collecting_when_idle() as collector:
+            return self._ticks_realtime(duration_s, until, collector)
 
-    def _ticks_realtime(self, duration_s: float, until: Callable[[], bool] | None) -> RunStats:
+    def _ticks_realtime(self, duration_s: float, until: Callable[[], bool] | None,
+                        collector: IdleCollector) -> RunStats:
         clock = RealTimeClock(self.period_s)
+
+        def idle(timeout_s: float) -> None:
+            if not collector.collect_if(timeout_s):
+                self._pump_any(timeout_s)
         t0 = time.perf_counter()
         now, ticks = 0.0, 0
         while now <= duration_s + 1e-9:
@@ -179,7 +186,8 @@ class LocalRunner:
             ticks += 1
             if until is not None and until():
                 break
-            now = clock.wait_next(self._pump_any)
+            collector.new_cycle()
+            now = clock.wait_next(idle)
         late = sorted(clock.lateness)
         p99 = late[min(len(late) - 1, int(0.99 * len(late)))] if late else 0.0
         return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late[-1] if late else 0.0, p99)
