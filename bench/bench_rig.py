@@ -9,12 +9,13 @@ this process, after a short warm-up (numba's cache loaded):
 recording with the writer process (the default), recording in this process,
 and the baseline without a recorder; each gives the run loop's rate (the
 ticks alone) and the whole call's (building the nodes, opening and finishing
-the file). Then the memory of a 10-minute simulated run as it goes, and the
-real-time mode's cycle lateness.
+the file). Then the memory of a 10-minute simulated run as it goes (a
+`cranehil run` of its own, as a user starts it), and the real-time mode's
+cycle lateness.
 """
 
+import contextlib
 import json
-import multiprocessing
 import statistics
 import subprocess
 import sys
@@ -76,53 +77,55 @@ def main() -> None:
     realtime_jitter()
 
 
-def _memory_mb(pid: int | str = "self") -> tuple[float, float]:
-    """(resident, proportional) memory of a process, MB: a forked child shares most of its pages."""
+def _memory_mb(pid: int) -> tuple[float, float]:
+    """(resident, private) memory of a process, MB: a forked child shares most of its pages with its parent."""
     fields = {}
     with open(f"/proc/{pid}/smaps_rollup") as f:
         for line in f:
             name, _, rest = line.partition(":")
-            if name in ("Rss", "Pss"):
+            if name in ("Rss", "Private_Clean", "Private_Dirty"):
                 fields[name] = int(rest.split()[0]) / 1e3
-    return fields["Rss"], fields["Pss"]
+    return fields["Rss"], fields["Private_Clean"] + fields["Private_Dirty"]
+
+
+TEN_MINUTE_LINE = ["path.legs_m=[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]", "path.pause_s=1.0",
+                   "path.speed_m_s=0.1"]   # the line scenario back and forth for 579 s
 
 
 def ten_minute_line() -> Scenario:
-    """The line scenario back and forth for 579 s."""
-    legs = "[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18) + "]"
-    return load_scenario("line", [f"path.legs_m={legs}", "path.pause_s=1.0", "path.speed_m_s=0.1"])
+    return load_scenario("line", TEN_MINUTE_LINE)
+
+
+def _children(pid: int) -> list[int]:
+    with open(f"/proc/{pid}/task/{pid}/children") as f:
+        return [int(c) for c in f.read().split()]
 
 
 def long_run_memory() -> None:
-    """A 10-minute simulated run (a line back and forth, recorded): resident memory of the run's process and of
-    the recorder's writer process, sampled as it goes."""
-    scenario = ten_minute_line()
-    samples: list[tuple[float, float, float]] = []   # (rss, rss of the writer, pss of both)
-    real_run = assembly.LocalRunner.run_in_process
-
-    def sampled(self, duration_s, until=None):
-        t0 = time.perf_counter()
-        writer = next(p.pid for p in multiprocessing.active_children() if p.name == "cranehil-recording")
-
-        def check():
-            if time.perf_counter() - t0 > len(samples):   # once a wall second
-                (rss, pss), (w_rss, w_pss) = _memory_mb(), _memory_mb(writer)
-                samples.append((rss, w_rss, pss + w_pss))
-            return until() if until else False
-        return real_run(self, duration_s, check)
-
-    assembly.LocalRunner.run_in_process = sampled
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            result = assembly.run_scenario(scenario, assembly.RunOptions(out=Path(tmp) / "long.mcap"))
-    finally:
-        assembly.LocalRunner.run_in_process = real_run
-    early = samples[min(3, len(samples) - 1)]
+    """A 10-minute simulated run (a line back and forth, recorded) as a user starts it, `cranehil run` in a
+    process of its own: resident memory of the run's process and of the recorder's writer process, and of
+    both (the run's resident pages and the writer's private ones: what the pair's proportional memory is when
+    no other process maps the same libraries, as this one does numba's), sampled from outside every 0.2 s."""
+    cranehil = str(Path(sys.executable).with_name("cranehil"))
+    samples: list[tuple[float, float, float]] = []   # (rss, rss of the writer, both)
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [cranehil, "run", "line", *(a for s in TEN_MINUTE_LINE for a in ("--set", s)), "--json",
+               "--out", str(Path(tmp) / "long.mcap")]
+        with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) as proc:
+            while proc.poll() is None:
+                with contextlib.suppress(OSError, StopIteration):   # not started yet, or ending
+                    writer = next(iter(_children(proc.pid)))
+                    (rss, _), (w_rss, w_private) = _memory_mb(proc.pid), _memory_mb(writer)
+                    samples.append((rss, w_rss, rss + w_private))
+                time.sleep(0.2)
+            sim = json.loads(proc.stdout.read().splitlines()[-1])["sim_time_s"]
+    early = samples[min(15, len(samples) - 1)]
     for i, what in enumerate(("the run's process, resident", "the writer process, resident",
-                              "both, proportional (shared pages split)")):
+                              "both (the run's resident + the writer's private)")):
         series = [s[i] for s in samples]
-        print(f"long run, {result['sim_time_s']:.0f} s simulated, {what}: {early[i]:.0f} MB after 3 s wall, "
-              f"{series[-1]:.0f} MB at the end, peak {max(series):.0f} MB (growth {series[-1] - early[i]:+.0f} MB)")
+        print(f"long run, {sim:.0f} s simulated, {what}: {early[i]:.0f} MB after 3 s wall, "
+              f"{series[-1]:.0f} MB at the end, peak {max(series):.0f} MB (growth {series[-1] - early[i]:+.0f} MB)"
+              + (" (goal <= 200 MB)" if i == 2 else ""))
 
 
 def realtime_jitter() -> None:
