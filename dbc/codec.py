@@ -183,6 +183,7 @@ def _on_first_call(spec: MessageSpec, name: str, build: Callable[[MessageSpec], 
             setattr(spec, name, built)
         return built(arg)
 
+    first_call.build = build   # what `Codec.compile_all` finds a stand-in by
     return first_call
 
 
@@ -225,6 +226,15 @@ class Codec:
         }
         self._node_sources = frozenset(self.node_addresses.values())
         self._own: dict[int, bool] = {}
+
+    def compile_all(self) -> None:
+        """Build every message's encoder and decoder now, not at its first use: a real-time run does so before
+        its clock starts, where a first use in the middle of a cycle would cost the cycle about a millisecond."""
+        for spec in self.messages.values():
+            for name in ("encoder", "decoder"):
+                build = getattr(getattr(spec, name), "build", None)
+                if build is not None:
+                    setattr(spec, name, build(spec))
 
     @classmethod
     def load(cls, path: str | Path, bus: str | None = None) -> Codec:

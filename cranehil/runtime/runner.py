@@ -164,30 +164,38 @@ class LocalRunner:
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
+        """Cycles on the wall clock. What a first use would cost in the middle of a cycle is paid before: every
+        codec's encoders and decoders are built, and the schedule starts once the first cycle is done (numba's
+        kernels and the nodes' first calls)."""
+        for codec in {id(c): c for node in self.nodes for c in node.codecs.values()}.values():
+            codec.compile_all()
         with self._routed(), frozen_heap(), collecting_when_idle() as collector:
             return self._ticks_realtime(duration_s, until, collector)
 
+    def _cycle(self, now: float) -> None:
+        self._pump_any(0.0)
+        for node in self.nodes:
+            node.now = now
+            for bus in node.inboxes:
+                node.drain(bus)
+            node.tick(now)
+
     def _ticks_realtime(self, duration_s: float, until: Callable[[], bool] | None,
                         collector: IdleCollector) -> RunStats:
-        clock = RealTimeClock(self.period_s)
-
         def idle(timeout_s: float) -> None:
             if not collector.collect_if(timeout_s):
                 self._pump_any(timeout_s)
         t0 = time.perf_counter()
-        now, ticks = 0.0, 0
-        while now <= duration_s + 1e-9:
-            self._pump_any(0.0)
-            for node in self.nodes:
-                node.now = now
-                for bus in node.inboxes:
-                    node.drain(bus)
-                node.tick(now)
-            ticks += 1
-            if until is not None and until():
-                break
+        self._cycle(0.0)
+        clock = RealTimeClock(self.period_s)
+        now, ticks = 0.0, 1
+        while not (until is not None and until()):
             collector.new_cycle()
             now = clock.wait_next(idle)
+            if now > duration_s + 1e-9:
+                break
+            self._cycle(now)
+            ticks += 1
         late = sorted(clock.lateness)
         p99 = late[min(len(late) - 1, int(0.99 * len(late)))] if late else 0.0
         return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late[-1] if late else 0.0, p99)

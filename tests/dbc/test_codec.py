@@ -148,3 +148,29 @@ def test_frame_copied_to_another_valve_fails_its_checksum():
     payload = MACHINE.encode("AuxValveCommand_1", values)
     with pytest.raises(ChecksumError):
         MACHINE.decode(MACHINE.arbitration_id(MACHINE.message("AuxValveCommand_2")), payload, True)
+
+
+def _upper_values(spec) -> dict[str, float]:
+    """Each signal at the top of its range (the first multiplexed page)."""
+    mux = min(spec.mux_values) if spec.multiplexer is not None else None
+    values = {} if mux is None else {spec.multiplexer.name: mux}
+    for s in spec.signals:
+        if s.is_multiplexer or s.name == "Checksum" or (s.mux_ids is not None and mux not in s.mux_ids):
+            continue
+        values[s.name] = s.maximum if s.is_float else _raw_bounds(s)[1] * s.scale + s.offset
+    return values
+
+
+def test_codecs_built_all_at_once_still_agree_with_cantools():
+    """`compile_all` (what a real-time run does first) puts the same encoders and decoders in place as a first
+    use does: every message of both buses, each signal at the top of its range, read back by cantools."""
+    for bus, codec in {"machine": machine_codec(), "rig": rig_codec()}.items():
+        codec.compile_all()
+        for name, spec in codec.messages.items():
+            assert not hasattr(spec.encoder, "build") and not hasattr(spec.decoder, "build"), name
+            values = _upper_values(spec)
+            payload = codec.encode(name, values)
+            reference = CANTOOLS[bus].decode_message(spec.frame_id, payload, decode_choices=False)
+            decoded = codec.decode(spec.frame_id, payload, spec.is_extended).values
+            for key, value in values.items():
+                assert reference[key] == pytest.approx(value, rel=1e-6, abs=1e-9) == decoded[key], (name, key)
