@@ -27,6 +27,7 @@ from .idle_gc import IdleCollector, collecting_when_idle
 from .lockstep import LockstepMaster, LockstepParticipant
 from .node import Node
 from .port import BusPort
+from .priority import realtime_priority
 
 
 @contextlib.contextmanager
@@ -164,12 +165,12 @@ class LocalRunner:
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
-        """Cycles on the wall clock. What a first use would cost in the middle of a cycle is paid before: every
-        codec's encoders and decoders are built, and the schedule starts once the first cycle is done (numba's
-        kernels and the nodes' first calls)."""
+        """Cycles on the wall clock, under SCHED_FIFO where allowed (`priority`). What a first use would cost in
+        the middle of a cycle is paid before: every codec's encoders and decoders are built, and the schedule
+        starts once the first cycle is done (numba's kernels and the nodes' first calls)."""
         for codec in {id(c): c for node in self.nodes for c in node.codecs.values()}.values():
             codec.compile_all()
-        with self._routed(), frozen_heap(), collecting_when_idle() as collector:
+        with self._routed(), frozen_heap(), collecting_when_idle() as collector, realtime_priority():
             return self._ticks_realtime(duration_s, until, collector)
 
     def _cycle(self, now: float) -> None:

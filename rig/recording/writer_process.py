@@ -9,7 +9,8 @@ and reports a stopped recording (a full disk) back, which `poll` picks up. The
 file is the same as one written in the process. The child ignores SIGINT and
 SIGTERM: the parent's close finishes the file, and if the parent dies (even by
 SIGKILL, or in the middle of a send) the pipe's end-of-file makes the child
-finish it with every entry it received whole. The parent's objects are frozen
+finish it with every entry it received whole. The child runs at a lower
+priority (nice +10) than the nodes. The parent's objects are frozen
 for the fork (`gc.freeze`), so that the child's garbage collections do not
 copy the pages they share.
 """
@@ -23,6 +24,7 @@ import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
+from cranehil.runtime.priority import background_priority
 from cranehil.runtime.runner import frozen_heap
 
 from .mcap_layout import Entry, Recording, RecordingError
@@ -39,6 +41,7 @@ def _serve(make: Callable[[], Recording], inbox: Connection, inbox_tx: Connectio
     """The child: apply the parent's calls to the recording until close (or the parent's end of the pipe)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    background_priority()   # where it shares a core with the nodes' cycles, they go first
     inbox_tx.close()  # the parent's end: once the parent is gone, recv() sees end-of-file
     recording = make()
     reported = False

@@ -64,6 +64,23 @@ def test_a_writer_that_dies_is_reported_and_the_recording_stops(tmp_path):
     assert f"exit status {-signal.SIGKILL}" in str(rec.error)
 
 
+def _nice(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as f:
+        return int(f.read().rsplit(")", 1)[1].split()[16])   # field 19, after the command's name
+
+
+def test_the_writer_runs_at_a_lower_priority_than_the_nodes(tmp_path):
+    rec = RecorderNode(bus_codecs(), tmp_path / "nice.mcap", attachments=[], metadata={})
+    try:
+        child = rec._recording._child
+        deadline = time.monotonic() + 10
+        while _nice(child.pid) == _nice(os.getpid()) and time.monotonic() < deadline:
+            time.sleep(0.01)   # it lowers its own priority first thing
+        assert _nice(child.pid) == _nice(os.getpid()) + 10
+    finally:
+        rec.close()
+
+
 CHILD = r"""
 import sys, time
 from cranehil.dbc.codec import bus_codecs
