@@ -93,12 +93,16 @@ TEN_MINUTE_LINE = ["path.legs_m=[" + ", ".join(["[1.5, 0.0], [-1.5, 0.0]"] * 18)
 
 
 def ten_minute_line() -> Scenario:
+    """The line scenario back and forth for 579 s."""
     return load_scenario("line", TEN_MINUTE_LINE)
 
 
-def _children(pid: int) -> list[int]:
-    with open(f"/proc/{pid}/task/{pid}/children") as f:
-        return [int(c) for c in f.read().split()]
+def _writer(pid: int) -> int:
+    """The recording's writer among the children of process `pid`: the one forked (the same command line), not
+    started (StopIteration while there is none)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    own = Path(f"/proc/{pid}/cmdline").read_bytes()
+    return next(int(c) for c in children if Path(f"/proc/{c}/cmdline").read_bytes() == own)
 
 
 def long_run_memory() -> None:
@@ -114,10 +118,12 @@ def long_run_memory() -> None:
         with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) as proc:
             while proc.poll() is None:
                 with contextlib.suppress(OSError, StopIteration):   # not started yet, or ending
-                    writer = next(iter(_children(proc.pid)))
+                    writer = _writer(proc.pid)
                     (rss, _), (w_rss, w_private) = _memory_mb(proc.pid), _memory_mb(writer)
                     samples.append((rss, w_rss, rss + w_private))
                 time.sleep(0.2)
+            if proc.returncode != 0:
+                raise SystemExit(f"{' '.join(cmd)}: exit status {proc.returncode}")
             sim = json.loads(proc.stdout.read().splitlines()[-1])["sim_time_s"]
     early = samples[min(15, len(samples) - 1)]
     for i, what in enumerate(("the run's process, resident", "the writer process, resident",

@@ -87,19 +87,20 @@ def run() -> NoReturn:
 
     A run leaves some 10^5 objects and numba's compiled code behind; freeing them one by one at interpreter
     exit takes 0.1-0.2 s of every command, for nothing. So once the command is done the exit handlers run
-    (logging flushes, multiprocessing reaps its children, Dask closes), the standard streams are flushed and
-    the process exits at once. Where another non-daemon thread still runs, the exit is the ordinary one,
-    which waits for it."""
+    (logging flushes, multiprocessing reaps its children, Dask closes), Python's standard streams are flushed
+    and the process exits at once (files and buses a command left open are not finalized: every command
+    closes its own). Where another non-daemon thread still runs, the exit is the ordinary one, which waits
+    for it."""
     code = main()
-    if threading.active_count() > 1 and any(not t.daemon for t in threading.enumerate()
-                                            if t is not threading.main_thread()):
+    if any(not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
         sys.exit(code)
-    atexit._run_exitfuncs()
-    try:
-        sys.stdout.flush()
-        sys.stderr.flush()
-    except (OSError, ValueError):   # a closed pipe or stream: what Python's own exit reports as status 120
-        code = code or 120
+    atexit._run_exitfuncs()   # (private, but the interpreter's own exit calls the same)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None and not stream.closed:
+                stream.flush()
+        except OSError:   # a closed pipe: what Python's own exit reports as status 120
+            code = code or 120
     os._exit(code)
 
 

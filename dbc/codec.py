@@ -176,14 +176,17 @@ def _on_first_call(spec: MessageSpec, name: str, build: Callable[[MessageSpec], 
     compiling all of a DBC's costs 0.1 s at start-up, and a node uses a few."""
     built: Callable | None = None
 
-    def first_call(arg):
+    def compile_now() -> Callable:
         nonlocal built
         if built is None:
             built = build(spec)
             setattr(spec, name, built)
-        return built(arg)
+        return built
 
-    first_call.build = build   # what `Codec.compile_all` finds a stand-in by
+    def first_call(arg):
+        return compile_now()(arg)
+
+    first_call.compile_now = compile_now   # what `Codec.compile_all` finds a stand-in by
     return first_call
 
 
@@ -232,9 +235,9 @@ class Codec:
         its clock starts, where a first use in the middle of a cycle would cost the cycle about a millisecond."""
         for spec in self.messages.values():
             for name in ("encoder", "decoder"):
-                build = getattr(getattr(spec, name), "build", None)
-                if build is not None:
-                    setattr(spec, name, build(spec))
+                compile_now = getattr(getattr(spec, name), "compile_now", None)
+                if compile_now is not None:
+                    compile_now()
 
     @classmethod
     def load(cls, path: str | Path, bus: str | None = None) -> Codec:

@@ -52,8 +52,9 @@ def test_the_entry_point_skips_the_teardown_but_not_the_exit_handlers_nor_the_ou
 
 
 def test_the_entry_point_exits_the_ordinary_way_while_another_thread_runs():
-    thread = ("import threading, time\n"
-              "threading.Thread(target=lambda: (time.sleep(0.3), print('thread done', flush=True))).start()")
+    thread = ("import threading\n"
+              "threading.Thread(target=lambda: (threading.main_thread().join(), print('thread done', flush=True)))"
+              ".start()")
     done = _run_entry(["protocol", "busload"], before=thread)
     assert done.returncode == 0, done.stderr
     assert "thread done" in done.stdout and "torn down" in done.stdout

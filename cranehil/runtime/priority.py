@@ -1,15 +1,13 @@
 """Scheduling priority for real-time cycles, and a lower one for background work.
 
-A 10 ms cycle that becomes runnable while another process holds the core
-waits a scheduler slice, 3-12 ms measured on this two-core machine with the
-recorder's writer busy. Where the process may (root, CAP_SYS_NICE or an
-RLIMIT_RTPRIO above zero, as on a rig's real-time kernel), the thread running
-the cycles is put under the SCHED_FIFO policy for the run (`realtime_priority`),
-so it preempts every ordinary process; the kernel's real-time throttling (5 %
-of each second left to the others) keeps a runaway loop from freezing the
-machine. Elsewhere it runs at its ordinary priority, and says so once.
-Background processes (the recording's writer) lower their own priority
-(`background_priority`), so that in a contest for a core the cycles win.
+A cycle that becomes runnable while another process holds the core waits a
+scheduler slice (3-12 ms measured here, behind the recording's writer). Where
+the process may (root or CAP_SYS_NICE, or an RLIMIT_RTPRIO of at least
+`FIFO_PRIORITY`), the thread running the cycles is put under SCHED_FIFO for
+the run (`realtime_priority`), so it preempts every ordinary process; children
+it starts get the ordinary policy back (SCHED_RESET_ON_FORK). A thread that
+already runs under a real-time policy (`chrt`) keeps it. The writer of a
+real-time recording lowers its own priority (`background_priority`).
 """
 
 from __future__ import annotations
@@ -23,25 +21,33 @@ log = logging.getLogger(__name__)
 
 FIFO_PRIORITY = 10   # of 1-99: above ordinary work, below the kernel's own real-time threads (50)
 BACKGROUND_NICE = 10
+_REALTIME = (getattr(os, "SCHED_FIFO", None), getattr(os, "SCHED_RR", None))
 
 
 @contextlib.contextmanager
 def realtime_priority() -> Iterator[bool]:
-    """The calling thread under SCHED_FIFO for the block where allowed (yields whether it is), as before after."""
+    """The calling thread under SCHED_FIFO for the block where allowed (yields whether it runs under a real-time
+    policy), its policy as before after."""
     if not hasattr(os, "sched_setscheduler"):
         yield False
         return
+    reset_on_fork = getattr(os, "SCHED_RESET_ON_FORK", 0)
     policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
-    except OSError as exc:
-        log.info("real time at ordinary priority: SCHED_FIFO not allowed (%s)", exc.strerror)
-        yield False
+    if policy & ~reset_on_fork in _REALTIME:
+        yield True
         return
     try:
-        yield True
+        os.sched_setscheduler(0, os.SCHED_FIFO | reset_on_fork, os.sched_param(FIFO_PRIORITY))
+    except OSError as exc:
+        log.info("real-time cycles at ordinary priority: SCHED_FIFO not allowed (%s)", exc.strerror)
+        raised = False
+    else:
+        raised = True
+    try:
+        yield raised
     finally:
-        os.sched_setscheduler(0, policy, param)
+        if raised:
+            os.sched_setscheduler(0, policy, param)
 
 
 def background_priority() -> None:

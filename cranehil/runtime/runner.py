@@ -165,12 +165,13 @@ class LocalRunner:
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)
 
     def run_realtime(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
-        """Cycles on the wall clock, under SCHED_FIFO where allowed (`priority`). What a first use would cost in
-        the middle of a cycle is paid before: every codec's encoders and decoders are built, and the schedule
-        starts once the first cycle is done (numba's kernels and the nodes' first calls)."""
+        """Cycles on the wall clock, under SCHED_FIFO where allowed (`priority`), the garbage collected in their
+        waits (`idle_gc`). What a first use would cost in the middle of a cycle is paid before: every codec's
+        encoders and decoders are built, and the schedule starts once the first cycle is done (numba's kernels
+        and the nodes' first calls)."""
         for codec in {id(c): c for node in self.nodes for c in node.codecs.values()}.values():
             codec.compile_all()
-        with self._routed(), frozen_heap(), collecting_when_idle() as collector, realtime_priority():
+        with self._routed(), frozen_heap(), collecting_when_idle() as collector:
             return self._ticks_realtime(duration_s, until, collector)
 
     def _cycle(self, now: float) -> None:
@@ -190,13 +191,15 @@ class LocalRunner:
         self._cycle(0.0)
         clock = RealTimeClock(self.period_s)
         now, ticks = 0.0, 1
-        while not (until is not None and until()):
-            collector.new_cycle()
-            now = clock.wait_next(idle)
-            if now > duration_s + 1e-9:
-                break
-            self._cycle(now)
-            ticks += 1
+        with realtime_priority():
+            while not (until is not None and until()):
+                collector.new_cycle()
+                now = clock.wait_next(idle)
+                if now > duration_s + 1e-9:
+                    break
+                self._cycle(now)
+                collector.forced()
+                ticks += 1
         late = sorted(clock.lateness)
         p99 = late[min(len(late) - 1, int(0.99 * len(late)))] if late else 0.0
         return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late[-1] if late else 0.0, p99)

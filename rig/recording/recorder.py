@@ -40,7 +40,7 @@ class RecorderNode(Node):
                  attachments: list[Attachment], metadata: dict[str, str], sim_time: bool = True,
                  background: bool = True, faults: list[dict] | None = None):
         """Records to a file path or an open binary stream; with `background` (and a path, on a platform that
-        forks) a writer process does the writing."""
+        forks) a writer process does the writing, at a lower priority in a real-time run (not `sim_time`)."""
         super().__init__("Recorder", codecs)
         path = output if isinstance(output, str | Path) else None
         name = str(path) if path else "recording"
@@ -51,7 +51,7 @@ class RecorderNode(Node):
                              sim_time=sim_time, close_stream=path is not None, faults=faults)
 
         if background and path is not None and can_fork():
-            self._recording: Recording | RecordingProcess = RecordingProcess(make, name)
+            self._recording: Recording | RecordingProcess = RecordingProcess(make, name, niced=not sim_time)
             stream.close()  # the writer has its own copy of the file
         else:
             self._recording = make()

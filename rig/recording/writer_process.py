@@ -9,8 +9,8 @@ and reports a stopped recording (a full disk) back, which `poll` picks up. The
 file is the same as one written in the process. The child ignores SIGINT and
 SIGTERM: the parent's close finishes the file, and if the parent dies (even by
 SIGKILL, or in the middle of a send) the pipe's end-of-file makes the child
-finish it with every entry it received whole. The child runs at a lower
-priority (nice +10) than the nodes. The parent's objects are frozen
+finish it with every entry it received whole. Behind a real-time run the
+child runs at a lower priority (nice +10). The parent's objects are frozen
 for the fork (`gc.freeze`), so that the child's garbage collections do not
 copy the pages they share.
 """
@@ -37,11 +37,13 @@ def can_fork() -> bool:
     return "fork" in multiprocessing.get_all_start_methods()
 
 
-def _serve(make: Callable[[], Recording], inbox: Connection, inbox_tx: Connection, outbox: Connection) -> None:
+def _serve(make: Callable[[], Recording], inbox: Connection, inbox_tx: Connection, outbox: Connection,
+           niced: bool) -> None:
     """The child: apply the parent's calls to the recording until close (or the parent's end of the pipe)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    background_priority()   # where it shares a core with the nodes' cycles, they go first
+    if niced:
+        background_priority()   # where it shares a core with real-time cycles, they go first
     inbox_tx.close()  # the parent's end: once the parent is gone, recv() sees end-of-file
     recording = make()
     reported = False
@@ -63,8 +65,9 @@ def _serve(make: Callable[[], Recording], inbox: Connection, inbox_tx: Connectio
 
 
 class RecordingProcess:
-    def __init__(self, make: Callable[[], Recording], name: str):
-        """Forks the writer, which calls `make()` to start the file; `name` is what errors call the recording."""
+    def __init__(self, make: Callable[[], Recording], name: str, niced: bool = False):
+        """Forks the writer, which calls `make()` to start the file; `name` is what errors call the recording;
+        `niced`: the writer runs at a lower priority (behind a real-time run's cycles)."""
         self.name = name
         self.error: RecordingError | None = None
         self._finished = False
@@ -75,7 +78,7 @@ class RecordingProcess:
         self._rx, outbox = ctx.Pipe(duplex=False)
         self._readable = select.poll()   # one poll object: Connection.poll builds a selector per call
         self._readable.register(self._rx.fileno(), select.POLLIN)
-        self._child = ctx.Process(target=_serve, args=(make, inbox, self._tx, outbox), name="cranehil-recording",
+        self._child = ctx.Process(target=_serve, args=(make, inbox, self._tx, outbox, niced), name="cranehil-recording",
                                   daemon=False)
         with frozen_heap():   # the child's collections then leave the parent's objects, and their shared pages, alone
             self._child.start()

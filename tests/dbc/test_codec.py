@@ -167,7 +167,7 @@ def test_codecs_built_all_at_once_still_agree_with_cantools():
     for bus, codec in {"machine": machine_codec(), "rig": rig_codec()}.items():
         codec.compile_all()
         for name, spec in codec.messages.items():
-            assert not hasattr(spec.encoder, "build") and not hasattr(spec.decoder, "build"), name
+            assert not hasattr(spec.encoder, "compile_now") and not hasattr(spec.decoder, "compile_now"), name
             values = _upper_values(spec)
             payload = codec.encode(name, values)
             reference = CANTOOLS[bus].decode_message(spec.frame_id, payload, decode_choices=False)

@@ -5,6 +5,7 @@ guest that `python -m tests.vcan.vm` boots); elsewhere they are skipped, and
 `make test` runs them in the guest.
 """
 
+import contextlib
 import json
 import os
 import shutil
@@ -61,19 +62,25 @@ def cranehil_up(*args: str) -> list[str]:
             "--ready-timeout", "900", "--tick-timeout", "120"]
 
 
-def run_up(*args: str, timeout_s: float = 1800) -> subprocess.CompletedProcess:
-    """`cranehil up` in a session of its own; past `timeout_s`, or when the test is stopped (pytest-timeout), the
-    whole session is killed, its node processes with it, so none is left to load the guest for the tests after."""
+def kill_session(pid: int) -> None:
+    """Kill what is left of the session `pid` leads (a node process `up` left behind, or all of it)."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(pid, signal.SIGKILL)
+
+
+def run_up(*args: str, timeout_s: float = 840) -> subprocess.CompletedProcess:
+    """`cranehil up` in a session of its own, killed whole at the end (or past `timeout_s`, within the guest's
+    15 minutes a test: then with its error output), so no node process is left to load the guest for the
+    tests after."""
     proc = subprocess.Popen(cranehil_up(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout_s)
-    except BaseException as exc:
-        os.killpg(proc.pid, signal.SIGKILL)
-        err = proc.communicate()[1]
-        if isinstance(exc, subprocess.TimeoutExpired):
-            pytest.fail(f"cranehil up did not finish within {timeout_s:g} s: {err[-3000:]}")
-        raise
+    except subprocess.TimeoutExpired:
+        kill_session(proc.pid)
+        pytest.fail(f"cranehil up did not finish within {timeout_s:g} s: {proc.communicate()[1][-3000:]}")
+    finally:
+        kill_session(proc.pid)
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
@@ -127,8 +134,7 @@ def test_up_names_a_killed_node_and_still_finishes_the_recording(tmp_path):
         os.kill(pid, signal.SIGKILL)
         rest = up.communicate(timeout=600)[1]
     finally:
-        if up.poll() is None:
-            os.killpg(up.pid, signal.SIGKILL)   # with its node processes
+        kill_session(up.pid)   # with any node process left
     assert up.returncode == 3, rest
     assert "node Valve2 died (killed by signal 9)" in rest
     part = tmp_path / "killed.partial.mcap"   # the run did not finish: its recording stays beside the output

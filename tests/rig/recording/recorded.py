@@ -74,12 +74,15 @@ def first_difference(path_a, path_b) -> str | None:
             return None
         fa.seek(0)
         fb.seek(0)
-        a = make_reader(fa).iter_messages(log_time_order=False)
-        b = make_reader(fb).iter_messages(log_time_order=False)
-        for k, ((_, ca, ma), (_, cb, mb)) in enumerate(zip(a, b, strict=False)):
-            if (ca.topic, ma.log_time, ma.data) != (cb.topic, mb.log_time, mb.data):
-                at = next((i for i, (x, y) in enumerate(zip(ma.data, mb.data, strict=False)) if x != y), 0)
-                near = slice(max(0, at - 60), at + 120)
-                return (f"message {k}: {ca.topic} at {ma.log_time / 1e9:.3f} s, byte {at}: {ma.data[near]!r} against "
-                        f"{cb.topic} at {mb.log_time / 1e9:.3f} s: {mb.data[near]!r}")
-        return f"the messages agree as far as the shorter file goes; {sum(1 for _ in a)} vs {sum(1 for _ in b)} more"
+        a = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(fa).iter_messages(log_time_order=False)]
+        b = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(fb).iter_messages(log_time_order=False)]
+    for k, ((topic_a, time_a, data_a), (topic_b, time_b, data_b)) in enumerate(zip(a, b, strict=False)):
+        if (topic_a, time_a, data_a) != (topic_b, time_b, data_b):
+            at = next((i for i, (x, y) in enumerate(zip(data_a, data_b, strict=False)) if x != y),
+                      min(len(data_a), len(data_b)))
+            near = slice(max(0, at - 60), at + 120)
+            return (f"message {k}: {topic_a} at {time_a / 1e9:.3f} s, byte {at}: {data_a[near]!r} against "
+                    f"{topic_b} at {time_b / 1e9:.3f} s: {data_b[near]!r}")
+    if len(a) != len(b):
+        return f"the messages agree as far as the shorter file goes: {len(a)} against {len(b)}"
+    return "the messages are the same: the files differ in other records (schemas, metadata, attachments)"

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.runtime.priority import BACKGROUND_NICE
 
 SENSOR = bus_codecs()["machine"].node_addresses["ShoulderSensor"]
 
@@ -69,22 +70,29 @@ def _nice(pid: int) -> int:
         return int(f.read().rsplit(")", 1)[1].split()[16])   # field 19, after the command's name
 
 
-def test_the_writer_runs_at_a_lower_priority_than_the_nodes(tmp_path):
-    rec = RecorderNode(bus_codecs(), tmp_path / "nice.mcap", attachments=[], metadata={})
-    try:
-        child = rec._recording._child
-        deadline = time.monotonic() + 10
-        while _nice(child.pid) == _nice(os.getpid()) and time.monotonic() < deadline:
-            time.sleep(0.01)   # it lowers its own priority first thing
-        assert _nice(child.pid) == _nice(os.getpid()) + 10
-    finally:
-        rec.close()
+def test_the_writer_of_a_real_time_run_runs_at_a_lower_priority_than_the_nodes(tmp_path):
+    """Niced behind a real-time run (where the parent is not niced already), as the nodes in a simulated one."""
+    if _nice(os.getpid()) > 19 - BACKGROUND_NICE:
+        pytest.skip("this process is niced too far already to see the writer's")
+    niced = {}
+    for sim_time in (False, True):
+        rec = RecorderNode(bus_codecs(), tmp_path / f"nice-{sim_time}.mcap", attachments=[], metadata={},
+                           sim_time=sim_time)
+        try:
+            child, deadline = rec._recording._child.pid, time.monotonic() + 2.0
+            while _nice(child) == _nice(os.getpid()) and time.monotonic() < deadline:
+                time.sleep(0.01)   # it lowers its own priority first thing, if at all
+            niced[sim_time] = _nice(child) - _nice(os.getpid())
+        finally:
+            rec.close()
+    assert niced == {False: BACKGROUND_NICE, True: 0}
 
 
 CHILD = r"""
 import sys, time
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.runtime.priority import BACKGROUND_NICE
 codecs = bus_codecs()
 rec = RecorderNode(codecs, sys.argv[1], attachments=[], metadata={})
 for k in range(200):
