@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench lint fixtures clean
+.PHONY: run test bench lint fixtures clean compiled
 
 $(BIN)/python:
 	@$(PYTHON) -m venv $(VENV) 2>/dev/null || { \
@@ -13,23 +13,25 @@ $(BIN)/python:
 	  else sudo apt-get update -qq && sudo apt-get install -y -qq python3-venv; fi; \
 	  rm -rf $(VENV); $(PYTHON) -m venv $(VENV); }
 
-# The editable install leaves the project's own modules uncompiled; compiling them here, as pip does for
-# what it installs, spares every process (and the test VM's, 13x slower) compiling them at each start where
-# PYTHONDONTWRITEBYTECODE keeps Python from caching them itself.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev]'
-	$(BIN)/python -m compileall -q -j 0 cranehil dbc gateway firmware_sim rig tools tests bench
 	@touch $(STAMP)
 
-run: $(STAMP)
+# The editable install leaves the project's own modules uncompiled; compiling them (what has changed since),
+# as pip does for what it installs, spares every process (and the test VM's, 13x slower) compiling them at
+# each start where PYTHONDONTWRITEBYTECODE keeps Python from caching them itself.
+compiled: $(STAMP)
+	@$(BIN)/python -m compileall -q -j 0 cranehil dbc gateway firmware_sim rig tools tests bench
+
+run: compiled
 	$(BIN)/cranehil run rectangle
 
 # The bundled fault suite runs through `cranehil test` (JUnit in out/fault-suite.xml). The SocketCAN tests need
 # vcan0/vcan1: run directly where the kernel has them, else in a small VM. There a test
 # that hangs is stopped after 15 min with its stack (the longest takes 6), so the
 # ones after it still run and the guest's own limit is not what ends the suite.
-test: $(STAMP)
+test: compiled
 	$(BIN)/python -m pytest -q
 	$(BIN)/cranehil test --junit out/fault-suite.xml
 	@if [ -e /sys/class/net/vcan0 ] && [ -e /sys/class/net/vcan1 ]; then \
@@ -39,7 +41,7 @@ test: $(STAMP)
 	    $(BIN)/python -m pytest -q -p no:cacheprovider --color=no --timeout 900 -m vcan tests/vcan; \
 	fi
 
-bench: $(STAMP)
+bench: compiled
 	$(BIN)/python -m bench
 
 # Re-record the re-simulation fixtures after a deliberate change of the controller, the valves or the plant.
