@@ -14,14 +14,14 @@ from .bench_rig import ten_minute_line
 
 
 def main() -> None:
-    slow: list[tuple[int, float]] = []
+    slow: list[tuple[int, float, bool]] = []   # (generation, s, automatic: start-up or finish)
     started: dict[str, float] = {}
 
     def timed(phase: str, info: dict) -> None:
         if phase == "start":
             started["t"] = time.perf_counter()
         elif "t" in started and time.perf_counter() - started["t"] > 0.003:
-            slow.append((info["generation"], time.perf_counter() - started["t"]))
+            slow.append((info["generation"], time.perf_counter() - started["t"], gc.isenabled()))
 
     gc.callbacks.append(timed)
     try:
@@ -32,4 +32,5 @@ def main() -> None:
     print(f"real time, {r['sim_time_s']:.0f} s line with recording, {r['ticks']} cycles of 10 ms: "
           f"{r['missed_cycles']} missed, lateness p99 {r['p99_lateness_s'] * 1e3:.2f} ms, "
           f"max {r['max_lateness_s'] * 1e3:.2f} ms; garbage collections over 3 ms: "
-          + (", ".join(f"generation {g} {d * 1e3:.0f} ms" for g, d in slow) or "none"))
+          + (", ".join(f"generation {g} {d * 1e3:.0f} ms" + (" (outside the cycles)" if automatic else "")
+                       for g, d, automatic in slow) or "none"))
