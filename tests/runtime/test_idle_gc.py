@@ -1,4 +1,5 @@
-"""Real-time runs collect garbage only in a cycle's wait: young generations, once a cycle, survivors frozen."""
+"""Real-time runs collect garbage only in a cycle's wait (young generations once a cycle, every generation every
+so many), or in the cycle when its waits never come."""
 
 import gc
 import time

@@ -13,8 +13,6 @@ RESET = getattr(os, "SCHED_RESET_ON_FORK", 0)
 POLICY = f"print(os.sched_getscheduler(0) & ~{RESET})"
 
 
-
-
 @needs_fifo
 def test_the_cycles_run_first_in_first_out_their_children_not_and_the_policy_is_restored_after():
     assert os.sched_getscheduler(0) == os.SCHED_OTHER
@@ -27,8 +25,8 @@ def test_the_cycles_run_first_in_first_out_their_children_not_and_the_policy_is_
 @needs_fifo
 def test_a_thread_already_real_time_keeps_its_priority():
     done = python_c("from cranehil.runtime.priority import realtime_priority\n"
-                   "with realtime_priority() as raised:\n    print(raised, os.sched_getparam(0).sched_priority)",
-                   "chrt", "-f", "30")
+                    "with realtime_priority() as raised:\n    print(raised, os.sched_getparam(0).sched_priority)",
+                    "chrt", "-f", "30")
     assert done.stdout.split() == ["True", "30"], done.stderr
 
 
@@ -37,9 +35,9 @@ def test_without_the_right_the_cycles_run_at_ordinary_priority():
     """In a Python whose process lacks CAP_SYS_NICE (setpriv drops it from the bounding set, so even root's exec
     gets none; RLIMIT_RTPRIO is 0)."""
     done = python_c("import logging\nlogging.basicConfig(level=logging.INFO)\n"
-                   "from cranehil.runtime.priority import realtime_priority\n"
-                   "with realtime_priority() as raised:\n    print(raised)\n" + POLICY,
-                   "setpriv", "--bounding-set", "-sys_nice")
+                    "from cranehil.runtime.priority import realtime_priority\n"
+                    "with realtime_priority() as raised:\n    print(raised)\n" + POLICY,
+                    "setpriv", "--bounding-set", "-sys_nice")
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["False", str(os.SCHED_OTHER)]
     assert "SCHED_FIFO not allowed" in done.stderr and "Traceback" not in done.stderr
@@ -47,6 +45,6 @@ def test_without_the_right_the_cycles_run_at_ordinary_priority():
 
 def test_background_work_is_niced():
     done = python_c("from cranehil.runtime.priority import background_priority\n"
-                   "before = os.nice(0)\nbackground_priority()\nprint(os.nice(0) - before, before)")
+                    "before = os.nice(0)\nbackground_priority()\nprint(os.nice(0) - before, before)")
     change, before = map(int, done.stdout.split())
     assert change == min(BACKGROUND_NICE, 19 - before)

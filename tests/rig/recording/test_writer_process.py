@@ -92,7 +92,6 @@ CHILD = r"""
 import sys, time
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.recording.recorder import RecorderNode
-from cranehil.runtime.priority import BACKGROUND_NICE
 codecs = bus_codecs()
 rec = RecorderNode(codecs, sys.argv[1], attachments=[], metadata={})
 for k in range(200):
