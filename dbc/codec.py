@@ -1,6 +1,6 @@
 """Fast, strict frame codec over a cantools database.
 
-cantools parses the DBC; `compiled` turns each message into a generated
+cantools parses the DBC (once per content: `parse_cache`); `compiled` turns each message into a generated
 encoder and decoder, a few integer operations per signal. J1939 frames are matched by PGN, ignoring priority, source
 and (for PDU1) destination address, which cantools cannot do (cantools issue
 #736); the sender's address comes back with the decoded values and is filled in
@@ -25,6 +25,7 @@ import cantools
 from . import MACHINE_DBC, RIG_DBC, j1939
 from .compiled import build_decoder, build_encoder
 from .errors import UnknownFrameError, UnknownMessageError
+from .parse_cache import load_database
 
 MAX_OWN_IDS = 4096
 
@@ -242,7 +243,7 @@ class Codec:
     @classmethod
     def load(cls, path: str | Path, bus: str | None = None) -> Codec:
         path = Path(path)
-        return cls(cantools.database.load_file(str(path), strict=True), bus or path.stem)
+        return cls(load_database(path), bus or path.stem)
 
     def message(self, name: str) -> MessageSpec:
         try:
