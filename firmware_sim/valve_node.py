@@ -142,6 +142,7 @@ class ValveNode(Node):
         self.position: float | None = None
         self.force = 0.0
         self.voltages = (0.0, 0.0)
+        self._voltages_plausible = False
         self.rate_estimate = 0.0
         self.state = ValveState.Blocked
         self.sequence_fault = False
@@ -319,7 +320,8 @@ class ValveNode(Node):
     def _on_inputs(self, decoded: Decoded, now: float) -> None:
         v = decoded.values
         self.spool_position = v["SpoolPosition"]
-        self.voltages = (v["AnalogInput1"], v["AnalogInput2"])
+        u1, u2 = self.voltages = (v["AnalogInput1"], v["AnalogInput2"])
+        self._voltages_plausible = analog.AnalogScale.plausible(u1) and analog.AnalogScale.plausible(u2)
         position = self.position_scale.from_volts(v["AnalogInput1"])
         if self.position is not None:
             rate = (position - self.position) / self.period_s
@@ -329,7 +331,7 @@ class ValveNode(Node):
 
     @property
     def sensor_fault(self) -> bool:
-        return self._io.is_stale(self.now) or not all(analog.AnalogScale.plausible(u) for u in self.voltages)
+        return not self._voltages_plausible or self._io.is_stale(self.now)
 
     def start(self, now: float) -> None:
         self._send_claim()

@@ -128,8 +128,9 @@ class Node:
         self._hooks_sent = type(self).on_sent is not Node.on_sent
         self._own_send_frame = type(self).send_frame is not Node.send_frame   # then every frame goes through it
         self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int, bool]] = {}
-        self.sent: Counter[str] = Counter()
-        self.sent_own: Counter[str] = Counter()   # of those, the bus's own frames (`Codec.is_own`): lockstep's
+        self.sent: dict[str, int] = dict.fromkeys(codecs, 0)   # frames sent per bus
+        # of those, the bus's own frames (`Codec.is_own`): what lockstep counts
+        self.sent_own: dict[str, int] = dict.fromkeys(codecs, 0)
         self.errors: Counter[tuple[str, str]] = Counter()
         self.now = 0.0
         self._next_step: float | None = None

@@ -21,6 +21,7 @@ import contextlib
 import multiprocessing
 import select
 import signal
+import time
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
@@ -31,6 +32,7 @@ from .mcap_layout import Entry, Recording, RecordingError
 
 CLOSE_TIMEOUT_S = 120.0
 SEND_EVERY_ENTRIES = 1024  # a few tenths of a simulated second of the rig's traffic per pipe write
+POLL_EVERY_S = 0.05   # `poll` looks at the pipe at most this often (wall clock): a look every tick cost a run 3 %
 
 
 def can_fork() -> bool:
@@ -85,6 +87,7 @@ class RecordingProcess:
         inbox.close()
         outbox.close()
         self._closed = False
+        self._next_poll_s = 0.0
 
     def _call(self, op: str, *args) -> None:
         if self.error is not None:
@@ -123,8 +126,10 @@ class RecordingProcess:
         self._call("flush", now_s)
 
     def poll(self) -> RecordingError | None:
-        """The writer's error, if it has reported one by now."""
-        if self.error is None and not self._closed:
+        """The writer's error, if it has reported one by now (or within the last `POLL_EVERY_S`; every hand-over
+        looks first, too)."""
+        if self.error is None and not self._closed and time.monotonic() >= self._next_poll_s:
+            self._next_poll_s = time.monotonic() + POLL_EVERY_S
             self._poll()
         return self.error
 
