@@ -3,7 +3,7 @@ and in process.
 
 First `cranehil run rectangle` as a whole process timed from outside
 (start-up, numba's cache, building the nodes, the writer process, finishing
-the file: median of 3), against `python -c "import can, cantools"` in the
+the file: median of 5, interleaved with the baseline), against `python -c "import can, cantools"` in the
 same run (goal >= 20x real time). Then three runs of the same scenario in
 this process, after a short warm-up (numba's cache loaded):
 recording with the writer process (the default), recording in this process,
@@ -44,17 +44,24 @@ def _wall(cmd: list[str]) -> tuple[float, str]:
 
 
 def whole_process() -> None:
-    """`cranehil run rectangle --json` from outside the process, median of 3, after one untimed run."""
+    """`cranehil run rectangle --json` from outside the process, median (and range) of 5, after one untimed run,
+    against the baseline's median of 5 measured in between: this machine's timing wanders by 10 % from run to
+    run."""
     cranehil = str(Path(sys.executable).with_name("cranehil"))
+    walls, bases, outs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [cranehil, "run", "rectangle", "--json", "--out", str(Path(tmp) / "rect.mcap")]
         _wall(cmd)   # numba's cache and the OS's file cache warm, as for a user's second run
-        walls, outs = zip(*(_wall(cmd) for _ in range(3)), strict=True)
-    base = statistics.median(_wall([sys.executable, "-c", "import can, cantools"])[0] for _ in range(3))
-    wall = statistics.median(walls)
+        for _ in range(5):
+            wall, out = _wall(cmd)
+            walls.append(wall)
+            outs.append(out)
+            bases.append(_wall([sys.executable, "-c", "import can, cantools"])[0])
+    wall, base = statistics.median(walls), statistics.median(bases)
     sim = json.loads(outs[0])["sim_time_s"]
-    print(f"cranehil run rectangle, whole process: {wall:.2f} s for {sim:.0f} s simulated = {sim / wall:.1f}x real "
-          f"time (goal >= 20x); baseline python -c 'import can, cantools' {base:.2f} s, ratio {wall / base:.1f}")
+    print(f"cranehil run rectangle, whole process: {wall:.2f} s (range {min(walls):.2f}-{max(walls):.2f}) for "
+          f"{sim:.0f} s simulated = {sim / wall:.1f}x real time (goal >= 20x); baseline python -c "
+          f"'import can, cantools' {base:.2f} s, ratio {wall / base:.1f}")
 
 
 def main() -> None:
