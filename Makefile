@@ -1,9 +1,11 @@
 # Two entry points: `make run` (set up and run the rig) and `make test`.
-# The distribution's interpreter where it is recent enough (what the README's fresh machine has): Debian's and
-# Ubuntu's are built with profile-guided and link-time optimisation, and start a command about 0.1 s sooner
-# than a plain source build (pyenv's default, first on many a PATH). `make PYTHON=...` picks another.
-PYTHON ?= $(shell /usr/bin/python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null \
-            && echo /usr/bin/python3 || echo python3)
+# The distribution's interpreter, where it is 3.11 or newer and can make a venv (the README's fresh machine's):
+# Debian's and Ubuntu's are built with profile-guided and link-time optimisation, and start a command about
+# 0.1 s sooner than a plain source build (pyenv's default, first on many a PATH). `make PYTHON=...` picks another.
+ifeq ($(origin PYTHON),undefined)
+PYTHON := $(shell /usr/bin/python3 -c 'import sys, ensurepip, venv; sys.exit(sys.version_info < (3, 11))' \
+            2>/dev/null && echo /usr/bin/python3 || echo python3)
+endif
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed

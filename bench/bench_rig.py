@@ -51,10 +51,10 @@ def whole_process() -> None:
     walls, bases, outs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [cranehil, "run", "rectangle", "--json", "--out", str(Path(tmp) / "rect.mcap")]
-        _wall(cmd)   # numba's cache and the OS's file cache warm, as for a user's second run
+        _wall(cmd)   # numba's and the DBC's caches and the OS's file cache warm, as for a user's second run
         for _ in range(5):
-            wall, out = _wall(cmd)
-            walls.append(wall)
+            seconds, out = _wall(cmd)
+            walls.append(seconds)
             outs.append(out)
             bases.append(_wall([sys.executable, "-c", "import can, cantools"])[0])
     wall, base = statistics.median(walls), statistics.median(bases)

@@ -142,7 +142,6 @@ class ValveNode(Node):
         self.position: float | None = None
         self.force = 0.0
         self.voltages = (0.0, 0.0)
-        self._voltages_plausible = False
         self.rate_estimate = 0.0
         self.state = ValveState.Blocked
         self.sequence_fault = False
@@ -320,14 +319,23 @@ class ValveNode(Node):
     def _on_inputs(self, decoded: Decoded, now: float) -> None:
         v = decoded.values
         self.spool_position = v["SpoolPosition"]
-        u1, u2 = self.voltages = (v["AnalogInput1"], v["AnalogInput2"])
-        self._voltages_plausible = analog.AnalogScale.plausible(u1) and analog.AnalogScale.plausible(u2)
+        self.voltages = (v["AnalogInput1"], v["AnalogInput2"])
         position = self.position_scale.from_volts(v["AnalogInput1"])
         if self.position is not None:
             rate = (position - self.position) / self.period_s
             self.rate_estimate += 0.2 * (rate - self.rate_estimate)
         self.position = position
         self.force = self.force_scale.from_volts(v["AnalogInput2"])
+
+    @property
+    def voltages(self) -> tuple[float, float]:
+        """The two analog inputs (V) as last received; whether both are plausible is judged as they are set."""
+        return self._voltages
+
+    @voltages.setter
+    def voltages(self, volts: tuple[float, float]) -> None:
+        self._voltages = volts
+        self._voltages_plausible = all(analog.AnalogScale.plausible(u) for u in volts)
 
     @property
     def sensor_fault(self) -> bool:

@@ -151,14 +151,14 @@ class LockstepParticipant:
 
     def run_tick(self, wait: Wait = _no_wait) -> bool:
         """Handle the next tick; False when the master ended the run."""
-        before = self.node.sent_own["machine"]  # handlers may answer frames while they are taken in
+        before = self.node.sent_own.get("machine", 0)  # handlers may answer frames while they are taken in
         tick, machine_frames = self._next_tick(wait)
         self._take_machine(machine_frames - self._sent_machine_last, wait)
         if tick == STOP_TICK:
             return False  # the last tick's frames are handled; the node closes next
         self.tick = tick
         self.node.tick(tick * self.period_s)
-        sent = self.node.sent_own["machine"] - before   # counted as the others count them: the bus's own
+        sent = self.node.sent_own.get("machine", 0) - before   # counted as the others count them: the bus's own
         self._sent_machine_last = sent
         self.node.send("rig", self._ack, {"TickNumber": tick, "MachineFrames": sent})
         return True

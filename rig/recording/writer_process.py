@@ -126,10 +126,11 @@ class RecordingProcess:
         self._call("flush", now_s)
 
     def poll(self) -> RecordingError | None:
-        """The writer's error, if it has reported one by now (or within the last `POLL_EVERY_S`; every hand-over
-        looks first, too)."""
-        if self.error is None and not self._closed and time.monotonic() >= self._next_poll_s:
-            self._next_poll_s = time.monotonic() + POLL_EVERY_S
+        """The writer's error, if it has reported one: the pipe is looked at once every `POLL_EVERY_S` at most
+        (and before every hand-over), so a report may take that long to be seen."""
+        now = time.monotonic()
+        if self.error is None and not self._closed and now >= self._next_poll_s:
+            self._next_poll_s = now + POLL_EVERY_S
             self._poll()
         return self.error
 

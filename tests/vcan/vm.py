@@ -128,7 +128,8 @@ def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> 
     """Run `command` in the guest from the current directory; return its exit status."""
     _ensure_host_tools()
     kernel_root = _ensure_kernel()
-    keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV")}
+    keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV",
+                                                                  "XDG_CACHE_HOME")}
     keep[IN_GUEST] = "1"
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
