@@ -1,13 +1,17 @@
 """Replay timing error: `cranehil replay`'s absolute monotonic schedule against python-can's `MessageSync`
-(what `can_player` uses, python-can #1372) on the same recorded frames, sent to a virtual bus.
+(what `can_player` uses, python-can #1372) on the same recorded frames.
 
-The error of a frame is its arrival (monotonic) minus its recorded time, less
-the least such difference of the run: how far it comes after the log's spacing,
+The error of a frame is its arrival minus its recorded time, less the least
+such difference of the run: how far it comes after the log's spacing,
 whatever each player takes to open its file; both players run 8 s of the rectangle's machine-bus frames at
 speed 1, each reading its file as it plays (cranehil the MCAP, `MessageSync`
-a BLF export of the same frames, as `can_player` would). Every frame must
-arrive, in order, or the benchmark fails. The drift is the error of the last
-frames: it grows with the log's length when each frame is slept for on its own.
+a BLF export of the same frames, as `can_player` would). On python-can's
+virtual bus the arrival is when a listener thread took the frame; where
+vcan0 exists (the test VM) the players also send to it, and the arrival is
+the kernel's receive time stamp (SO_TIMESTAMPNS), which the listener's own
+delays do not move. Every frame must arrive, in order, or the benchmark
+fails. The drift is the error of the last frames: it grows with the log's
+length when each frame is slept for on its own.
 """
 
 import statistics
@@ -26,10 +30,12 @@ from .bench_recorder import recorded_rectangle
 SECONDS = 8.0
 
 
-def _measure(play, expected: list[can.Message]) -> list[float]:
-    """Each frame's arrival minus its due time; a frame lost, added or out of order fails the benchmark."""
-    rx = can.Bus(interface="virtual", channel="bench-replay")
-    tx = can.Bus(interface="virtual", channel="bench-replay")
+def _measure(play, expected: list[can.Message], interface: str = "virtual") -> list[float]:
+    """Each frame's arrival minus its due time; a frame lost, added or out of order fails the benchmark. On
+    "socketcan" (vcan0) the arrival is the kernel's receive time stamp, elsewhere when the listener took it."""
+    channel = "vcan0" if interface == "socketcan" else "bench-replay"
+    rx = can.Bus(interface=interface, channel=channel)
+    tx = can.Bus(interface=interface, channel=channel)
     arrivals = []
     done = threading.Event()
 
@@ -37,7 +43,8 @@ def _measure(play, expected: list[can.Message]) -> list[float]:
         while not done.is_set():
             msg = rx.recv(0.1)
             if msg is not None:
-                arrivals.append((time.monotonic(), msg.arbitration_id, bytes(msg.data)))
+                arrived = msg.timestamp if interface == "socketcan" else time.monotonic()
+                arrivals.append((arrived, msg.arbitration_id, bytes(msg.data)))
 
     t = threading.Thread(target=listen)
     t.start()
@@ -74,8 +81,11 @@ def main() -> None:
             for msg in frames:
                 writer.on_message_received(msg)
         print(f"{len(frames)} frames over {frames[-1].timestamp - frames[0].timestamp:.1f} s")
-        mine = _report("cranehil replay (absolute schedule)",
-                       _measure(lambda bus: replay(lambda: iter(LogFrames(path, selection)), bus.send), frames))
-        base = _report("can.MessageSync (can_player)", _measure(
-            lambda bus: [bus.send(msg) for msg in can.MessageSync(can.BLFReader(str(blf)))], frames))
-    print(f"ratio of the end-of-log error, MessageSync / cranehil: {base / max(mine, 1e-3):.1f}")
+        interfaces = ["virtual", *(["socketcan"] if Path("/sys/class/net/vcan0").exists() else [])]
+        for interface in interfaces:
+            where = "vcan0, kernel time" if interface == "socketcan" else "virtual bus"
+            mine = _report(f"cranehil replay ({where})", _measure(
+                lambda bus: replay(lambda: iter(LogFrames(path, selection)), bus.send), frames, interface))
+            base = _report(f"can.MessageSync ({where})", _measure(
+                lambda bus: [bus.send(msg) for msg in can.MessageSync(can.BLFReader(str(blf)))], frames, interface))
+            print(f"ratio of the end-of-log error ({where}), MessageSync / cranehil: {base / max(mine, 1e-3):.1f}")
