@@ -26,6 +26,12 @@ def test_help_loads_no_heavy_library(argv):
     assert _loaded_after(argv) == []
 
 
+@pytest.mark.parametrize("command", SUMMARIES)
+def test_no_command_help_loads_numba_plots_fitting_or_dask(command):
+    """Plots, fitting, numba and Dask are imported where a command runs, never for its help."""
+    assert not set(_loaded_after([command, "--help"])) & {"numba", "matplotlib", "scipy", "distributed", "dask"}
+
+
 def test_every_listed_command_has_a_module_that_registers_it():
     for name in SUMMARIES:
         parser = build_parser([name])

@@ -19,13 +19,12 @@ from cranehil.commands import summary
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.config import ConfigError
-from cranehil.tools.resim import MODES, controller_options, resimulate
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("resim", help=summary("resim"))
     p.add_argument("log", type=Path, help="a recording made by `cranehil run` or `cranehil up` (or on the rig)")
-    p.add_argument("--mode", choices=MODES, default="plant",
+    p.add_argument("--mode", default="plant",
                    help="plant: rebuild the recorded scenario and close the loop; sensors: feed the recorded "
                         "sensor stream to the controller alone (default plant)")
     p.add_argument("--controller", action="append", default=[], metavar="KEY=VALUE",
@@ -54,7 +53,11 @@ def _tolerances(items: list[str]) -> dict[str, float]:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Bad input (a missing or unreadable log, a bad --controller or --tolerance) raises a ValueError: exit 2."""
+    """Bad input (a missing or unreadable log, a bad --mode, --controller or --tolerance) raises a ValueError:
+    exit 2. The re-simulation's modules (numba's among them) are imported here, so that `--help` stays fast."""
+    from cranehil.tools.resim import MODES, controller_options, resimulate
+    if args.mode not in MODES:
+        raise ConfigError(f"--mode {args.mode!r}: expected one of {', '.join(MODES)}")
     options = controller_options(args.controller)
     tolerances = _tolerances(args.tolerance)
     log = LogFrames(args.log)
