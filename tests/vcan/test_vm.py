@@ -2,6 +2,7 @@
 
 import os
 import shutil
+import sys
 
 import pytest
 
@@ -26,3 +27,39 @@ def test_a_guest_that_dies_at_boot_is_an_error_not_a_green_run(monkeypatch):
 def test_a_hanging_guest_is_killed_with_a_clear_error():
     with pytest.raises(vm.VmError, match="did not finish within 25 s"):
         vm.run(["sleep", "600"], timeout_s=25)
+
+
+def _stand_in_qemu(tmp_path, monkeypatch, aborts: int) -> None:
+    """A `qemu-system-x86_64` first on the PATH that dies as qemu 7.2 does on its MSI-X assertion `aborts` times,
+    then finishes as a guest that exits 7 would (the real bug cannot be triggered on demand)."""
+    calls = tmp_path / "calls"
+    fake = tmp_path / "qemu-system-x86_64"
+    fake.write_text(f"""#!{sys.executable}
+import os, signal, sys
+from pathlib import Path
+calls = Path({str(calls)!r})
+n = int(calls.read_text()) + 1 if calls.exists() else 1
+calls.write_text(str(n))
+if n <= {aborts}:
+    print("qemu-system-x86_64: ../hw/pci/msix.c:226: msix_table_mmio_write: Assertion `addr + size <= "
+          "dev->msix_entries_nr * PCI_MSIX_ENTRY_SIZE' failed.", flush=True)
+    os.kill(os.getpid(), signal.SIGABRT)
+status = sys.argv[sys.argv.index("-serial", sys.argv.index("-serial") + 1) + 1].removeprefix("file:")
+Path(status).write_text("cranehil-vm-exit 7\\n")
+""")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path}{os.pathsep}{os.environ['PATH']}")
+
+
+def test_a_qemu_that_aborts_on_its_own_assertion_is_booted_once_more(tmp_path, monkeypatch, capfd):
+    _stand_in_qemu(tmp_path, monkeypatch, aborts=1)
+    assert vm.run(["true"], timeout_s=60) == 7
+    assert "booting the guest again" in capfd.readouterr().err
+    assert (tmp_path / "calls").read_text() == "2"
+
+
+def test_a_qemu_that_aborts_again_is_an_error(tmp_path, monkeypatch):
+    _stand_in_qemu(tmp_path, monkeypatch, aborts=2)
+    with pytest.raises(vm.VmError, match="qemu aborted on an assertion of its own"):
+        vm.run(["true"], timeout_s=60)
+    assert (tmp_path / "calls").read_text() == "2"

@@ -21,6 +21,7 @@ import os
 import re
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -35,11 +36,16 @@ HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-st
                  "candump": "can-utils"}   # the guest runs the host's root: what the tests call must be on it
 IN_GUEST = "CRANEHIL_IN_VM"   # set in the guest: there a test that lacks a tool fails instead of skipping
 KERNEL_LINE = re.compile(rb"^\s*\[\s*\d+\.\d+\]")
+QEMU_ATTEMPTS = 2   # boots of a guest whose qemu aborted on its own assertion
 CACHE = Path(os.environ.get("CRANEHIL_VM_CACHE", Path.home() / ".cache" / "cranehil-vm"))
 
 
 class VmError(RuntimeError):
     """The guest could not be prepared, did not boot, or did not finish in time."""
+
+
+class QemuAborted(VmError):
+    """qemu itself died on an assertion (its bug, not the guest's)."""
 
 
 def _ensure_host_tools() -> None:
@@ -125,50 +131,71 @@ def _initramfs(kernel_root: Path, command: list[str], cwd: str, env: dict[str, s
 
 
 def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> int:
-    """Run `command` in the guest from the current directory; return its exit status."""
+    """Run `command` in the guest from the current directory; return its exit status. A guest whose qemu
+    aborted on one of its own assertions (qemu 7.2 under TCG, rarely: `msix_table_mmio_write`) is booted once
+    more: that is the emulator's bug, not the command's."""
     _ensure_host_tools()
     kernel_root = _ensure_kernel()
     keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV",
                                                                   "XDG_CACHE_HOME")}
     keep[IN_GUEST] = "1"
+    for attempt in range(1, QEMU_ATTEMPTS + 1):
+        try:
+            return _boot(kernel_root, command, keep, timeout_s, memory_mb)
+        except QemuAborted as exc:
+            if attempt == QEMU_ATTEMPTS:
+                raise
+            print(f"vcan vm: {exc}; booting the guest again", file=sys.stderr)
+    raise AssertionError("unreachable")
+
+
+def _boot(kernel_root: Path, command: list[str], env: dict[str, str], timeout_s: float, memory_mb: int) -> int:
+    """One guest: boot it, run `command`, return its exit status."""
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
-        _initramfs(kernel_root, command, os.getcwd(), keep, t / "initrd.gz")
+        _initramfs(kernel_root, command, os.getcwd(), env, t / "initrd.gz")
         status = t / "status.txt"
-        console = t / "console.log"
         qemu = ["qemu-system-x86_64", "-machine", "q35,accel=tcg", "-cpu", "max", "-smp", "2", "-m", str(memory_mb),
                 "-kernel", str(kernel_root / "boot" / f"vmlinuz-{KERNEL_VERSION}"), "-initrd", str(t / "initrd.gz"),
                 "-append", "console=ttyS0 panic=-1 quiet loglevel=3", "-nic", "none", "-display", "none",
                 "-no-reboot", "-monitor", "none",
                 "-virtfs", "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap",
                 "-serial", "stdio", "-serial", f"file:{status}"]
-        proc = subprocess.Popen(qemu, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        out = io.BytesIO()
-
-        def pump() -> None:  # the guest's console, echoed as it comes (a silent guest must not block the time-out)
-            for line in iter(proc.stdout.readline, b""):
-                out.write(line)
-                if not KERNEL_LINE.match(line):  # kernel messages go to the log only
-                    sys.stdout.buffer.write(line)
-                    sys.stdout.flush()
-
-        reader = threading.Thread(target=pump, daemon=True)
-        reader.start()
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-            raise VmError(f"guest did not finish within {timeout_s:g} s") from None
-        finally:
-            reader.join(5)
-        console.write_bytes(out.getvalue())
+        returncode, console = _qemu(qemu, timeout_s)
         text = status.read_text(errors="replace") if status.exists() else ""
         for line in text.splitlines():
             if line.startswith("cranehil-vm-exit "):
                 return int(line.split()[1])
-        tail = out.getvalue().decode(errors="replace")[-2000:]
-        raise VmError(f"guest ended without an exit status (qemu exit {proc.returncode}); console tail:\n{tail}")
+        tail = console.decode(errors="replace")[-2000:]
+        if returncode == -signal.SIGABRT and b"Assertion" in console:
+            raise QemuAborted(f"qemu aborted on an assertion of its own; console tail:\n{tail}")
+        raise VmError(f"guest ended without an exit status (qemu exit {returncode}); console tail:\n{tail}")
+
+
+def _qemu(cmd: list[str], timeout_s: float) -> tuple[int, bytes]:
+    """Run qemu, echoing the guest's console as it comes (a silent guest must not block the time-out); its exit
+    status and everything it printed."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    out = io.BytesIO()
+
+    def pump() -> None:
+        for line in iter(proc.stdout.readline, b""):
+            out.write(line)
+            if not KERNEL_LINE.match(line):  # kernel messages go to the log only
+                sys.stdout.buffer.write(line)
+                sys.stdout.flush()
+
+    reader = threading.Thread(target=pump, daemon=True)
+    reader.start()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise VmError(f"guest did not finish within {timeout_s:g} s") from None
+    finally:
+        reader.join(5)
+    return proc.returncode, out.getvalue()
 
 
 def main(argv: list[str] | None = None) -> int:
