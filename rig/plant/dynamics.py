@@ -45,9 +45,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from cranehil.model.cylinder import QUADRANGLE_STEP_RAD, quadrangle_length
+from cranehil.runtime.jit import njit
 
 # state layout
 ALPHA, ALPHA_D, BETA, BETA_D, EXT, EXT_D, SLEW, SLEW_D = range(8)

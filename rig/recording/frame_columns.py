@@ -22,7 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+
+from cranehil.runtime.jit import njit
 
 from .frame_batch import MAX_DATA
 from .log_reader import FrameFilter, LogFrames

@@ -1,0 +1,54 @@
+"""numba started without SciPy's linear algebra: a run leaves `scipy.linalg` unimported, and numba's linear algebra
+and SciPy's still work afterwards in the same process."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+
+def _fresh(code: str) -> dict:
+    """Run `code` in a fresh interpreter (nothing imported yet); it prints one JSON object."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def test_a_run_does_not_import_scipy_linalg():
+    """The plant's kernels compiled or loaded and run for half a second of a scenario, the recording written."""
+    code = """
+import json, sys, tempfile
+from pathlib import Path
+from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.system.assembly import RunOptions, run_scenario
+with tempfile.TemporaryDirectory() as tmp:
+    result = run_scenario(load_scenario("line", ["path.legs_m=[[0.05, 0.0]]", "path.pause_s=0"]),
+                          RunOptions(out=Path(tmp) / "line.mcap", writer_process=False))
+print(json.dumps({"ticks": result["ticks"], "linalg": "scipy.linalg" in sys.modules}))
+"""
+    seen = _fresh(code)
+    assert seen["ticks"] > 40 and seen["linalg"] is False
+
+
+def test_numba_and_scipy_linear_algebra_still_work_afterwards():
+    """After the start-up, a kernel with `np.dot` and `np.linalg.solve` compiles (numba then imports SciPy's BLAS
+    itself) and agrees with SciPy, imported as usual."""
+    a = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]]
+    b = [1.0, 2.0, 3.0]
+    code = f"""
+import json
+import numpy as np
+from cranehil.runtime.jit import njit
+
+@njit
+def kernel(a, b):
+    return np.dot(a, b), np.linalg.solve(a, b)
+
+a, b = np.array({a!r}), np.array({b!r})
+dot, solved = kernel(a, b)
+import scipy.linalg
+print(json.dumps({{"dot": dot.tolist(), "solved": solved.tolist(), "scipy": scipy.linalg.solve(a, b).tolist()}}))
+"""
+    seen = _fresh(code)
+    assert np.allclose(seen["dot"], [4.0 + 2.0 + 1.5, 1.0 + 6.0 + 0.6, 0.5 + 0.4 + 6.0])
+    assert np.allclose(np.array(a) @ seen["solved"], b) and np.allclose(seen["solved"], seen["scipy"])
