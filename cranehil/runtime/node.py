@@ -24,13 +24,12 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
 
-import can
-
 from cranehil.dbc import j1939
 from cranehil.dbc.checksum import SequenceChecker
 from cranehil.dbc.codec import Codec, Decoded, MessageSpec
 from cranehil.dbc.errors import ProtocolError
 
+from .frame import AnyFrame, Frame
 from .port import BusPort
 
 log = logging.getLogger(__name__)
@@ -43,13 +42,13 @@ ValueFilter = Callable[[str, str, "dict[str, float]", float], "dict[str, float] 
 class Transceiver(Protocol):
     """What stands between a node and its buses (a rig's fault injection; no transceiver: a healthy one)."""
 
-    def outgoing(self, bus: str, msg: can.Message, now: float) -> list[can.Message]:
+    def outgoing(self, bus: str, msg: AnyFrame, now: float) -> list[AnyFrame]:
         """The frames that reach the bus when the node sends `msg` (none, it, changed, or more)."""
 
-    def held(self, now: float) -> list[tuple[str, can.Message]]:
+    def held(self, now: float) -> list[tuple[str, AnyFrame]]:
         """Frames held back earlier that are due on their bus now."""
 
-    def lets_in(self, bus: str, msg: can.Message, now: float) -> bool:
+    def lets_in(self, bus: str, msg: AnyFrame, now: float) -> bool:
         """Whether a received frame reaches the node."""
 
     def running(self, now: float) -> bool:
@@ -118,7 +117,7 @@ class Node:
         self.codecs = codecs
         self.source_address = source_address
         self.ports: dict[str, BusPort] = {}
-        self.inboxes: dict[str, deque[can.Message]] = {}
+        self.inboxes: dict[str, deque[AnyFrame]] = {}
         self._subs: dict[str, dict[tuple[bool, int], Subscription]] = {bus: {} for bus in codecs}
         self._by_name: dict[tuple[str, str], Subscription] = {}
         # per identifier of a subscribed message: at most messages x 256 source addresses x destinations
@@ -206,7 +205,7 @@ class Node:
         except ProtocolError as exc:
             self._count_error(bus, exc, name)
             return False
-        msg = can.Message(timestamp=self.now, arbitration_id=arb, is_extended_id=spec.is_extended, data=data)
+        msg = Frame(self.now, arb, spec.is_extended, data)
         if self.transceiver is not None or self._own_send_frame:
             return self.send_frame(bus, msg)
         return self._transmit(bus, msg, own)
@@ -222,7 +221,7 @@ class Node:
         tx = self._tx[(bus, name, source, destination)] = (spec, arb, codec.is_own(arb, spec.is_extended))
         return tx
 
-    def send_frame(self, bus: str, msg: can.Message) -> bool:
+    def send_frame(self, bus: str, msg: AnyFrame) -> bool:
         """Send a frame as it is, through the transceiver if there is one; only the frames that reach the bus
         are counted (`sent`, and `sent_own` for the bus's own, which lockstep waits for). False when the
         interface refused one."""
@@ -232,7 +231,7 @@ class Node:
                         for out in self.transceiver.outgoing(bus, msg, self.now)])
         return self._transmit(bus, msg, is_own(msg.arbitration_id, msg.is_extended_id))
 
-    def _transmit(self, bus: str, msg: can.Message, own: bool) -> bool:
+    def _transmit(self, bus: str, msg: AnyFrame, own: bool) -> bool:
         self.sent[bus] += 1
         if own:
             self.sent_own[bus] += 1
@@ -240,7 +239,7 @@ class Node:
             self.on_sent(bus, msg)
         return self.ports[bus].send(msg, self.inboxes[bus])
 
-    def on_sent(self, bus: str, msg: can.Message) -> None:
+    def on_sent(self, bus: str, msg: AnyFrame) -> None:
         """Called with every frame this node sends (the recorder logs its own)."""
 
     # -- receive ------------------------------------------------------------------
@@ -250,7 +249,7 @@ class Node:
         key = j1939.pgn_of(arbitration_id) if is_extended else arbitration_id
         return (is_extended, key) in self._subs[bus]
 
-    def handle_frame(self, bus: str, msg: can.Message) -> None:
+    def handle_frame(self, bus: str, msg: AnyFrame) -> None:
         """Decode one received frame into its subscription; count anything wrong with it."""
         if msg.is_error_frame or msg.is_remote_frame:
             return
@@ -308,7 +307,7 @@ class Node:
             handle(bus, inbox.popleft())
         return n
 
-    def receive(self, bus: str, msg: can.Message) -> None:
+    def receive(self, bus: str, msg: AnyFrame) -> None:
         """Handle one received frame if the transceiver lets it through (a node that powers up now restarts
         first)."""
         if self.transceiver is None:
@@ -318,7 +317,7 @@ class Node:
         if self.transceiver.lets_in(bus, msg, self.now):
             self.handle_frame(bus, msg)
 
-    def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
+    def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: AnyFrame) -> None:
         """Called for a frame of a subscribed message that failed decoding or the counter check."""
 
     def _count_error(self, bus: str, exc: ProtocolError, name: str) -> None:

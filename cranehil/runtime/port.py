@@ -7,7 +7,10 @@ local inboxes. A CAN controller never hears its own frames, so the sender's
 inbox is skipped, as python-can's `receive_own_messages=False` does. When every
 node of a run is in this process (no lockstep counts to keep), the runner turns
 on routing: a frame goes only to the inboxes whose node hears it (what it
-subscribes to), the routes cached per identifier.
+subscribes to), the routes cached per identifier. A python-can `virtual` bus
+that is alone on its channel (the embedded run: no other bus instance listens)
+would deliver a frame to nobody, so the frame is not made a `can.Message` for
+it; once another instance joins the channel, it gets every frame.
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ from collections import deque
 from collections.abc import Callable
 
 import can
+from can.interfaces.virtual import VirtualBus
+
+from .frame import AnyFrame, Frame
 
 log = logging.getLogger(__name__)
 
@@ -28,15 +34,17 @@ class BusPort:
     def __init__(self, role: str, bus: can.BusABC):
         self.role = role
         self.bus = bus
-        self.inboxes: list[deque[can.Message]] = []
+        self.inboxes: list[deque[AnyFrame]] = []
         self._hears: list[Hears | None] = []
-        self._routes: dict[tuple[int, bool], tuple[deque[can.Message], ...]] | None = None
+        self._routes: dict[tuple[int, bool], tuple[deque[AnyFrame], ...]] | None = None
         self.tx_errors = 0
         self.frames_sent = 0
+        # the queues of the bus instances on a virtual bus's channel (python-can does not echo a bus's own)
+        self._virtual_peers = bus.channel if isinstance(bus, VirtualBus) and not bus.receive_own_messages else None
 
-    def attach(self, hears: Hears | None = None) -> deque[can.Message]:
+    def attach(self, hears: Hears | None = None) -> deque[AnyFrame]:
         """A new inbox; with routing on it gets only the frames `hears` accepts (all of them without it)."""
-        inbox: deque[can.Message] = deque()
+        inbox: deque[AnyFrame] = deque()
         self.inboxes.append(inbox)
         self._hears.append(hears)
         if self._routes is not None:
@@ -47,7 +55,7 @@ class BusPort:
         """Deliver each frame only to the inboxes that hear it (on), or to every inbox (off: lockstep's counts)."""
         self._routes = {} if on else None
 
-    def _targets(self, msg: can.Message) -> tuple[deque[can.Message], ...] | list[deque[can.Message]]:
+    def _targets(self, msg: AnyFrame) -> tuple[deque[AnyFrame], ...] | list[deque[AnyFrame]]:
         routes = self._routes
         if routes is None:
             return self.inboxes
@@ -61,13 +69,17 @@ class BusPort:
                 if hears is None or hears(msg.is_extended_id, msg.arbitration_id))
         return targets
 
-    def send(self, msg: can.Message, origin: deque[can.Message] | None = None) -> bool:
+    def send(self, msg: AnyFrame, origin: deque[AnyFrame] | None = None) -> bool:
         """Send a frame; False (and counted) when the interface refused it."""
         for inbox in self._targets(msg):
             if inbox is not origin:
                 inbox.append(msg)
+        peers = self._virtual_peers
+        if peers is not None and len(peers) == 1:   # this bus alone on its virtual channel: nobody to hand it to
+            self.frames_sent += 1
+            return True
         try:
-            self.bus.send(msg)
+            self.bus.send(msg.to_message() if type(msg) is Frame else msg)
         except can.CanError as exc:
             self.tx_errors += 1
             log.warning("%s bus: send of 0x%X failed: %s", self.role, msg.arbitration_id, exc)
