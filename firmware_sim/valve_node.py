@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import can
 import numpy as np
 
 from cranehil.dbc import dm1
@@ -41,6 +40,7 @@ from cranehil.dbc.vocabulary import (
 from cranehil.model import analog
 from cranehil.model.crane import JointSpec
 from cranehil.runtime.diagnostics import Dm1Reporter
+from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node, Subscription
 
 from .address_claim import AddressClaim
@@ -245,7 +245,7 @@ class ValveNode(Node):
         self.param_fault = False
         return ParamStatus.Ok
 
-    def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: can.Message) -> None:
+    def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: AnyFrame) -> None:
         if sub in self._commands:
             self.watchdog.invalid()
             self.sequence_fault = True

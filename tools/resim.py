@@ -42,6 +42,7 @@ from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
+from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 
 from .recorded_run import recorded_scenario
@@ -85,12 +86,12 @@ class FramePlayer(Node):
         self._frames = frames
         self._next: can.Message | None = next(frames, None)
         self.lead_s = lead_s
-        self.captured: list[tuple[float, can.Message]] = []
+        self.captured: list[Stamped] = []
 
     def hears(self, bus: str, is_extended: bool, arbitration_id: int) -> bool:
         return bus == "machine"
 
-    def handle_frame(self, bus: str, msg: can.Message) -> None:
+    def handle_frame(self, bus: str, msg: AnyFrame) -> None:
         if bus == "machine":
             self.captured.append((self.now, msg))
 
@@ -140,7 +141,7 @@ class ResimResult:
         return not self.counts and not any(d.exceeded for d in self.signals)
 
 
-Stamped = tuple[float, can.Message]   # (receive time s, frame)
+Stamped = tuple[float, AnyFrame]   # (receive time s, frame)
 
 
 def _by_tick(frames: list[Stamped], codec: Codec) -> dict[tuple[str, int | None], dict[int, dict[str, float]]]:
@@ -238,7 +239,7 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] 
 
 
 
-def _source(msg: can.Message) -> int | None:
+def _source(msg: AnyFrame) -> int | None:
     return msg.arbitration_id & 0xFF if msg.is_extended_id else None
 
 

@@ -55,9 +55,7 @@ def _tolerances(items: list[str]) -> dict[str, float]:
 def main(args: argparse.Namespace) -> int:
     """Bad input (a missing or unreadable log, a bad --mode, --controller or --tolerance) raises a ValueError:
     exit 2. The re-simulation's modules (numba's among them) are imported here, so that `--help` stays fast."""
-    from cranehil.tools.resim import MODES, controller_options, resimulate
-    if args.mode not in MODES:
-        raise ConfigError(f"--mode {args.mode!r}: expected one of {', '.join(MODES)}")
+    from cranehil.tools.resim import controller_options, resimulate
     options = controller_options(args.controller)
     tolerances = _tolerances(args.tolerance)
     log = LogFrames(args.log)

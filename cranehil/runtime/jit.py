@@ -1,15 +1,11 @@
-"""numba's `njit` for the project's compiled kernels, with numba's start-up kept lean.
+"""numba's `njit` for the project's kernels, started without SciPy's linear algebra.
 
-numba loads its typing and lowering registries before its first compile or
-cache load. One of them (`numba.np.arraymath`) checks for a BLAS by importing
-`scipy.linalg.cython_blas`, which imports the whole of `scipy.linalg`: about
-0.1 s and 13 MB of every `cranehil run`, for linear algebra that no kernel here
-calls. So the registries are loaded here, once, when this module is imported,
-with `scipy.linalg` hidden from that check (where it is not imported already).
-numba then does without SciPy's BLAS in the few helpers that would have used it
-(it falls back to its own loop), and it still imports SciPy's BLAS itself when a
-kernel that needs it (`np.dot`, `np.linalg`) is compiled. Afterwards
-`scipy.linalg` imports as it always does.
+numba loads its registries before its first compile, and one of them checks for a
+BLAS by importing `scipy.linalg.cython_blas`, that is all of `scipy.linalg`: 0.13 s
+and 13 MB of every run, for linear algebra no kernel here calls. So they are loaded
+here, on import, with `scipy.linalg` hidden from that thread while they load. numba
+then imports SciPy's BLAS itself when it compiles a kernel that needs it (`np.dot`,
+`np.linalg`); only `np.convolve` and `np.correlate` keep numba's own loop.
 """
 
 from __future__ import annotations
@@ -17,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import importlib.abc
 import sys
+import threading
 from collections.abc import Iterator
 
 from numba import njit
@@ -26,13 +23,14 @@ __all__ = ["njit"]
 
 
 class _Hidden(importlib.abc.MetaPathFinder):
-    """A finder that makes one module look absent."""
+    """A finder that makes one module look absent to the thread that installed it (others import it as usual)."""
 
     def __init__(self, name: str):
         self.name = name
+        self.thread = threading.get_ident()
 
     def find_spec(self, fullname: str, path: object, target: object = None) -> None:
-        if fullname == self.name:
+        if fullname == self.name and threading.get_ident() == self.thread:
             raise ImportError(f"{fullname} is hidden while numba starts (cranehil.runtime.jit)", name=fullname)
 
 

@@ -20,10 +20,9 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable
 
-import can
-
 from cranehil.dbc.codec import Codec
 
+from .frame import AnyFrame
 from .node import Node
 
 STOP_TICK = 0xFFFFFFFF
@@ -81,7 +80,7 @@ class LockstepMaster:
         self.machine_frames = sum(self._acks.pop(self.tick).values())
         self.tick += 1
 
-    def _take(self, msg: can.Message) -> None:
+    def _take(self, msg: AnyFrame) -> None:
         who = self._ack_ids.get(msg.arbitration_id)
         if who is None or msg.is_extended_id:
             return
@@ -110,7 +109,7 @@ class LockstepParticipant:
         """Wait for the next tick; hand the rig frames before it to the node, stamped with the tick's time."""
         inbox = self.node.inboxes["rig"]
         deadline = time.monotonic() + self.tick_timeout_s
-        before: list[can.Message] = []
+        before: list[AnyFrame] = []
         while True:
             while inbox:
                 msg = inbox.popleft()

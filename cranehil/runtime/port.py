@@ -39,8 +39,10 @@ class BusPort:
         self._routes: dict[tuple[int, bool], tuple[deque[AnyFrame], ...]] | None = None
         self.tx_errors = 0
         self.frames_sent = 0
-        # the queues of the bus instances on a virtual bus's channel (python-can does not echo a bus's own)
-        self._virtual_peers = bus.channel if isinstance(bus, VirtualBus) and not bus.receive_own_messages else None
+        # a virtual bus's channel: the queues of the bus instances on it (python-can does not echo a bus's own)
+        virtual = isinstance(bus, VirtualBus) and not bus.receive_own_messages
+        self._virtual_peers = bus.channel if virtual else None
+        self._own_queue = bus.queue if virtual else None
 
     def attach(self, hears: Hears | None = None) -> deque[AnyFrame]:
         """A new inbox; with routing on it gets only the frames `hears` accepts (all of them without it)."""
@@ -75,7 +77,7 @@ class BusPort:
             if inbox is not origin:
                 inbox.append(msg)
         peers = self._virtual_peers
-        if peers is not None and len(peers) == 1:   # this bus alone on its virtual channel: nobody to hand it to
+        if peers is not None and len(peers) == 1 and peers[0] is self._own_queue:   # alone (and open): nobody to get it
             self.frames_sent += 1
             return True
         try:

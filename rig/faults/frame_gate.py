@@ -25,6 +25,7 @@ import numpy as np
 
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.errors import ProtocolError
+from cranehil.runtime.frame import AnyFrame
 
 from .spec import EPS, Fault
 
@@ -61,12 +62,12 @@ class FrameGate:
         self._addresses = addresses
         self._names: dict[tuple[int, bool], str | None] = {}
         self._rng = np.random.default_rng([seed, SEED_STREAM])
-        self._held: list[tuple[float, str, can.Message]] = []
+        self._held: list[tuple[float, str, AnyFrame]] = []
         self._restarted: set[int] = set()   # the faults whose end has restarted the node
 
     # -- the Transceiver protocol --------------------------------------------------------------------------------
 
-    def outgoing(self, bus: str, msg: can.Message, now: float) -> list[can.Message]:
+    def outgoing(self, bus: str, msg: AnyFrame, now: float) -> list[AnyFrame]:
         if self._is_clock(bus, msg):
             return [msg]
         if self._powered_off(now) or (bus == "machine" and self._off_machine_bus(now)):
@@ -79,7 +80,7 @@ class FrameGate:
                 out = [m for frame in out for m in self._apply(fault, frame, now, bus)]
         return out
 
-    def held(self, now: float) -> list[tuple[str, can.Message]]:
+    def held(self, now: float) -> list[tuple[str, AnyFrame]]:
         """The held-back frames now due; those due while the node is off or off the bus are lost with it."""
         due = [(bus, msg) for t, bus, msg in self._held if t <= now + EPS]
         if not due:
@@ -89,7 +90,7 @@ class FrameGate:
             return []
         return [(bus, msg) for bus, msg in due if bus != "machine" or not self._off_machine_bus(now)]
 
-    def lets_in(self, bus: str, msg: can.Message, now: float) -> bool:
+    def lets_in(self, bus: str, msg: AnyFrame, now: float) -> bool:
         if self._is_clock(bus, msg):
             return True
         if self._powered_off(now):
@@ -108,7 +109,7 @@ class FrameGate:
 
     # -- the faults ------------------------------------------------------------------------------------------------
 
-    def _is_clock(self, bus: str, msg: can.Message) -> bool:
+    def _is_clock(self, bus: str, msg: AnyFrame) -> bool:
         """A lockstep clock frame (the simulation's, not the device's: always through)."""
         return bus == "rig" and not msg.is_extended_id and msg.arbitration_id in self._clock
 
@@ -118,7 +119,7 @@ class FrameGate:
     def _off_machine_bus(self, now: float) -> bool:
         return any(f.active(now) for f in self.deaf_machine)
 
-    def _matches(self, fault: Fault, msg: can.Message) -> bool:
+    def _matches(self, fault: Fault, msg: AnyFrame) -> bool:
         address = self._addresses.get(fault.target)
         if address is not None:
             return msg.is_extended_id and (msg.arbitration_id & 0xFF) == address
@@ -130,7 +131,7 @@ class FrameGate:
                 self._names[key] = None
         return self._names[key] == fault.target
 
-    def _apply(self, fault: Fault, msg: can.Message, now: float, bus: str) -> list[can.Message]:
+    def _apply(self, fault: Fault, msg: AnyFrame, now: float, bus: str) -> list[AnyFrame]:
         p = fault.params
         if fault.kind == "frame_drop":
             return [] if self._rng.random() < p["probability"] else [msg]
@@ -145,7 +146,7 @@ class FrameGate:
             return [msg]
         return [self._corrupt(msg, int(p["bits"]), int(p["dlc"]))]
 
-    def _corrupt(self, msg: can.Message, bits: int, dlc: int) -> can.Message:
+    def _corrupt(self, msg: AnyFrame, bits: int, dlc: int) -> can.Message:
         data = bytearray(msg.data)
         if dlc >= 0:
             return _copy(msg, bytes((data + bytes(8))[:dlc]))
@@ -154,6 +155,6 @@ class FrameGate:
         return _copy(msg, bytes(data))
 
 
-def _copy(msg: can.Message, data: bytes) -> can.Message:
+def _copy(msg: AnyFrame, data: bytes) -> can.Message:
     return can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, is_extended_id=msg.is_extended_id,
                        data=data, dlc=len(data))

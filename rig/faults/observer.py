@@ -11,11 +11,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import can
-
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
 from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 
 CONTROLLER_FAULT_FLAGS = ("FaultSensorStale", "FaultSensorImplausible", "FaultValve", "FaultOperatorLost",
@@ -48,7 +47,7 @@ class ObserverNode(Node):
         if dtc is not None:
             self.seen.dm1.append((now, decoded.source, dtc.spn, dtc.fmi))
 
-    def send_frame(self, bus: str, msg: can.Message) -> bool:   # an observer never sends
+    def send_frame(self, bus: str, msg: AnyFrame) -> bool:   # an observer never sends
         raise RuntimeError("the observer sends nothing")
 
     def step(self, now: float) -> None:

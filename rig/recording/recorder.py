@@ -22,9 +22,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import BinaryIO
 
-import can
-
 from cranehil.dbc.codec import Codec
+from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 
 from .mcap_layout import BUS_ORDER, Attachment, Entry, Recording, RecordingError, foreign_bus
@@ -71,7 +70,7 @@ class RecorderNode(Node):
     def hears(self, bus: str, is_extended: bool, arbitration_id: int) -> bool:
         return is_extended or (bus, arbitration_id) not in self._clock_ids
 
-    def handle_frame(self, bus: str, msg: can.Message) -> None:
+    def handle_frame(self, bus: str, msg: AnyFrame) -> None:
         self._record(bus, (msg,))
 
     def drain(self, bus: str, limit: int | None = None) -> int:
@@ -84,7 +83,7 @@ class RecorderNode(Node):
         self._record(bus, [inbox.popleft() for _ in range(n)])
         return n
 
-    def _record(self, bus: str, frames: Iterable[can.Message]) -> None:
+    def _record(self, bus: str, frames: Iterable[AnyFrame]) -> None:
         is_own, hears, foreign = self.codecs[bus].is_own, self.hears, foreign_bus(bus)
         time_ns = round(self.now * 1e9)
         own_order, foreign_order = BUS_ORDER.get(bus, 9), BUS_ORDER.get(foreign, 9)
@@ -103,7 +102,7 @@ class RecorderNode(Node):
             append((time_ns, order, ident, self._arrival, name, ext, msg.is_remote_frame, msg.is_error_frame, msg.dlc,
                     bytes(msg.data), msg.timestamp))
 
-    def on_sent(self, bus: str, msg: can.Message) -> None:
+    def on_sent(self, bus: str, msg: AnyFrame) -> None:
         self.handle_frame(bus, msg)
 
     def step(self, now: float) -> None:

@@ -52,3 +52,23 @@ print(json.dumps({{"dot": dot.tolist(), "solved": solved.tolist(), "scipy": scip
     seen = _fresh(code)
     assert np.allclose(seen["dot"], [4.0 + 2.0 + 1.5, 1.0 + 6.0 + 0.6, 0.5 + 0.4 + 6.0])
     assert np.allclose(np.array(a) @ seen["solved"], b) and np.allclose(seen["solved"], seen["scipy"])
+
+
+def test_a_module_is_hidden_from_the_starting_thread_only():
+    """While numba starts, another thread (a Dask worker's, say) imports `scipy.linalg` as usual."""
+    code = """
+import json, threading
+from cranehil.runtime.jit import _hidden
+seen = {}
+with _hidden("colorsys"):
+    try:
+        import colorsys
+        seen["starting"] = "imported"
+    except ImportError:
+        seen["starting"] = "hidden"
+    other = threading.Thread(target=lambda: seen.update(other=__import__("colorsys").__name__))
+    other.start()
+    other.join()
+print(json.dumps(seen))
+"""
+    assert _fresh(code) == {"starting": "hidden", "other": "colorsys"}

@@ -59,28 +59,43 @@ def test_routes_of_a_bus_full_of_random_identifiers_stay_bounded(monkeypatch):
     assert len(a.inboxes["machine"]) == 1
 
 
-def test_a_virtual_bus_alone_on_its_channel_hands_frames_to_python_can_once_a_listener_joins():
-    """Alone on its channel, python-can would deliver a node's frame to nobody; another bus instance that joins the
-    channel gets every frame from then on, as a `can.Message` with the node's identifier, bytes and time."""
+def test_a_virtual_bus_alone_on_its_channel_hands_frames_to_python_can_once_a_listener_joins(monkeypatch):
+    """Alone on its channel, python-can would deliver a node's frame to nobody, so it is not handed one; another bus
+    instance that joins the channel gets every frame from then on, as a `can.Message` with the node's identifier,
+    bytes and time."""
     ports = private_ports()
     machine = ports["machine"]
     sender, hearer = Node("s", CODECS, 0xA1), Hearing("a", "ShoulderAngle")
     for n in (sender, hearer):
         n.attach(ports)
+    handed: list[can.Message] = []
+    send = machine.bus.send
+    monkeypatch.setattr(machine.bus, "send", lambda msg, timeout=None: (handed.append(msg), send(msg, timeout)))
     values = {"ShoulderAngle": 0.1, "SensorStatus": 0}
-    assert sender.send("machine", "ShoulderAngle", values)
+    assert sender.send("machine", "ShoulderAngle", values) and handed == []
     listener = can.Bus(interface="virtual", channel=machine.bus.channel_id)
     try:
         sender.now = 2.5
-        assert sender.send("machine", "ShoulderAngle", {**values, "ShoulderAngle": 0.2})
+        assert sender.send("machine", "ShoulderAngle", {**values, "ShoulderAngle": 0.2}) and len(handed) == 1
         got = listener.recv(1.0)
         assert isinstance(got, can.Message) and got.timestamp == 2.5
         assert (got.arbitration_id, got.is_extended_id) == (_angle_frame(0xA1).arbitration_id, True)
         assert CODECS["machine"].decode(got.arbitration_id, bytes(got.data), True).values["ShoulderAngle"] == 0.2
-        assert listener.recv(0.0) is None   # the frame sent while it was alone went to nobody on python-can
+        assert listener.recv(0.0) is None
     finally:
         listener.shutdown()
-    assert sender.send("machine", "ShoulderAngle", values)
+    assert sender.send("machine", "ShoulderAngle", values) and len(handed) == 1
     assert (machine.frames_sent, machine.tx_errors, len(hearer.inboxes["machine"])) == (3, 0, 3)
     hearer.drain("machine")
     assert hearer.subscription("machine", "ShoulderAngle").values["ShoulderAngle"] == 0.1
+
+
+def test_a_closed_virtual_bus_refuses_frames_even_where_another_bus_is_on_its_channel():
+    ports = private_ports()
+    machine = ports["machine"]
+    other = can.Bus(interface="virtual", channel=machine.bus.channel_id)
+    try:
+        machine.bus.shutdown()
+        assert not machine.send(_angle_frame(0xA1)) and machine.tx_errors == 1 and other.recv(0.0) is None
+    finally:
+        other.shutdown()

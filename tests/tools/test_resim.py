@@ -115,7 +115,7 @@ def test_the_command_exits_by_the_verdict(recording, capsys):
     out = json.loads(capsys.readouterr().out)
     assert not out["passed"] and any(s["signal"] == "PortFlowCommandExt" for s in out["signals"])
     for bad, named in ((["--tolerance", "oops"], "--tolerance"), (["--controller", "foo=1"], "foo=1"),
-                       (["--mode", "plnat"], "--mode 'plnat'")):
+                       (["--mode", "plnat"], "mode must be one of plant, sensors, not 'plnat'")):
         assert cli.main(["resim", str(recording), *bad]) == 2   # bad input, not "does not reproduce"
         assert named in capsys.readouterr().err
     assert cli.main(["resim", str(recording.with_name("missing.mcap"))]) == 2

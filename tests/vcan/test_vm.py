@@ -29,9 +29,14 @@ def test_a_hanging_guest_is_killed_with_a_clear_error():
         vm.run(["sleep", "600"], timeout_s=25)
 
 
-def _stand_in_qemu(tmp_path, monkeypatch, aborts: int) -> None:
-    """A `qemu-system-x86_64` first on the PATH that dies as qemu 7.2 does on its MSI-X assertion `aborts` times,
-    then finishes as a guest that exits 7 would (the real bug cannot be triggered on demand)."""
+QEMU_ABORT = ('print("qemu-system-x86_64: ../hw/pci/msix.c:226: msix_table_mmio_write: Assertion `addr + size <= '
+              'dev->msix_entries_nr * PCI_MSIX_ENTRY_SIZE\' failed.", flush=True); '
+              'os.kill(os.getpid(), signal.SIGABRT)')
+
+
+def _stand_in_qemu(tmp_path, monkeypatch, failures: int, failure: str = QEMU_ABORT) -> None:
+    """A `qemu-system-x86_64` first on the PATH that fails `failures` times (by default as qemu 7.2 dies on its
+    MSI-X assertion, which cannot be triggered on demand), then finishes as a guest that exits 7 would."""
     calls = tmp_path / "calls"
     fake = tmp_path / "qemu-system-x86_64"
     fake.write_text(f"""#!{sys.executable}
@@ -40,10 +45,8 @@ from pathlib import Path
 calls = Path({str(calls)!r})
 n = int(calls.read_text()) + 1 if calls.exists() else 1
 calls.write_text(str(n))
-if n <= {aborts}:
-    print("qemu-system-x86_64: ../hw/pci/msix.c:226: msix_table_mmio_write: Assertion `addr + size <= "
-          "dev->msix_entries_nr * PCI_MSIX_ENTRY_SIZE' failed.", flush=True)
-    os.kill(os.getpid(), signal.SIGABRT)
+if n <= {failures}:
+    {failure}
 status = sys.argv[sys.argv.index("-serial", sys.argv.index("-serial") + 1) + 1].removeprefix("file:")
 Path(status).write_text("cranehil-vm-exit 7\\n")
 """)
@@ -52,14 +55,25 @@ Path(status).write_text("cranehil-vm-exit 7\\n")
 
 
 def test_a_qemu_that_aborts_on_its_own_assertion_is_booted_once_more(tmp_path, monkeypatch, capfd):
-    _stand_in_qemu(tmp_path, monkeypatch, aborts=1)
+    _stand_in_qemu(tmp_path, monkeypatch, failures=1)
     assert vm.run(["true"], timeout_s=60) == 7
     assert "booting the guest again" in capfd.readouterr().err
     assert (tmp_path / "calls").read_text() == "2"
 
 
 def test_a_qemu_that_aborts_again_is_an_error(tmp_path, monkeypatch):
-    _stand_in_qemu(tmp_path, monkeypatch, aborts=2)
+    _stand_in_qemu(tmp_path, monkeypatch, failures=2)
     with pytest.raises(vm.VmError, match="qemu aborted on an assertion of its own"):
         vm.run(["true"], timeout_s=60)
     assert (tmp_path / "calls").read_text() == "2"
+
+
+@pytest.mark.parametrize("failure", [
+    'print("E   AssertionError: assert 1 == 2", flush=True); sys.exit(1)',   # the guest's own test failed
+    'print("Assertion `x\' failed.", flush=True); os.kill(os.getpid(), signal.SIGABRT)',   # not qemu's words
+    'print("qemu-system-x86_64: ../hw/pci/msix.c:226: f: Assertion `x\' failed.", flush=True); sys.exit(1)'])
+def test_any_other_failure_is_not_booted_again(tmp_path, monkeypatch, failure):
+    _stand_in_qemu(tmp_path, monkeypatch, failures=1, failure=failure)
+    with pytest.raises(vm.VmError, match="without an exit status"):
+        vm.run(["true"], timeout_s=60)
+    assert (tmp_path / "calls").read_text() == "1"

@@ -37,6 +37,7 @@ HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-st
 IN_GUEST = "CRANEHIL_IN_VM"   # set in the guest: there a test that lacks a tool fails instead of skipping
 KERNEL_LINE = re.compile(rb"^\s*\[\s*\d+\.\d+\]")
 QEMU_ATTEMPTS = 2   # boots of a guest whose qemu aborted on its own assertion
+QEMU_ASSERTION = re.compile(rb"^qemu-system-\S+: .*Assertion `.*' failed\.", re.MULTILINE)   # glibc's words
 CACHE = Path(os.environ.get("CRANEHIL_VM_CACHE", Path.home() / ".cache" / "cranehil-vm"))
 
 
@@ -133,20 +134,18 @@ def _initramfs(kernel_root: Path, command: list[str], cwd: str, env: dict[str, s
 def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> int:
     """Run `command` in the guest from the current directory; return its exit status. A guest whose qemu
     aborted on one of its own assertions (qemu 7.2 under TCG, rarely: `msix_table_mmio_write`) is booted once
-    more: that is the emulator's bug, not the command's."""
+    more, with `timeout_s` again: that is the emulator's bug, not the command's."""
     _ensure_host_tools()
     kernel_root = _ensure_kernel()
     keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV",
                                                                   "XDG_CACHE_HOME")}
     keep[IN_GUEST] = "1"
-    for attempt in range(1, QEMU_ATTEMPTS + 1):
+    for _ in range(QEMU_ATTEMPTS - 1):
         try:
             return _boot(kernel_root, command, keep, timeout_s, memory_mb)
         except QemuAborted as exc:
-            if attempt == QEMU_ATTEMPTS:
-                raise
             print(f"vcan vm: {exc}; booting the guest again", file=sys.stderr)
-    raise AssertionError("unreachable")
+    return _boot(kernel_root, command, keep, timeout_s, memory_mb)
 
 
 def _boot(kernel_root: Path, command: list[str], env: dict[str, str], timeout_s: float, memory_mb: int) -> int:
@@ -167,7 +166,7 @@ def _boot(kernel_root: Path, command: list[str], env: dict[str, str], timeout_s:
             if line.startswith("cranehil-vm-exit "):
                 return int(line.split()[1])
         tail = console.decode(errors="replace")[-2000:]
-        if returncode == -signal.SIGABRT and b"Assertion" in console:
+        if returncode == -signal.SIGABRT and QEMU_ASSERTION.search(console):
             raise QemuAborted(f"qemu aborted on an assertion of its own; console tail:\n{tail}")
         raise VmError(f"guest ended without an exit status (qemu exit {returncode}); console tail:\n{tail}")
 
@@ -181,7 +180,7 @@ def _qemu(cmd: list[str], timeout_s: float) -> tuple[int, bytes]:
     def pump() -> None:
         for line in iter(proc.stdout.readline, b""):
             out.write(line)
-            if not KERNEL_LINE.match(line):  # kernel messages go to the log only
+            if not KERNEL_LINE.match(line):  # kernel messages only in what is returned (an error's tail)
                 sys.stdout.buffer.write(line)
                 sys.stdout.flush()
 
