@@ -10,7 +10,9 @@ on routing: a frame goes only to the inboxes whose node hears it (what it
 subscribes to), the routes cached per identifier. A python-can `virtual` bus
 that is alone on its channel (the embedded run: no other bus instance listens)
 would deliver a frame to nobody, so the frame is not made a `can.Message` for
-it; once another instance joins the channel, it gets every frame.
+it; once another instance joins the channel, it gets every frame. Such a bus
+is not polled either while nothing waits in its queue (only another instance
+puts frames there).
 """
 
 from __future__ import annotations
@@ -76,8 +78,7 @@ class BusPort:
         for inbox in self._targets(msg):
             if inbox is not origin:
                 inbox.append(msg)
-        peers = self._virtual_peers
-        if peers is not None and len(peers) == 1 and peers[0] is self._own_queue:   # alone (and open): nobody to get it
+        if self._alone():   # nobody to get it
             self.frames_sent += 1
             return True
         try:
@@ -89,8 +90,15 @@ class BusPort:
         self.frames_sent += 1
         return True
 
+    def _alone(self) -> bool:
+        """A virtual bus, open, with no other instance on its channel."""
+        peers = self._virtual_peers
+        return peers is not None and len(peers) == 1 and peers[0] is self._own_queue
+
     def pump(self, timeout: float = 0.0) -> int:
         """Move frames from the bus into the inboxes; wait up to `timeout` for the first."""
+        if not timeout and self._alone() and self._own_queue.empty():
+            return 0
         moved = 0
         msg = self.bus.recv(timeout)
         while msg is not None:

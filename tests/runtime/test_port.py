@@ -99,3 +99,30 @@ def test_a_closed_virtual_bus_refuses_frames_even_where_another_bus_is_on_its_ch
         assert not machine.send(_angle_frame(0xA1)) and machine.tx_errors == 1 and other.recv(0.0) is None
     finally:
         other.shutdown()
+
+
+def test_a_virtual_bus_alone_on_its_channel_is_polled_only_for_what_others_left_in_its_queue(monkeypatch):
+    """Alone on its channel nothing can arrive but what another instance put there before it left: python-can is
+    not asked while the queue is empty; a frame left behind, and one from an instance still on the channel, are
+    pumped into the inbox."""
+    ports = private_ports()
+    machine = ports["machine"]
+    hearer = Hearing("a", "ShoulderAngle")
+    hearer.attach(ports)
+    polls = []
+    recv = machine.bus.recv
+    monkeypatch.setattr(machine.bus, "recv", lambda timeout=None: (polls.append(timeout), recv(timeout))[1])
+    assert machine.pump() == 0 and polls == []
+    other = can.Bus(interface="virtual", channel=machine.bus.channel_id)
+    other.send(_angle_frame(0xA1))
+    other.shutdown()
+    assert machine.pump() == 1 and len(polls) == 2   # the frame, then the empty queue's answer
+    other = can.Bus(interface="virtual", channel=machine.bus.channel_id)
+    try:
+        assert machine.pump() == 0 and len(polls) == 3   # someone on the channel: asked
+        other.send(_angle_frame(0xA2))
+        assert machine.pump() == 1
+    finally:
+        other.shutdown()
+    hearer.drain("machine")
+    assert hearer.subscription("machine", "ShoulderAngle").count == 2
