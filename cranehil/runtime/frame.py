@@ -22,7 +22,6 @@ class Frame:
     is_error_frame = False
     is_remote_frame = False
     is_fd = False
-    channel = None
 
     def __init__(self, timestamp: float, arbitration_id: int, is_extended_id: bool, data: bytes):
         self.timestamp = timestamp
