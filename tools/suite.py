@@ -6,6 +6,12 @@ one Dask task (no recording); each scenario's checks are its bounds (the
 metric against its limit) and its expectations (`rig/faults/verdicts.py`).
 `table` prints them, `junit_xml` writes JUnit XML with one testcase per
 scenario whose failure names each check that failed and by how much.
+
+The vacuity check: a case with faults is also run with its `[[faults]]`
+removed (the same crane, script and seed, nothing going wrong) and judged by
+the same expectations, timed from where the faults would have started (its
+bounds where it has no expectations). If they all still hold, they do not
+depend on the fault: the case is vacuous, and fails.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.operator.scenario import Scenario, load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.runtime.config import ConfigError
 
@@ -29,6 +35,10 @@ class SuiteCase:
     path: str
     name: str
     overrides: tuple[str, ...] = ()
+    vacuity_check: bool = True   # also run it without its faults: its checks must then fail
+
+
+VACUOUS = "vacuous: every check also holds with the case's [[faults]] removed, so none depends on them"
 
 
 def collect(paths: list[str]) -> list[Path]:
@@ -48,12 +58,12 @@ def collect(paths: list[str]) -> list[Path]:
     return files
 
 
-def plan_cases(paths: list[str], sets: list[str]) -> list[SuiteCase]:
+def plan_cases(paths: list[str], sets: list[str], vacuity_check: bool = True) -> list[SuiteCase]:
     """Every case loaded once, so that a bad file (or --set) stops the suite before any run, naming it."""
     cases = []
     for path in collect(paths):
         scenario = load_scenario(str(path), list(sets))
-        cases.append(SuiteCase(str(path), scenario.name, tuple(sets)))
+        cases.append(SuiteCase(str(path), scenario.name, tuple(sets), vacuity_check))
     names = [c.name for c in cases]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
@@ -62,22 +72,42 @@ def plan_cases(paths: list[str], sets: list[str]) -> list[SuiteCase]:
 
 
 def run_case(case: SuiteCase) -> dict:
-    """Run one case where it is called (a worker): its checks, each with measured value, limit and verdict. The
-    nodes' warnings about the frames a fault garbles are the fault working, not news: kept out of the output."""
+    """Run one case where it is called (a worker): its checks, each with measured value, limit and verdict, and
+    (with the vacuity check, for a case with faults) whether they all still hold without its faults."""
+    scenario = load_scenario(case.path, list(case.overrides))
+    result = _quiet_run(scenario, inject_faults=True)
+    checks = _checks(scenario, result)
+    out = {"scenario": case.name, "file": case.path, "wall_time_s": result["wall_time_s"], "checks": checks,
+           "passed": bool(checks) and all(c["passed"] for c in checks)}   # a case that checks nothing fails
+    if case.vacuity_check and scenario.faults:
+        bare = _quiet_run(scenario, inject_faults=False)
+        judged = [c for c in _checks(scenario, bare) if c["expectation"] or not scenario.expectations]
+        out["wall_time_s"] += bare["wall_time_s"]
+        out["without_faults"] = judged
+        out["vacuous"] = all(c["passed"] for c in judged)
+        out["passed"] = out["passed"] and not out["vacuous"]
+    return out
+
+
+def _quiet_run(scenario: Scenario, inject_faults: bool) -> dict:
+    """The run, unrecorded, in this process. The nodes' warnings about the frames a fault garbles are the fault
+    working, not news: kept out of the output."""
     log = logging.getLogger("cranehil")
     level = log.level
     log.setLevel(logging.ERROR)
     try:
-        scenario = load_scenario(case.path, list(case.overrides))
-        result = run_scenario(scenario, RunOptions(record=False, writer_process=False))
+        return run_scenario(scenario, RunOptions(record=False, writer_process=False, inject_faults=inject_faults))
     finally:
         log.setLevel(level)
-    checks = [{"check": key, "measured": result.get(key, math.nan), "limit": bound, "unit": "",
+
+
+def _checks(scenario: Scenario, result: dict) -> list[dict]:
+    """The run's bounds and expectations as checks: measured value, limit, unit, verdict."""
+    checks = [{"check": key, "measured": result.get(key, math.nan), "limit": bound, "unit": "", "expectation": False,
                "passed": result["passed"][key]} for key, bound in scenario.bounds.items()]
     checks += [{"check": v["expectation"], "measured": v["measured"], "limit": v["limit"], "unit": v["unit"],
-                "passed": v["passed"]} for v in result.get("expectations", [])]
-    return {"scenario": case.name, "file": case.path, "wall_time_s": result["wall_time_s"], "checks": checks,
-            "passed": bool(checks) and all(c["passed"] for c in checks)}   # a case that checks nothing fails
+                "expectation": True, "passed": v["passed"]} for v in result.get("expectations", [])]
+    return checks
 
 
 def results_of(cases: list[SuiteCase], outcomes: list[Outcome]) -> list[dict]:
@@ -110,6 +140,10 @@ def table(results: list[dict]) -> str:
         for c in r["checks"]:
             rows.append((r["scenario"], c["check"], _number(c["measured"], c["unit"]), _number(c["limit"], c["unit"]),
                          "pass" if c["passed"] else "FAIL"))
+        if "vacuous" in r:
+            held = sum(c["passed"] for c in r["without_faults"])
+            rows.append((r["scenario"], "without its faults", f"{held} of {len(r['without_faults'])} hold", "",
+                         "VACUOUS" if r["vacuous"] else "pass"))
     widths = [max(len(row[i]) for row in rows) for i in range(5)]
     return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip() for row in rows)
 
@@ -130,8 +164,9 @@ def junit_xml(results: list[dict], suite: str = "cranehil") -> bytes:
         failed = [c for c in r["checks"] if not c["passed"]]
         if not r["checks"]:
             ET.SubElement(case, "failure", message="no bounds and no expectations: nothing was checked")
-        elif failed:
+        elif failed or r.get("vacuous"):
             lines = [f"{c['check']}: measured {_number(c['measured'], c['unit'])}, limit "
                      f"{_number(c['limit'], c['unit'])}" for c in failed]
+            lines += [VACUOUS] if r.get("vacuous") else []
             ET.SubElement(case, "failure", message="; ".join(lines)).text = "\n".join(lines)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)

@@ -11,7 +11,9 @@
     after = 0               # index into [[faults]]; omit to time from the run's start
     within_s = 0.3          # optional; default: to the end of the run
     controller_mode = "Fault"   # and/or: valve_state = "FailSafe" (with target), dm1_spn = N,
-                                # motion_stops = true, tool_excursion_max_m = 0.05, recovers = true
+                                # motion_stops = true, tool_excursion_max_m = 0.05 (a fault at rest),
+                                # tool_excursion_min_m = 0.03 (the fault moved it), path_deviation_max_m = 0.05
+                                # (a fault in motion: off the planned path), recovers = true
 
 Every mistake names the table and key (`faults[2]: key 'probability' ...`).
 """
@@ -103,7 +105,8 @@ class Fault:
                 "end_s": None if self.for_s is None else self.end_s, "params": self.params}
 
 
-CHECKS = ("controller_mode", "valve_state", "dm1_spn", "motion_stops", "tool_excursion_max_m", "recovers")
+CHECKS = ("controller_mode", "valve_state", "dm1_spn", "motion_stops", "tool_excursion_max_m", "tool_excursion_min_m",
+          "path_deviation_max_m", "recovers")
 
 
 @dataclass(frozen=True)
@@ -275,7 +278,7 @@ def _check_value(table: Config, check: str, crane: CraneSpec) -> tuple[float | i
         if value != int(value):
             raise ConfigError(f"{where} must be an integer SPN, got {value}")
         return int(value), ""
-    if check == "tool_excursion_max_m":
+    if check in ("tool_excursion_max_m", "tool_excursion_min_m", "path_deviation_max_m"):
         return table.number(check, minimum=0.0), ""
     value = table.get(check, bool)
     if not value:

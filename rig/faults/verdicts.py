@@ -11,7 +11,13 @@ must hold within `within_s` (or by the run's end):
   held load that still rings is stopped, one that creeps or falls is not);
   measured: when it stopped (s);
 - `tool_excursion_max_m`: the farthest the tool centre gets from where it was
-  at the fault's start (m), at most the value;
+  at the fault's start (m), at most the value (for a fault at rest);
+- `tool_excursion_min_m`: the same distance at least the value: proof that
+  the fault moved the crane (a load that falls off springs the boom back);
+- `path_deviation_max_m`: the farthest the true tool centre gets from the
+  planned path (the polyline of the legs) after the fault's start (m), at most
+  the value (for a fault during motion, where the excursion would count the
+  motion the operator asked for);
 - `recovers`: after the fault ends, the controller is heard again with its
   fault flags clear and no valve reports fail-safe or fault, and so to the
   run's end (measured: how long after the fault's end, s).
@@ -25,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cranehil.dbc.vocabulary import ControllerMode, ValveMode
+from cranehil.rig.operator.path_metrics import distance_to_polyline
 
 from .observer import Observations
 from .spec import EPS, Expectation, Fault
@@ -49,23 +56,28 @@ class Verdict:
                 "measured": self.measured, "limit": self.limit, "unit": self.unit, "passed": self.passed}
 
 
-def judge(expectations: tuple[Expectation, ...], faults: tuple[Fault, ...], seen: Observations) -> list[Verdict]:
-    return [_judge(e, faults, seen) for e in expectations]
+DISTANCES = ("tool_excursion_max_m", "tool_excursion_min_m", "path_deviation_max_m")   # checks of a distance (m)
+
+
+def judge(expectations: tuple[Expectation, ...], faults: tuple[Fault, ...], seen: Observations,
+          path: list[tuple[float, float]]) -> list[Verdict]:
+    """A verdict per expectation; `path` is the planned path's polyline (m), for `path_deviation_max_m`."""
+    return [_judge(e, faults, seen, path) for e in expectations]
 
 
 def _verdict(e: Expectation, measured: float, limit: float, unit: str, passed: bool) -> Verdict:
     return Verdict(e.index, e.check, e.describe(), measured, limit, unit, bool(passed))
 
 
-def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations) -> Verdict:
+def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations, path: list[tuple[float, float]]) -> Verdict:
     t = np.asarray(seen.times)
     fault = faults[e.after] if e.after is not None else None
     t0 = fault.at_s if fault is not None else 0.0
     limit = e.within_s if e.within_s is not None else math.inf
     if len(t) == 0:
-        return _verdict(e, math.nan, float(e.value) if e.check == "tool_excursion_max_m" else limit, "", False)
-    if e.check == "tool_excursion_max_m":
-        return _excursion(e, t, t0, limit, seen)
+        return _verdict(e, math.nan, float(e.value) if e.check in DISTANCES else limit, "", False)
+    if e.check in DISTANCES:
+        return _distance(e, t, t0, limit, seen, path)
     if e.check == "motion_stops":
         return _stops(e, t, t0, fault.end_s if fault is not None else math.inf, limit, seen)
     if e.check == "recovers":
@@ -86,14 +98,19 @@ def _first(e: Expectation, times: list[float], t0: float, limit: float) -> Verdi
     return _verdict(e, latency, limit, "s", bool(times) and latency <= limit + EPS)
 
 
-def _excursion(e: Expectation, t: np.ndarray, t0: float, limit: float, seen: Observations) -> Verdict:
+def _distance(e: Expectation, t: np.ndarray, t0: float, limit: float, seen: Observations,
+              path: list[tuple[float, float]]) -> Verdict:
+    """The largest distance (m) in the window from t0: to the planned path, or to where the tool was at t0."""
     tool = np.asarray(seen.tool)
     window = (t >= t0 - EPS) & (t <= t0 + limit + EPS)
     if not window.any():
         return _verdict(e, math.nan, float(e.value), "m", False)
-    at = tool[np.argmax(window)]
-    worst = float(np.max(np.hypot(*(tool[window] - at).T)))
-    return _verdict(e, worst, float(e.value), "m", worst <= float(e.value))
+    if e.check == "path_deviation_max_m":
+        worst = max(distance_to_polyline(x, y, path) for x, y in tool[window])
+    else:
+        worst = float(np.max(np.hypot(*(tool[window] - tool[np.argmax(window)]).T)))
+    ok = worst >= float(e.value) if e.check == "tool_excursion_min_m" else worst <= float(e.value)
+    return _verdict(e, float(worst), float(e.value), "m", ok)
 
 
 def _stops(e: Expectation, t: np.ndarray, t0: float, end: float, limit: float, seen: Observations) -> Verdict:

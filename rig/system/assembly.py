@@ -14,7 +14,7 @@ import os
 import platform
 import subprocess
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import can
@@ -53,6 +53,7 @@ class RunOptions:
     realtime: bool = False
     record: bool = True          # False: no recorder and no file (a run inside a sweep that keeps no MCAP)
     writer_process: bool = True  # False: the recorder writes in the run's own process (a sweep's worker)
+    inject_faults: bool = True   # False: the scenario's [[faults]] do not happen, its [[expect]] are still judged
 
 
 def git_revision() -> str:
@@ -188,9 +189,13 @@ def run_nodes(nodes: list[Node], duration_s: float, options: RunOptions,
 
 
 def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
+    """Run `scenario` to its end; its metrics, the pass flag of every bound and expectation, and the verdicts.
+    Without `options.inject_faults` the run is the same crane and script with nothing going wrong, judged
+    against the same expectations, timed from where the faults would have started (the vacuity check)."""
     codecs = bus_codecs()
     out = options.out or default_out(scenario)
-    nodes, operator, recorder = build_nodes(scenario, codecs, out, options.realtime, options.record,
+    staged = scenario if options.inject_faults else replace(scenario, faults=())
+    nodes, operator, recorder = build_nodes(staged, codecs, out, options.realtime, options.record,
                                             writer_process=options.writer_process)
     try:
         stats = run_nodes(nodes, scenario.duration_s, options,
@@ -206,7 +211,8 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     metrics = operator.metrics()
     passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
     observer = next((n for n in nodes if isinstance(n, ObserverNode)), None)
-    verdicts = judge(scenario.expectations, scenario.faults, observer.seen) if observer is not None else []
+    verdicts = (judge(scenario.expectations, scenario.faults, observer.seen, scenario.waypoints)
+                if observer is not None else [])
     passed.update({f"expect[{v.index}] {v.check}": v.passed for v in verdicts})
     return {
         "scenario": scenario.name, "seed": scenario.seed, "sim_time_s": stats.sim_time_s,

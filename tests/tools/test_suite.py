@@ -26,6 +26,27 @@ def suite(tmp_path):
     return folder
 
 
+@pytest.mark.slow
+def test_a_case_whose_checks_hold_without_its_fault_is_vacuous_and_fails(tmp_path, capsys, dask_cluster):
+    """The load drop as it was first written: a bound on the spring-back and a stop, both of which a crane that
+    keeps its load meets. Reported vacuous (verdict line, JUnit failure, exit 1); `--no-vacuity-check` passes it."""
+    text = (SUITE_DIR / "load-drop.toml").read_text()
+    weak = text.replace("tool_excursion_min_m = 0.04\n", "")
+    assert weak != text
+    case = tmp_path / "load-drop.toml"
+    case.write_text(weak)
+    junit = tmp_path / "suite.xml"
+    where = ["--scheduler", dask_cluster.scheduler.address]
+    assert main(["test", str(case), "--junit", str(junit), *where]) == 1
+    out = capsys.readouterr().out
+    (line,) = [row for row in out.splitlines() if "without its faults" in row]
+    assert line.rstrip().endswith("VACUOUS") and "2 of 2 hold" in line
+    message = ET.parse(junit).getroot().find(".//failure").get("message")
+    assert message.startswith("vacuous") and "tool_excursion" not in message   # every check passed with the fault
+    assert main(["test", str(case), "--no-vacuity-check", *where]) == 0
+    assert "without its faults" not in capsys.readouterr().out
+
+
 def test_the_default_suite_is_the_bundled_one():
     cases = plan_cases([], [])
     assert len(cases) == len(list(SUITE_DIR.glob("*.toml"))) >= 21

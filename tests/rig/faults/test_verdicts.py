@@ -14,6 +14,7 @@ from cranehil.rig.faults.verdicts import judge
 
 DT = 0.01
 FAULT = Fault(0, "frame_drop", "AuxValveCommand_3", 2.0, 2.0, {"probability": 1.0})   # 2 s .. 4 s
+PATH = [(5.0, 1.0), (6.0, 1.0)]   # the planned leg: 1 m out along x
 
 
 def seen(stop_at: float | None = 3.0, fall_m_s: float = 0.0) -> Observations:
@@ -41,7 +42,7 @@ def expect(check, value, within=None, target="", after=0):
 
 
 def one(e, observations=None):
-    (v,) = judge((e,), (FAULT,), observations or seen())
+    (v,) = judge((e,), (FAULT,), observations or seen(), PATH)
     return v
 
 
@@ -72,12 +73,29 @@ def test_the_excursion_is_how_far_the_tool_got_from_where_it_was():
     assert one(expect("tool_excursion_max_m", 0.05, 0.3)).measured == pytest.approx(0.03, abs=1e-9)
 
 
+def test_the_excursion_at_least_proves_the_fault_moved_the_crane():
+    assert one(expect("tool_excursion_min_m", 0.05)).passed          # it moved 0.1 m after the fault
+    assert not one(expect("tool_excursion_min_m", 0.15)).passed
+    assert not one(expect("tool_excursion_min_m", 0.01), seen(stop_at=2.0)).passed   # still from the fault on
+
+
+def test_the_deviation_is_the_distance_from_the_planned_path_not_the_motion_along_it():
+    along = one(expect("path_deviation_max_m", 0.01), seen(stop_at=None))   # 0.3 m along the leg after the fault
+    assert along.passed and along.measured == pytest.approx(0.0, abs=1e-9)
+    falling = one(expect("path_deviation_max_m", 0.05), seen(fall_m_s=0.05))   # 2 s at 5 cm/s below the leg
+    assert not falling.passed and falling.measured == pytest.approx(0.1, abs=1e-6)
+    assert one(expect("path_deviation_max_m", 0.05, 1.5), seen(fall_m_s=0.05)).measured == pytest.approx(0.025)
+    past_the_end = seen(stop_at=None)
+    past_the_end.tool[-1] = (6.3, 1.4)   # beyond the leg's end: the distance to its end point
+    assert one(expect("path_deviation_max_m", 1.0), past_the_end).measured == pytest.approx(0.5)
+
+
 def test_recovery_is_timed_from_the_faults_end():
     v = one(expect("recovers", True, 0.5))
     assert v.passed and v.measured == pytest.approx(0.25)
     assert not one(expect("recovers", True, 0.2)).passed
     lasting = Fault(0, "pump_loss", "", 2.0, None, {"flow_scale": 0.0})
-    (v,) = judge((expect("recovers", True, 1.0),), (lasting,), seen())
+    (v,) = judge((expect("recovers", True, 1.0),), (lasting,), seen(), PATH)
     assert not v.passed   # a fault that never ends cannot be recovered from
 
 
@@ -95,5 +113,6 @@ def test_a_recovery_must_last_and_a_controller_not_heard_has_not_recovered():
 
 def test_nothing_observed_fails_every_check():
     for e in (expect("controller_mode", "Fault", 1.0), expect("motion_stops", True, 1.0),
-              expect("tool_excursion_max_m", 0.1), expect("recovers", True, 1.0), expect("dm1_spn", 520192, 1.0)):
+              expect("tool_excursion_max_m", 0.1), expect("tool_excursion_min_m", 0.0),
+              expect("path_deviation_max_m", 0.1), expect("recovers", True, 1.0), expect("dm1_spn", 520192, 1.0)):
         assert not one(e, Observations()).passed, e
