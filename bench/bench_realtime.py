@@ -30,7 +30,9 @@ def main() -> None:
     finally:
         gc.callbacks.remove(timed)
     print(f"real time, {r['sim_time_s']:.0f} s line with recording, {r['ticks']} cycles of 10 ms: "
-          f"{r['missed_cycles']} missed, lateness p99 {r['p99_lateness_s'] * 1e3:.2f} ms, "
-          f"max {r['max_lateness_s'] * 1e3:.2f} ms; garbage collections over 3 ms: "
+          f"{r['missed_cycles']} missed (a wake-up more than a cycle late misses the deadlines it passed), "
+          f"later than 1/5/10 ms: {r['late_over_1ms']}/{r['late_over_5ms']}/{r['late_over_10ms']}, "
+          f"lateness p99 {r['p99_lateness_s'] * 1e3:.2f} ms, max {r['max_lateness_s'] * 1e3:.2f} ms; "
+          "garbage collections over 3 ms: "
           + (", ".join(f"generation {g} {d * 1e3:.0f} ms" + (" (outside the cycles)" if automatic else "")
                        for g, d, automatic in slow) or "none"))

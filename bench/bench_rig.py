@@ -146,5 +146,6 @@ def realtime_jitter() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         result = assembly.run_scenario(load_scenario("rectangle"),
                                        assembly.RunOptions(out=Path(tmp) / "rt.mcap", realtime=True))
-    print(f"real time, rectangle, {result['ticks']} cycles of 10 ms: {result['missed_cycles']} missed, "
+    print(f"real time, rectangle, {result['ticks']} cycles of 10 ms: {result['missed_cycles']} missed, later than "
+          f"1/5/10 ms: {result['late_over_1ms']}/{result['late_over_5ms']}/{result['late_over_10ms']}, "
           f"lateness p99 {result['p99_lateness_s'] * 1e3:.2f} ms, max {result['max_lateness_s'] * 1e3:.2f} ms")

@@ -20,7 +20,7 @@ import contextlib
 import gc
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .clock import RealTimeClock
 from .idle_gc import IdleCollector, collecting_when_idle
@@ -51,6 +51,7 @@ class RunStats:
     missed_cycles: int = 0
     max_lateness_s: float = 0.0
     p99_lateness_s: float = 0.0
+    late_cycles: dict[str, int] = field(default_factory=dict)   # wake-ups later than 1, 5, 10 ms (late_over_1ms ...)
 
 
 def pump_ports(ports: dict[str, BusPort], bus: str, timeout: float) -> None:
@@ -202,4 +203,5 @@ class LocalRunner:
                 ticks += 1
         late = sorted(clock.lateness)
         p99 = late[min(len(late) - 1, int(0.99 * len(late)))] if late else 0.0
-        return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late[-1] if late else 0.0, p99)
+        return RunStats(ticks, now, time.perf_counter() - t0, clock.missed, late[-1] if late else 0.0, p99,
+                        clock.late_counts())

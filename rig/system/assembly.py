@@ -220,5 +220,5 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
         **({"expectations": [v.as_dict() for v in verdicts]} if verdicts else {}),
         **({"frames": dict(recorder.frames), "mcap": str(out)} if recorder is not None else {}),
         **({"missed_cycles": stats.missed_cycles, "max_lateness_s": stats.max_lateness_s,
-            "p99_lateness_s": stats.p99_lateness_s} if options.realtime else {}),
+            "p99_lateness_s": stats.p99_lateness_s, **stats.late_cycles} if options.realtime else {}),
     }

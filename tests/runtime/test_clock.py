@@ -3,8 +3,9 @@
 import time
 
 import numpy as np
+import pytest
 
-from cranehil.runtime.clock import RealTimeClock
+from cranehil.runtime.clock import SPIN_S, RealTimeClock
 
 
 class FakeTime:
@@ -57,6 +58,23 @@ def test_a_stall_is_counted_as_missed_cycles_and_the_schedule_resumes_on_the_gri
     assert clock.missed == 4
     assert t == clock.deadline(6)
     assert abs(t / 0.01 - round(t / 0.01)) < 1e-9
+
+
+def test_idle_work_that_overruns_past_the_next_deadline_misses_that_cycle():
+    """The wait's idle work (pumping the ports, a garbage collection) takes 16.3 ms in a 10 ms cycle: the wake-up
+    is 16.3 ms late, so the deadline 10 ms after it has passed unserved (missed), and the next cycle is on the
+    grid. Wake-ups 0.5, 3, 7 and 9 ms late are late, not missed."""
+    fake = FakeTime(seed=1, max_overshoot_s=0.0)
+    clock = RealTimeClock(0.01, monotonic=fake.monotonic)
+    lateness = iter([0.0005, 0.003, 0.007, 0.009, 0.0163])
+
+    def idle(timeout_s: float) -> None:   # given until SPIN_S before the deadline, it ends this late after it
+        fake.t += timeout_s + SPIN_S + next(lateness)
+
+    served = [clock.wait_next(idle) for _ in range(5)]
+    assert clock.missed == 1 and served[-1] == clock.deadline(6)
+    assert clock.late_counts() == {"late_over_1ms": 4, "late_over_5ms": 3, "late_over_10ms": 1}
+    assert max(clock.lateness) == pytest.approx(0.0163, abs=1e-5)
 
 
 def test_real_monotonic_clock_stays_on_schedule():
