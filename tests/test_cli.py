@@ -1,14 +1,18 @@
 """The `cranehil` entry point: every command is listed, and listing them or one command's help loads none of the
 heavy libraries (the 0.3 s goal of `cranehil --help` and `cranehil run --help`; its timing is in `bench cli`)."""
 
+import ast
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from cranehil.cli import build_parser
+import cranehil.commands
+from cranehil.cli import build_parser, main
 from cranehil.commands import SUMMARIES
+from tests.refusal import refused
 
 HEAVY = ("numba", "matplotlib", "scipy", "numpy", "distributed", "dask", "can", "cantools", "mcap", "pyarrow")
 
@@ -64,3 +68,45 @@ def test_the_entry_point_exits_the_ordinary_way_while_another_thread_runs():
     done = _run_entry(["protocol", "busload"], before=thread)
     assert done.returncode == 0, done.stderr
     assert "thread done" in done.stdout and "torn down" in done.stdout
+
+
+def _prints_json_dumps(tree: ast.AST) -> bool:
+    """Whether the module prints `json.dumps(...)` itself (not through `emit_json`)."""
+    return any(isinstance(node, ast.Call) and getattr(node.func, "id", None) == "print" and node.args
+               and isinstance(call := node.args[0], ast.Call) and getattr(call.func, "attr", None) == "dumps"
+               for node in ast.walk(tree))
+
+
+def test_every_command_that_prints_json_prints_it_strict_through_emit_json():
+    commands = Path(cranehil.commands.__file__).parent
+    with_json = [p for p in sorted(commands.glob("*.py")) if '"--json"' in p.read_text()]
+    assert len(with_json) >= 11
+    for path in with_json:
+        source = path.read_text()
+        assert "emit_json(" in source and not _prints_json_dumps(ast.parse(source)), path.name
+
+
+@pytest.fixture
+def no_run(monkeypatch):
+    """`cranehil run` refused before the run: a run that starts fails the test at once."""
+    def ran(*args, **kwargs):
+        raise AssertionError("the run started")
+    monkeypatch.setattr("cranehil.rig.system.assembly.run_scenario", ran)
+
+
+@pytest.mark.parametrize("where", ["folder", "under a file"])
+def test_an_out_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys, no_run, where):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "file").write_text("")
+    out = tmp_path / ("folder" if where == "folder" else "file/x.mcap")
+    err = refused(["run", "line", "--out", str(out)], capsys)
+    assert f"--out {out}: " in err and ("is a folder" if where == "folder" else "cannot write in") in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "folder"] and not any((tmp_path / "folder").iterdir())
+
+
+def test_a_run_that_checks_nothing_says_so(tmp_path, capsys, monkeypatch):
+    """A run whose result has no bound and no expectation to pass (a file with faults and no checks)."""
+    result = {"scenario": "line", "seed": 1, "passed": {}, "mcap": str(tmp_path / "x.mcap")}
+    monkeypatch.setattr("cranehil.rig.system.assembly.run_scenario", lambda scenario, options: result)
+    assert main(["run", "line", "--json", "--out", str(tmp_path / "x.mcap")]) == 0   # exit status as it was
+    assert "nothing checked" in capsys.readouterr().err

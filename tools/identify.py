@@ -33,6 +33,8 @@ if TYPE_CHECKING:
     from distributed import Client
 
 SAMPLE_S = 0.01
+BAND_HZ = (0.3, 12.0)   # where the lowest peak is looked for
+MIN_RECORD_S = 1.0 / BAND_HZ[0]   # the shortest strain record: one period of the band's lowest frequency
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,7 @@ class Identified:
         return self.measured_hz / self.estimate_hz - 1.0
 
 
-def lowest_peak_hz(signal: np.ndarray, sample_s: float, band_hz: tuple[float, float] = (0.3, 12.0)) -> float:
+def lowest_peak_hz(signal: np.ndarray, sample_s: float, band_hz: tuple[float, float] = BAND_HZ) -> float:
     """The lowest spectral peak above 10 % of the largest, within `band_hz`."""
     n = len(signal)
     spectrum = np.abs(np.fft.rfft((signal - signal.mean()) * np.hanning(n), 8 * n))

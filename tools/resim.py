@@ -38,10 +38,11 @@ from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import load_crane
-from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.operator.scenario import CONTROLLER_KEYS, Scenario, controller_table
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
+from cranehil.runtime.config import Config
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 
@@ -55,20 +56,32 @@ class ResimError(ValueError):
     """A recording or an option that re-simulation cannot use, with the reason."""
 
 
-def controller_options(assignments: list[str]) -> dict[str, float]:
-    """`kp_per_s=2.0`-style assignments, checked against the controller's keyword arguments."""
+def controller_options(assignments: list[str]) -> dict[str, float | bool]:
+    """`kp_per_s=2.0`-style assignments, checked against the controller's keyword arguments; the gains, the
+    acceleration cap and `flow_sharing` by the rules of a scenario's `[controller]` table (`controller_table`)."""
     known = [p.name for p in inspect.signature(ControllerNode.__init__).parameters.values()
              if p.kind is inspect.Parameter.KEYWORD_ONLY]
-    options = {}
+    options: dict[str, float | bool] = {}
     for text in assignments:
         key, sep, value = text.partition("=")
         if not sep or key not in known:
             raise ResimError(f"controller option {text!r}: expected KEY=VALUE with KEY one of {', '.join(known)}")
-        try:
-            options[key] = float(value)
-        except ValueError:
-            raise ResimError(f"controller option {text!r}: {value!r} is not a number") from None
+        options[key] = _option_value(text, key, value)
+    table = {k: v for k, v in options.items() if k in (*CONTROLLER_KEYS, "flow_sharing")}
+    controller_table(Config(table, "--controller", "controller"))
     return options
+
+
+def _option_value(text: str, key: str, value: str) -> float | bool:
+    """A controller option's value: true or false for `flow_sharing`, a number for the others."""
+    if key == "flow_sharing":
+        if value not in ("true", "false"):
+            raise ResimError(f"controller option {text!r}: flow_sharing is true or false")
+        return value == "true"
+    try:
+        return float(value)
+    except ValueError:
+        raise ResimError(f"controller option {text!r}: {value!r} is not a number") from None
 
 
 class FramePlayer(Node):
@@ -189,7 +202,7 @@ def diff_frames(recorded: list[Stamped], resimulated: list[Stamped], codec: Code
     return signals, counts
 
 
-def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float] | None = None,
+def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float | bool] | None = None,
                tolerances: dict[str, float] | None = None, steps: float = 1.0, crane: str | None = None,
                progress: Callable[[int], object] | None = None) -> ResimResult:
     """Re-run the recording at `path` with the current code; `mode` is "plant" or "sensors"."""
@@ -244,7 +257,7 @@ def _source(msg: AnyFrame) -> int | None:
 
 
 def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[str, Codec],
-           options: dict[str, float], crane: str | None,
+           options: dict[str, float | bool], crane: str | None,
            ) -> tuple[list[Node], set[int] | None, Callable[[int | None], bool]]:
     """The nodes a mode runs, the senders whose frames are played (None: all not compared), and which are
     compared."""

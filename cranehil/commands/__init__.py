@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
 from types import ModuleType
 
 SUMMARIES = {
@@ -49,3 +53,49 @@ def cluster_options(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--workers", type=int, metavar="N",
                        help="a local Dask cluster of N single-threaded worker processes (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+
+
+def check_output(flag: str, path: Path | None, *, folder: bool = False) -> None:
+    """Refuse, before anything runs, an output `path` (a file, or with `folder` a folder) that cannot be written:
+    a folder where a file is wanted (or the other way round), or under something that is not a writable folder.
+    The error (ConfigError: exit 2) names `flag` and the path."""
+    from cranehil.runtime.config import ConfigError
+    if path is None:
+        return
+    if folder and path.exists() and not path.is_dir():
+        raise ConfigError(f"{flag} {path}: exists and is not a folder")
+    if not folder and path.is_dir():
+        raise ConfigError(f"{flag} {path}: is a folder")
+    where = path if folder and path.is_dir() else next((p for p in path.parents if p.exists()), Path())
+    if not where.is_dir() or not os.access(where, os.W_OK | os.X_OK):
+        raise ConfigError(f"{flag} {path}: cannot write in {where}"
+                          + ("" if where.is_dir() else " (not a folder)"))
+
+
+def _number_type(name: str, accept: Callable[[float], bool], rule: str) -> Callable[[str], float]:
+    """An argparse type: a float that `accept`s, else an error that says `rule` (argparse names the option)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and accept(value)):
+            raise argparse.ArgumentTypeError(f"must be {rule}, not {text!r}")
+        return value
+    parse.__name__ = name
+    return parse
+
+
+positive = _number_type("positive", lambda v: v > 0, "a finite number above 0")
+non_negative = _number_type("non_negative", lambda v: v >= 0, "a finite number, 0 or more")
+
+
+def count(text: str) -> int:
+    """An argparse type: a whole number, 0 or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number, 0 or more, not {text!r}")
+    return value

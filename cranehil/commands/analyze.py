@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from cranehil.commands import summary
+from cranehil.runtime.strict_json import emit_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,7 +29,7 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or args.log.with_name(f"{args.log.stem}-report")
     files = write_report(result, out, f"{args.log.name}" + (f" ({result.scenario})" if result.scenario else ""))
     if args.json:
-        print(json.dumps({**result.metrics, "report": str(files[-1])}))
+        emit_json({**result.metrics, "report": str(files[-1])})
         return 0
     for key, value in result.metrics.items():
         print(f"  {key:34s} {value:.6g}")

@@ -13,14 +13,14 @@ calibration mode (it then leaves the valves alone).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cranehil.commands import summary
+from cranehil.commands import check_output, summary
 from cranehil.model.crane import JOINTS, CraneSpec, load_crane
 from cranehil.runtime.config import ConfigError
+from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:
     from cranehil.rig.plant.as_built import AsBuilt
@@ -73,6 +73,7 @@ def main(args: argparse.Namespace) -> int:
     from cranehil.tools.flow_calibration import FlowCalibration
     if args.bus is not None and (args.scenario or args.store):
         raise ConfigError("--scenario and --store are for an emulated crane; with --bus the valve is the real one")
+    check_output("--store", args.store, folder=True)   # the committed sets go there after the calibration
     crane, built, seed, store = _emulated(args)
     codecs = bus_codecs()
     tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
@@ -100,7 +101,7 @@ def main(args: argparse.Namespace) -> int:
               "hysteresis": {"extend": rep.hysteresis_extend, "retract": rep.hysteresis_retract},
               "verify_error_of_rated": {f"{pct:+.0f}%": err for pct, err in rep.verify_errors}}
     if args.json:
-        print(json.dumps(result))
+        emit_json(result)
         return 0
     for direction, fit in (("extend", rep.extend), ("retract", rep.retract)):
         c = fit.curve

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from cranehil.commands import cluster_options, summary
+from cranehil.runtime.strict_json import emit_json
 from cranehil.tools.energy import PATHS, STRATEGIES, THESIS_KJ, compare, ranking, runs
 
 
@@ -29,10 +29,10 @@ def main(args: argparse.Namespace) -> int:
         table = compare(plan, args.out, args.workers, args.scheduler, progress=lambda run: bar.update())
     ranked = ranking(table)
     if args.json:
-        print(json.dumps({"runs": {s: {r: {"energy_j": e, "path_error_rms_m": p} for r, (e, p) in rows.items()}
-                                   for s, rows in table.items()},
-                          "ranking": [{"strategy": s, "energy_j": e, "thesis_j": THESIS_KJ[s] * 1e3}
-                                      for s, e in ranked]}))
+        emit_json({"runs": {s: {r: {"energy_j": e, "path_error_rms_m": p} for r, (e, p) in rows.items()}
+                            for s, rows in table.items()},
+                   "ranking": [{"strategy": s, "energy_j": e, "thesis_j": THESIS_KJ[s] * 1e3}
+                               for s, e in ranked]})
         return 0
     names = sorted(next(iter(table.values())))
     print(f"{'strategy':16s} " + " ".join(f"{n:>7s}" for n in names) + "   total kJ   thesis kJ  (rank)")

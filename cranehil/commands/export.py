@@ -36,6 +36,17 @@ def selection(args: argparse.Namespace) -> FrameFilter:
                        set(args.messages) if args.messages else None)
 
 
+def check_start(frames: LogFrames) -> None:
+    """Refuse a `--start` past the end of the recording (nothing would be read), before anything is written or
+    sent; a recording without statistics (a recovered one) has no known length and is not checked."""
+    start = frames.selection.start_s
+    if start is None or frames.summary.statistics is None:
+        return
+    length = (frames.end_ns - frames.start_ns) / 1e9
+    if start > length:
+        raise ConfigError(f"--start {start:g}: after the end of {frames.path}, which is {length:.2f} s long")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help=summary("export"))
     p.add_argument("log", type=Path, metavar="LOG.mcap")
@@ -46,6 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     frames = LogFrames(args.log, selection(args))
+    check_start(frames)
     with tqdm(total=frames.frame_count, unit="frame", unit_scale=True, leave=False) as bar:
         report = export(frames, args.to, bar.update)
     extra = f", {report.rows} signal rows, {report.undecoded} frames not in the DBC" if args.to.suffix == ".csv" \

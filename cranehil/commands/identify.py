@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from cranehil.commands import cluster_options, summary
+from cranehil.commands import check_output, cluster_options, summary
 from cranehil.runtime.config import Config, ConfigError
+from cranehil.runtime.strict_json import emit_json
 from cranehil.tools.envelope import ENVELOPE
+
+if TYPE_CHECKING:
+    from cranehil.model.crane import CraneSpec
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -59,11 +63,15 @@ def main(args: argparse.Namespace) -> int:
     from cranehil.rig.operator.scenario import apply_override
     from cranehil.rig.plant.as_built import as_built
     from cranehil.tools.batch import dask_client
-    from cranehil.tools.identify import frequency_scale, identify
-    if args.write_model is not None and not args.write_model.parent.is_dir():
-        raise ConfigError(f"--write-model {args.write_model}: no folder {args.write_model.parent}")
+    from cranehil.tools.identify import MIN_RECORD_S, frequency_scale, identify
+    if not (math.isfinite(args.seconds) and args.seconds >= MIN_RECORD_S):
+        raise ConfigError(f"--seconds {args.seconds:g}: the strain record must be a finite {MIN_RECORD_S:.2f} s "
+                          "or more (a period of the lowest frequency looked for)")
+    check_output("--write-model", args.write_model)
+    check_output("--plot", args.plot)
     crane = load_crane(args.crane)
     grid, total = grid_of(args, ENVELOPE)
+    _check_grid(grid, crane)
     table: dict = {"tolerance": args.tolerance}
     for assignment in args.plant:
         apply_override(table, assignment)
@@ -72,7 +80,7 @@ def main(args: argparse.Namespace) -> int:
             dask_client(args.workers, args.scheduler) as client:
         rows = identify(crane, grid, args.seconds, progress=bar.update, built=built, client=client)
     if args.json:
-        print(json.dumps([{**r.__dict__, "error": r.error} for r in rows]))
+        emit_json([{**r.__dict__, "error": r.error} for r in rows])
     else:
         print(f"{'shoulder':>8s} {'elbow':>6s} {'ext m':>6s} {'load':>5s} {'FFT Hz':>7s} {'est Hz':>7s} {'error':>7s}")
         for r in rows:
@@ -83,10 +91,25 @@ def main(args: argparse.Namespace) -> int:
               f"worst error {100 * worst.error:+.1f}% at shoulder {worst.shoulder_deg:.0f}°, elbow "
               f"{worst.elbow_deg:.0f}°, {worst.extension_m:.1f} m, {worst.load_kg:.0f} kg")
     if args.plot:
+        args.plot.parent.mkdir(parents=True, exist_ok=True)
         _plot(rows, args.plot)
     if args.write_model:
+        args.write_model.parent.mkdir(parents=True, exist_ok=True)
         IdentifiedModel(frequency_scale(rows), len(rows), crane.name).write(args.write_model)
     return 0
+
+
+def _check_grid(grid: dict[str, tuple[float, ...]], crane: CraneSpec) -> None:
+    """Every pose of the grid within the crane's joint ranges and every load within what it may lift (as a
+    scenario's start and load are), before any test."""
+    from cranehil.rig.operator.scenario import check_joint, check_load
+    for key, values in grid.items():
+        flag = f"--{key.replace('_', '-')}"
+        for value in values:
+            if key == "load_kg":
+                check_load(value, crane, flag)
+            else:
+                check_joint(crane, key.rsplit("_", 1)[0], value, flag)
 
 
 def _plot(rows, path: Path) -> None:

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from cranehil.commands import summary
+from cranehil.commands import positive, summary
 from cranehil.dbc.codec import machine_codec, rig_codec
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.tools.bus_monitor import BusMonitor
@@ -18,8 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("monitor", help=summary("monitor"))
     p.add_argument("--bus", required=True, help="e.g. socketcan:vcan0, socketcan:can0, slcan:/dev/ttyACM0@250000")
     p.add_argument("--dbc", choices=("machine", "rig"), default="machine", help="which protocol the bus carries")
-    p.add_argument("--refresh", type=float, default=0.5, help="seconds between screens")
-    p.add_argument("--duration", type=float, help="stop after this many seconds and print one last screen")
+    p.add_argument("--refresh", type=positive, default=0.5, help="seconds between screens")
+    p.add_argument("--duration", type=positive, help="stop after this many seconds and print one last screen")
     p.set_defaults(func=main)
 
 

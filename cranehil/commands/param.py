@@ -12,6 +12,7 @@ from cranehil.commands import summary
 from cranehil.model.crane import JOINTS
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.replacing import replacing
+from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:
     from cranehil.tools.service_client import Result, ServiceClient
@@ -141,7 +142,7 @@ def main(args: argparse.Namespace) -> int:
     if args.action == "export" and not failed:   # a partial export would replace a good one: none
         _export(Path(args.args[0]), number, results)
     if args.json:
-        print(json.dumps([r.__dict__ for r in results]))
+        emit_json([r.__dict__ for r in results])
     else:
         for r in results:
             print(f"{r.op:8s} {r.name or '':24s} {r.status:14s} {'' if r.value is None else f'{r.value:g}'}")

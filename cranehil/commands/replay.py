@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cranehil.commands import summary
+from cranehil.commands import count, positive, summary
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.tools.replay import replay
 
-from .export import add_filters, selection
+from .export import add_filters, check_start, selection
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,8 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="where the machine bus's frames go (default: virtual)")
     p.add_argument("--to-rig-bus", dest="rig_bus", metavar="SPEC", help="where the rig bus's frames go (default: "
                    "not replayed unless --bus rig is given, then the machine bus's target)")
-    p.add_argument("--speed", type=float, default=1.0, help="time factor: 2 = twice as fast")
-    p.add_argument("--loop", type=int, default=1, metavar="N", help="passes; 0 = until Ctrl-C")
+    p.add_argument("--speed", type=positive, default=1.0, help="time factor: 2 = twice as fast")
+    p.add_argument("--loop", type=count, default=1, metavar="N", help="passes; 0 = until Ctrl-C")
     add_filters(p)
     p.set_defaults(func=main)
 
@@ -31,6 +31,7 @@ def main(args: argparse.Namespace) -> int:
     if sel.buses is None:
         sel.buses = {"machine", "rig"} if args.rig_bus else {"machine"}
     frames = LogFrames(args.log, sel)
+    check_start(frames)
     targets = {"machine": args.machine_bus, "rig": args.rig_bus or args.machine_bus}
     buses = {name: open_bus(parse_bus_spec(targets[name])) for name in sel.buses}
     try:

@@ -10,15 +10,16 @@ not: the check a regression test runs on stored logs.
 from __future__ import annotations
 
 import argparse
-import json
+import math
 from pathlib import Path
 
 from tqdm import tqdm
 
-from cranehil.commands import summary
+from cranehil.commands import non_negative, summary
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.config import ConfigError
+from cranehil.runtime.strict_json import emit_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="controller keyword argument to try, e.g. kp_per_s=2.0 (repeatable)")
     p.add_argument("--tolerance", action="append", default=[], metavar="SIGNAL=ABS",
                    help="tolerance of a signal (name or Message.Signal), in the DBC's unit (repeatable)")
-    p.add_argument("--steps", type=float, default=1.0,
+    p.add_argument("--steps", type=non_negative, default=1.0,
                    help="default tolerance in steps of each signal's DBC scaling (default 1)")
     p.add_argument("--crane", help="crane set for a log without a recorded scenario (sensors mode)")
     p.add_argument("--all", action="store_true", help="list every compared signal")
@@ -40,6 +41,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _tolerances(items: list[str]) -> dict[str, float]:
+    """`--tolerance SIGNAL=ABS` by signal name or `Message.Signal` of the machine bus (what is compared), each a
+    finite number, 0 or more."""
+    from cranehil.dbc.codec import machine_codec
+    codec = machine_codec()
+    known = {n for m in codec.messages.values() for s in m.signals for n in (s.name, f"{m.name}.{s.name}")}
     out = {}
     for text in items:
         name, sep, value = text.partition("=")
@@ -49,7 +55,22 @@ def _tolerances(items: list[str]) -> dict[str, float]:
             out[name] = float(value)
         except ValueError:
             raise ConfigError(f"--tolerance {text!r}: expected SIGNAL=NUMBER") from None
+        if name not in known:
+            raise ConfigError(f"--tolerance {text!r}: no signal {name!r} on the machine bus (a signal's name or "
+                              "Message.Signal)")
+        if not (math.isfinite(out[name]) and out[name] >= 0.0):
+            raise ConfigError(f"--tolerance {text!r}: the tolerance must be a finite number, 0 or more")
     return out
+
+
+def _check_crane(name: str | None) -> None:
+    """Refuse a `--crane` that does not load, before the re-simulation (which needs it only without a scenario)."""
+    from cranehil.model.crane import load_crane
+    if name is not None:
+        try:
+            load_crane(name)
+        except ConfigError as exc:
+            raise ConfigError(f"--crane {name}: {exc}") from None
 
 
 def main(args: argparse.Namespace) -> int:
@@ -58,16 +79,17 @@ def main(args: argparse.Namespace) -> int:
     from cranehil.tools.resim import controller_options, resimulate
     options = controller_options(args.controller)
     tolerances = _tolerances(args.tolerance)
+    _check_crane(args.crane)
     log = LogFrames(args.log)
     with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick", disable=args.json,
               leave=False) as bar:
         result = resimulate(args.log, args.mode, options, tolerances, args.steps, args.crane, progress=bar.update)
     exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))
     if args.json:
-        print(json.dumps({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,
-                          "counts": [c.__dict__ for c in result.counts],
-                          "signals": [{**d.__dict__, "exceeded": d.exceeded} for d in
-                                      (result.signals if args.all else exceeded)]}))
+        emit_json({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,
+                   "counts": [c.__dict__ for c in result.counts],
+                   "signals": [{**d.__dict__, "exceeded": d.exceeded} for d in
+                               (result.signals if args.all else exceeded)]})
         return 0 if result.passed else 1
     shown = result.signals if args.all else exceeded
     if shown:

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
-from cranehil.commands import summary
+from cranehil.commands import check_output, summary
 from cranehil.rig.operator.bundled import bundled_scenarios
-from cranehil.runtime.strict_json import finite
+from cranehil.runtime.strict_json import emit_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,18 +35,23 @@ def main(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
+    out = args.out or default_out(scenario)
+    check_output("--out", out)   # before the run, not after it
     options = RunOptions(args.bus, args.rig_bus, args.out, args.realtime)
     try:
         result = run_scenario(scenario, options)
     except KeyboardInterrupt:
-        part = partial_path(args.out or default_out(scenario))
+        part = partial_path(out)
         if part.exists():
             print(f"cranehil run: the recording so far is in {part} (`cranehil recover` makes a cut one whole)",
                   file=sys.stderr)
         raise
     passed = all(result["passed"].values())
+    if not result["passed"]:   # as `cranehil test` fails such a file (the exit status stays the run's)
+        print(f"cranehil run: warning: {scenario.source} has no bounds and no expectations: nothing checked",
+              file=sys.stderr)
     if args.json:
-        print(json.dumps(finite(result), allow_nan=False))
+        emit_json(result)
         return 0 if passed else 1
     print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
           f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")

@@ -11,12 +11,12 @@ unstable somewhere in the envelope, so that a gain change can be gated in CI.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cranehil.commands import summary
+from cranehil.commands import check_output, summary
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
+from cranehil.runtime.strict_json import emit_json
 from cranehil.tools.envelope import ENVELOPE
 
 if TYPE_CHECKING:
@@ -51,6 +51,7 @@ def main(args: argparse.Namespace) -> int:
     from cranehil.tools.stability import check_envelope
     if not 0.0 <= args.estimation_error < 1.0:
         raise SystemExit(f"cranehil stability: --estimation-error must be in [0, 1), not {args.estimation_error}")
+    check_output("--plot", args.plot)
     crane = load_crane(args.crane)
     schedule = None if args.no_damping else DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
     gains = Gains(args.kp, args.ki, schedule, args.kp_per_hz)
@@ -61,7 +62,7 @@ def main(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise SystemExit(f"cranehil stability: {exc}") from None
     if args.json:
-        print(json.dumps([_record(r) for r in rows]))
+        emit_json([_record(r) for r in rows])
     else:
         _print(rows, args.estimation_error)
     if args.plot:

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cranehil.commands import cluster_options, summary
 from cranehil.runtime.config import ConfigError
-from cranehil.runtime.strict_json import finite
+from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:
     from cranehil.tools.sweep import SweepPlan
@@ -102,7 +101,7 @@ def _report(rows: list[dict], keys: list[str], out: Path, args: argparse.Namespa
         plot_key(rows, key, keys, images[-1])
     page = write_page(rows, totals, images, out, f"sweep of {args.scenario}")
     if args.json:
-        print(json.dumps(finite({"runs": rows, "summary": totals}), allow_nan=False))
+        emit_json({"runs": rows, "summary": totals})
         return totals
     print(f"{totals['runs']} runs: {totals['passed']} passed, {totals['failed_bounds']} failed their bounds, "
           f"{totals['errors']} crashed")

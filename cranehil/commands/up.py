@@ -14,17 +14,17 @@ Ctrl-C (or SIGTERM) stops every node and lets the recorder finish its file.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cranehil.commands import summary
+from cranehil.commands import check_output, summary
 from cranehil.rig.system.buses import bus_ports
 from cranehil.rig.system.node_names import NODE_NAMES
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
 from cranehil.runtime.config import ConfigError
+from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:
     from cranehil.rig.operator.scenario import Scenario
@@ -88,6 +88,7 @@ def main(args: argparse.Namespace) -> int:
     with bus_ports(args.bus, args.rig_bus):   # a bus that does not open is said once, before any node starts
         pass
     out = args.out or default_out(scenario)
+    check_output("--out", out)
     refuse_over_partial(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
@@ -131,7 +132,7 @@ def main(args: argparse.Namespace) -> int:
     result = {"scenario": scenario.name, "seed": scenario.seed, "processes": len(names), "sim_time_s": sim_s,
               "wall_time_s": wall, **metrics, "passed": passed, "mcap": str(out)}
     if args.json:
-        print(json.dumps(result))
+        emit_json(result)
     else:
         print(f"scenario {scenario.name}: {sim_s:.2f} s simulated in {wall:.2f} s "
               f"({sim_s / max(wall, 1e-9):.2f}x) by {len(names)} processes")

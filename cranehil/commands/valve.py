@@ -24,12 +24,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bus", default="virtual", help="machine bus, e.g. socketcan:vcan0 (default: virtual)")
     p.add_argument("--rig-bus", default="virtual", help="rig I/O bus, e.g. socketcan:vcan1 (default: virtual)")
     p.add_argument("--number", type=int, help="valve number 0..15 (default: the crane file's)")
-    p.add_argument("--address", type=lambda s: int(s, 0), help="J1939 source address (default: 0x80 + number)")
+    p.add_argument("--address", type=source_address, help="J1939 source address (default: 0x80 + number)")
     p.add_argument("--store", type=Path, help="parameter file (default: ./valve-NAME.json)")
     p.add_argument("--seed", type=int, default=0, help="seed of the valve's random numbers (service seeds)")
     p.add_argument("--lockstep", action="store_true", help="take part in a lockstep rig instead of real time")
     p.add_argument("--duration", type=float, default=math.inf, help="stop after this many seconds (real time)")
     p.set_defaults(func=main)
+
+
+def source_address(text: str) -> int:
+    """An argparse type: a J1939 source address, 0..0xFD in decimal or 0x hex (0xFE and 0xFF are the null and
+    global addresses)."""
+    try:
+        value = int(text, 0)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 0xFD:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a J1939 source address (0..253, or 0x00..0xFD)")
+    return value
 
 
 def main(args: argparse.Namespace) -> int:

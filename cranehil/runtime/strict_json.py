@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 
@@ -12,3 +13,9 @@ def finite(value: object) -> object:
     if isinstance(value, list | tuple):
         return [finite(v) for v in value]
     return None if isinstance(value, float) and not math.isfinite(value) else value
+
+
+def emit_json(value: object) -> None:
+    """Print `value` as one line of strict JSON (every NaN and infinity as null): what every command's `--json`
+    prints."""
+    print(json.dumps(finite(value), allow_nan=False))

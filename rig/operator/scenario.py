@@ -108,6 +108,9 @@ def apply_override(data: dict, assignment: str) -> None:
     key, sep, raw = assignment.partition("=")
     if not sep or not key:
         raise ConfigError(f"override {assignment!r} must look like key=value")
+    if "" in key.split("."):
+        raise ConfigError(f"override {assignment!r}: the key {key!r} has an empty name in it (a dotted key is "
+                          "table.key, e.g. path.speed_m_s)")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -186,18 +189,22 @@ CONTROLLER_KEYS = ("kp_per_s", "ki_per_s2", "kp_per_s_per_hz", "max_accel_m_s2")
 
 
 def _controller(cfg: Config) -> dict[str, float | bool]:
-    """The optional `[controller]` table: position-loop gains (1/s, 1/s², 1/(s·Hz); inf for fixed gains), the
-    acceleration cap (m/s²) and `flow_sharing` (default true; false only to compare, Münzer app. E)."""
-    if "controller" not in cfg:
-        return {}
-    table = cfg.section("controller")
+    """The optional `[controller]` table, checked by `controller_table`."""
+    return controller_table(cfg.section("controller")) if "controller" in cfg else {}
+
+
+def controller_table(table: Config) -> dict[str, float | bool]:
+    """A `[controller]` table (a scenario's, or `cranehil resim --controller`'s options): position-loop gains (1/s,
+    1/s², 1/(s·Hz); inf for fixed gains), the acceleration cap (m/s²) and `flow_sharing` (default true; false
+    only to compare, Münzer app. E), as the controller's keyword arguments."""
     table.check_known({*CONTROLLER_KEYS, "flow_sharing"})
     out: dict[str, float | bool] = {k: table.number(k, minimum=0.0, finite=False)   # inf: fixed gains
                                     for k in table.keys() if k != "flow_sharing"}  # noqa: SIM118
-    if any(math.isnan(v) for v in out.values()):
-        raise ConfigError(f"{cfg.source}: [controller] a gain is NaN")
+    nan = next((k for k, v in out.items() if math.isnan(v)), None)
+    if nan is not None:
+        raise ConfigError(f"{table.source}: [{table.path}] key '{nan}' is NaN")
     if out.get("max_accel_m_s2", 1.0) <= 0.0:
-        raise ConfigError(f"{cfg.source}: [controller] key 'max_accel_m_s2' must be above 0 m/s²")
+        raise ConfigError(f"{table.source}: [{table.path}] key 'max_accel_m_s2' must be above 0 m/s²")
     if "flow_sharing" in table:
         out["flow_sharing"] = table.get("flow_sharing", bool)
     return out
@@ -241,7 +248,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         source=str(path),
         crane=crane,
         seed=seed,
-        shoulder_rad=math.radians(cfg.number("shoulder_deg")),
+        shoulder_rad=_shoulder(cfg, crane),
         start_xy=(x0, y0),
         load_kg=_load(cfg, crane),
         deflection_compensation=cfg.get("deflection_compensation", bool, False),
@@ -284,12 +291,41 @@ def _seed(cfg: Config) -> int:
 def _load(cfg: Config, crane: CraneSpec) -> float:
     """The payload (kg): at most the static test load of the crane's rating."""
     load = cfg.number("load_kg", 0.0, minimum=0.0)
+    check_load(load, crane, f"{cfg.source}: key 'load_kg'")
+    return load
+
+
+def check_load(load_kg: float, crane: CraneSpec, what: str) -> None:
+    """Refuse a payload below 0 or above what `crane` may lift (the static test load of its rating), as a
+    scenario's `load_kg` is; `what` names the key or option in the error."""
     limit = STATIC_TEST_FACTOR * crane.rated_load_kg
-    if load > limit:
-        raise ConfigError(f"{cfg.source}: key 'load_kg' = {load:g} kg is above what {crane.name} may lift: rated "
+    if not load_kg >= 0.0:
+        raise ConfigError(f"{what} = {load_kg:g} kg: a load is 0 kg or more")
+    if load_kg > limit:
+        raise ConfigError(f"{what} = {load_kg:g} kg is above what {crane.name} may lift: rated "
                           f"{crane.rated_load_kg:g} kg, {limit:g} kg in a static test "
                           f"(x{STATIC_TEST_FACTOR}, EN 12999)")
-    return load
+
+
+def check_joint(crane: CraneSpec, joint: str, value: float, what: str) -> None:
+    """Refuse a start `value` of `joint` (degrees for an angle, metres for the extension) outside that joint's
+    range on `crane`; `what` names the key or option in the error."""
+    spec = crane.joint(joint)
+    metres = joint == "extension"
+    if not spec.minimum <= (value if metres else math.radians(value)) <= spec.maximum:   # NaN too
+        unit = " m" if metres else "°"
+        low, high = (spec.minimum, spec.maximum) if metres else map(math.degrees, (spec.minimum, spec.maximum))
+        raise ConfigError(f"{what} = {value:g}{unit} is outside the {joint}'s range on {crane.name}: "
+                          f"{low:.4g}{unit} to {high:.4g}{unit}")
+
+
+def _shoulder(cfg: Config, crane: CraneSpec) -> float:
+    """The shoulder's start angle (rad) from `shoulder_deg`, within the crane's shoulder range (a crane without
+    telescope takes both angles from the start point instead)."""
+    degrees = cfg.number("shoulder_deg")
+    if not crane.joint("extension").locked:
+        check_joint(crane, "shoulder", degrees, f"{cfg.source}: key 'shoulder_deg'")
+    return math.radians(degrees)
 
 
 def _bounds(table: Config) -> dict[str, float]:

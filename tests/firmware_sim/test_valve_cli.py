@@ -5,6 +5,8 @@ import subprocess
 import sys
 import time
 
+from tests.refusal import refused
+
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "cranehil.cli", "valve", *args], capture_output=True, text=True,
@@ -37,3 +39,9 @@ def test_an_unusable_parameter_file_is_said_on_the_console(tmp_path):
     store.write_text("{not json")
     proc = run("--name", "elbow", "--duration", "0.1", "--store", str(store))
     assert proc.returncode == 0 and f"{store} is unusable" in proc.stderr and "factory defaults" in proc.stderr
+
+
+def test_an_address_that_is_not_one_is_refused_naming_the_option(capsys):
+    for bad in ("0xZZ", "0xFE", "-1"):
+        err = refused(["valve", "--name", "shoulder", "--address", bad, "--duration", "0.1"], capsys)
+        assert f"argument --address: '{bad}' is not a J1939 source address (0..253, or 0x00..0xFD)" in err

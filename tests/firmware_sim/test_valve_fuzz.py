@@ -1,6 +1,7 @@
-"""Fuzzed frames on every identifier the valve listens to: random bytes (mostly rejected at the checksum) and
-structure-aware frames (the right length, counter and checksum, random values in range) that reach every handler:
-no crash, every frame accounted for, nothing written while locked, still controllable."""
+"""Fuzzed frames on every identifier the valve listens to: random bytes (mostly rejected at the checksum), among
+them well-formed parameter writes and unlock keys from random senders, and structure-aware frames (the right
+length, counter and checksum, random values in range) that reach every handler: no crash, every frame accounted
+for, every write refused and nothing written while locked, still controllable."""
 
 import math
 from collections import Counter
@@ -10,7 +11,9 @@ import numpy as np
 import pytest
 
 from cranehil.dbc import j1939
-from cranehil.dbc.vocabulary import ValveMode
+from cranehil.dbc.errors import ProtocolError
+from cranehil.dbc.vocabulary import ParamCommand, ParamStatus, UnlockResult, UnlockStep, ValveMode
+from cranehil.runtime.node import Node
 from tests.runtime.helpers import CODECS, private_ports
 
 from .valve_rig import make_valve
@@ -19,6 +22,24 @@ PER_ID = 3000
 LISTENED = [("machine", "AuxValveCommand_1"), ("machine", "JointVelocityReference_1"), ("machine", "ValveDamping_1"),
             ("machine", "ParamRequest_1"), ("machine", "ServiceUnlockRequest_1"), ("machine", "AddressClaimed"),
             ("machine", "Request"), ("rig", "ValveInputs_1")]
+SERVICE_REQUESTS = ("ParamRequest_1", "ServiceUnlockRequest_1")
+WRITES = (ParamCommand.Set, ParamCommand.Commit, ParamCommand.RestoreDefaults)   # all but Get
+
+
+def service_request(rng, name):
+    """The data of a well-formed (counter, checksum, values in range) parameter write or unlock step: a set of a
+    random parameter to a random value, a commit, a restore; a seed request or a random (wrong) key."""
+    codec = CODECS["machine"]
+    spec = codec.message(name)
+    if name.startswith("ParamRequest"):
+        pid = int(rng.choice(sorted(spec.mux_values)))
+        signal = next(s for s in spec.signals if s.mux_ids is not None and pid in s.mux_ids)
+        values = {"Command": int(rng.choice(WRITES)), "ParamId": pid,
+                  signal.name: float(rng.uniform(signal.minimum, signal.maximum))}
+    else:
+        values = {"Step": int(rng.choice([UnlockStep.RequestSeed, UnlockStep.SendKey])),
+                  "Key": int(rng.integers(0, 2**32))}
+    return codec.encode(name, {**values, "Counter": int(rng.integers(0, 16))})
 
 
 def fuzz_frames(rng, bus, name):
@@ -26,6 +47,8 @@ def fuzz_frames(rng, bus, name):
     for i in range(PER_ID):
         length = spec.length if i % 2 else int(rng.integers(0, 9))  # half of them with the right length
         data = bytes(rng.integers(0, 256, length, dtype=np.uint8))
+        if i % 4 == 1 and name in SERVICE_REQUESTS:   # and of those, half well-formed
+            data = service_request(rng, name)
         if spec.is_extended:
             source = int(rng.integers(0, 254))
             if name == "AddressClaimed" and source == 0x81:
@@ -36,19 +59,48 @@ def fuzz_frames(rng, bus, name):
         yield can.Message(arbitration_id=arb, data=data, is_extended_id=spec.is_extended)
 
 
+def decoded_request(msg, name) -> int | None:
+    """The command (parameter request) or step (unlock request) a fuzzed frame carries if it decodes, else None."""
+    try:
+        values = CODECS["machine"].decode_message(msg).values
+    except ProtocolError:
+        return None
+    return int(values["Command" if name.startswith("ParamRequest") else "Step"])
+
+
 def test_fuzzed_frames_are_survived_and_write_nothing():
+    """Among the random bytes, well-formed writes and keys: every write the valve decodes, it refuses as locked
+    (and none changes a parameter); no key unlocks it."""
     rng = np.random.default_rng(1234)
     valve = make_valve()
-    valve.attach(private_ports())
+    ports = private_ports()
+    valve.attach(ports)
+    tool = Node("ServiceTool", CODECS, TOOL)   # hears the valve's answers
+    replies = {"ParamResponse_1": [], "ServiceUnlockResponse_1": []}
+    for name in replies:
+        tool.subscribe("machine", name, handler=lambda d, now: replies[d.name].append(d.values))
+    tool.attach(ports)
     before = dict(valve.params.values)
-    handled = Counter()
+    handled, requests = Counter(), Counter()
     t = 0.0
     for bus, name in LISTENED:
         for msg in fuzz_frames(rng, bus, name):
+            if name in SERVICE_REQUESTS:
+                requests[(name, decoded_request(msg, name))] += 1
             valve.handle_frame(bus, msg)
             handled[name] += 1
             t += 0.001
             valve.tick(round(t, 3))
+    tool.drain("machine")
+    # every request but a read is a write (set, commit, restore, or a command the valve does not know)
+    writes = sum(n for (name, cmd), n in requests.items()
+                 if name == "ParamRequest_1" and cmd not in (None, ParamCommand.Get))
+    unlocks = sum(n for (name, step), n in requests.items() if name == "ServiceUnlockRequest_1" and step is not None)
+    assert writes >= PER_ID // 5 and requests[("ServiceUnlockRequest_1", UnlockStep.SendKey)] >= PER_ID // 10
+    statuses = Counter(int(r["Status"]) for r in replies["ParamResponse_1"])
+    assert statuses[ParamStatus.Locked] == writes   # each refused
+    results = Counter(int(r["Result"]) for r in replies["ServiceUnlockResponse_1"])
+    assert results[UnlockResult.Granted] == 0 and results.total() == unlocks   # each answered, none granted
     rejected = Counter()
     for (kind, _message), n in valve.errors.items():
         rejected[kind] += n

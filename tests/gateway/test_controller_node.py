@@ -8,14 +8,14 @@ import math
 import pytest
 
 from cranehil.dbc import dm1
-from cranehil.dbc.vocabulary import ControllerMode, Fmi, OperatorMode
-from cranehil.gateway.controller_node import ControllerNode
+from cranehil.dbc.vocabulary import JOINT_SENSORS, ControllerMode, Fmi, OperatorMode
+from cranehil.gateway.controller_node import AGREEMENT_S, STARTUP_GRACE_S, ControllerNode
 from cranehil.gateway.setpoint import ramp_time_s
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
-from tests.runtime.helpers import CODECS, private_ports
+from tests.runtime.helpers import CODECS, STRANGER, dbc_senders, frame_of, private_ports, wrong_senders
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 POSE = {"SlewAngle": 0.0, "ShoulderAngle": 0.5, "ElbowAngle": -0.6, "ExtensionLength": 3.0}
@@ -74,7 +74,7 @@ def coordinated_until(release_s):
     return lambda now: (OperatorMode.Coordinated, 1 if now < release_s else 0, 0)
 
 
-def run(script, duration_s, sensors=None, valves=None):
+def run(script, duration_s, sensors=None, valves=None, others=()):
     ctrl = ControllerNode(CRANE, CODECS)
     op = Operator(script)
     trace = []
@@ -86,7 +86,7 @@ def run(script, duration_s, sensors=None, valves=None):
                       {n: s.rx_time for n, s in op.avc.items()}))
         return False
 
-    runner = LocalRunner([sensors or Sensors(), valves or Valves(), op, ctrl], private_ports(), 0.01,
+    runner = LocalRunner([sensors or Sensors(), valves or Valves(), *others, op, ctrl], private_ports(), 0.01,
                          clock_node=Node("RigClock", CODECS))
     runner.run_lockstep(duration_s, sample)
     return ctrl, op, trace
@@ -180,6 +180,57 @@ def test_calibration_mode_sends_the_valves_nothing():
     assert math.isfinite(calibrating)
 
 
+class AnalogInputs(Node):
+    """Each valve's analog input of its joint (from the valve's address): the pose, but `joint`'s reads `offset`
+    (rad or m) more in [from_s, until_s)."""
+
+    def __init__(self, joint: str, offset: float, from_s: float = NEVER, until_s: float = NEVER):
+        super().__init__("Valve1", CODECS)   # a name the lockstep knows
+        addr = CODECS["machine"].node_addresses
+        for j, message in JOINT_SENSORS.items():
+            n = CRANE.joint(j).valve_number
+
+            def produce(now, j=j, message=message):
+                off = offset if j == joint and from_s <= now < until_s else 0.0
+                return {"Input1Converted": POSE[message] + off, "Input2Converted": 0.0, "Input1Voltage": 2.5,
+                        "Input2Voltage": 2.5}
+            self.every("machine", f"ValveAnalogInputs_{n}", produce, source=addr[f"Valve{n}"])
+
+
+# what the valve's analog input may read beside the CAN sensor: two samples taken up to 30 ms apart on a joint
+# moving at full speed (1.5 mrad, 6 mm); and what a sensor zeroed 1.1° or 5 cm off (or stuck) reads beside it
+SAMPLING_SKEW = {"slew": 0.0015, "shoulder": 0.0015, "elbow": 0.0015, "extension": 0.006}
+MIS_ZEROED = {"slew": 0.02, "shoulder": 0.02, "elbow": 0.02, "extension": 0.05}
+ANALOG_PERIOD_S = CODECS["machine"].message("ValveAnalogInputs_0").cycle_time_s   # 0.2 s
+
+
+@pytest.mark.parametrize("joint", list(JOINT_SENSORS))
+@pytest.mark.parametrize("case", ["disagree", "agree", "glitch"])
+def test_a_sensor_that_disagrees_with_its_valves_analog_input_for_longer_than_the_filter_is_a_fault(joint, case):
+    """The CAN sensor against the valve's analog input of the same joint (compared as each analog frame arrives,
+    every 0.2 s): off by a mis-zeroing from 0.9 s on, the first comparison more than the filter time (0.3 s)
+    after the first disagreeing one is a fault; within the sampling skew, never; off for two frames only (0.2 s,
+    shorter than the filter), a glitch: no fault."""
+    offset, until_s = {"disagree": (MIS_ZEROED[joint], NEVER), "agree": (SAMPLING_SKEW[joint], NEVER),
+                       "glitch": (MIS_ZEROED[joint], 1.3)}[case]
+    ctrl, op, trace = run(coordinated_until(NEVER), 2.2, others=[AnalogInputs(joint, offset, 0.9, until_s)])
+    analog = ctrl.subscription("machine", f"ValveAnalogInputs_{CRANE.joint(joint).valve_number}")
+    assert analog.count >= 10   # compared all along
+    assert first(trace, ControllerMode.Coordinated) < 0.1 + STARTUP_GRACE_S
+    assert ControllerMode.Fault not in {m for t, m, *_ in trace if t < 1.0}
+    if case != "disagree":
+        assert ControllerMode.Fault not in {m for _, m, *_ in trace} and not any(ctrl.faults.values())
+        assert ctrl.mode == ControllerMode.Coordinated
+        return
+    assert ControllerMode.Fault in {m for _, m, *_ in trace}, ctrl.faults
+    fault = first(trace, ControllerMode.Fault)
+    # the first disagreeing frame at 1.0 s, seen at 1.01 s; the first after the filter time at 1.4 s
+    assert 1.0 + AGREEMENT_S < fault <= 1.01 + AGREEMENT_S + ANALOG_PERIOD_S + ctrl.period_s + 1e-9
+    assert ctrl.faults["implausible"] and ctrl.mode == ControllerMode.Fault   # latched
+    assert blocked_after(trace, fault)
+    assert dm1.dtc_of(op.dm1.values) == dm1.Dtc(dm1.SPN_SENSOR, Fmi.Erratic, 1)   # on the bus
+
+
 class ForeignSensor(Node):
     """Another node at 0x99 that sends ElbowAngle too, 2 rad off the real one."""
 
@@ -198,3 +249,23 @@ def test_the_controller_takes_each_sensor_only_from_its_address():
     assert ctrl._sensors["elbow"].values["ElbowAngle"] == pytest.approx(POSE["ElbowAngle"], abs=1e-3)
     assert ctrl._sensors["elbow"].foreign >= 45
     assert dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError) in [dm1.Dtc(d.spn, d.fmi) for d in ctrl.dtcs()]
+
+
+@pytest.mark.parametrize("name", sorted(s.name for s in ControllerNode(CRANE, CODECS).subscriptions()))
+def test_every_message_the_controller_takes_it_takes_only_from_the_sender_the_dbc_names(name):
+    """Each subscription (operator, sensors, strain, pressures, valve status and analog inputs): after a frame
+    from the DBC's sender, the same message from every other node of the bus and from a stranger, saying
+    something else, leaves what the controller holds as it was; each is counted as foreign."""
+    ctrl = ControllerNode(CRANE, CODECS)
+    sub = ctrl.subscription("machine", name)
+    right = min(dbc_senders(name))
+    ctrl.handle_frame("machine", frame_of(name, 0.25, right))
+    held = dict(sub.values)
+    assert sub.source == right and sub.count == 1
+    wrong = wrong_senders(name)
+    other = CODECS["machine"].decode_message(frame_of(name, 0.75, STRANGER)).values
+    assert other != held   # the strangers say something else
+    for k, source in enumerate(wrong, start=1):
+        ctrl.handle_frame("machine", frame_of(name, 0.75, source, k % 16))
+    assert sub.values == held and sub.source == right and sub.count == 1
+    assert sub.foreign == len(wrong)

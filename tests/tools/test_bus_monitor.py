@@ -9,6 +9,7 @@ from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import machine_codec
 from cranehil.dbc.vocabulary import Fmi
 from cranehil.tools.bus_monitor import BusMonitor
+from tests.refusal import refused
 
 CODEC = machine_codec()
 
@@ -65,3 +66,11 @@ def test_dm1_codes_come_and_go_and_bad_frames_are_counted():
 def test_the_command_prints_a_last_screen(capsys):
     assert main(["monitor", "--bus", "virtual:monitor-test", "--duration", "0.2"]) == 0
     assert "machine bus: load   0.0 %" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("option", ["--duration", "--refresh"])
+@pytest.mark.parametrize("value", ["-1", "0", "nan"])
+def test_a_duration_or_refresh_that_shows_nothing_is_refused(capsys, option, value):
+    bounded = ["--duration", "0.2"] if option == "--refresh" else []   # (were it taken, the run still ends)
+    err = refused(["monitor", "--bus", "virtual:monitor-refused", *bounded, option, value], capsys)
+    assert f"argument {option}: must be a finite number above 0, not '{value}'" in err

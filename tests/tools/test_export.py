@@ -6,6 +6,7 @@ import resource
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import can
 import pytest
@@ -15,8 +16,10 @@ from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogError, LogFrames
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.export import export
+from tests.refusal import refused
 
 SHORT = ["path.legs_m=[[0.1, 0.0]]", "path.pause_s=0", "lead_in_s=0.3", "settle_s=0.2"]
+FIXTURE = Path(__file__).parent / "fixtures" / "line-short.mcap"   # a stored recording, 3.99 s long
 
 
 @pytest.fixture(scope="module")
@@ -114,3 +117,10 @@ def test_stock_cantools_decodes_every_frame_of_a_runs_candump_export(log, tmp_pa
                if "#" in line and line.split()[2][2:6] in ("FECA", "EEFF")}   # DM1 and AddressClaimed
     assert {"20", "80", "81", "82", "83"} <= senders
     assert frames > 500 and proc.stdout.count(" ::") == frames and proc.stdout.count("Unknown frame") == 0
+
+
+def test_a_start_past_the_end_is_refused_naming_the_length_and_nothing_is_written(tmp_path, capsys):
+    target = tmp_path / "x.csv"
+    err = refused(["export", str(FIXTURE), "--to", str(target), "--start", "100"], capsys)
+    assert f"--start 100: after the end of {FIXTURE}, which is 3.99 s long" in err
+    assert not any(tmp_path.iterdir())

@@ -19,6 +19,7 @@ from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from cranehil.tools.flow_calibration import FlowCalibration
 from cranehil.tools.flow_fit import deadband_hysteresis, fit_direction
+from tests.refusal import refused
 from tests.runtime.helpers import private_ports
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
@@ -120,3 +121,11 @@ def test_a_steeper_extension_valve_is_found_stored_and_its_crane_drives_the_rect
     assert uncalibrated["tracking_error_rms_m"] > 1.25 * calibrated["tracking_error_rms_m"]
     assert calibrated["heading_error_max_deg"] < 1.2 * matched["heading_error_max_deg"]
     assert calibrated["tracking_error_rms_m"] < 1.1 * matched["tracking_error_rms_m"]
+
+
+def test_a_store_that_is_a_file_is_refused_before_the_calibration(tmp_path, capsys):
+    store = tmp_path / "store"
+    store.write_text("not a folder")
+    err = refused(["calibrate", "flow", "--valve", "shoulder", "--store", str(store)], capsys)
+    assert f"--store {store}: exists and is not a folder" in err
+    assert store.read_text() == "not a folder" and [p.name for p in tmp_path.iterdir()] == ["store"]

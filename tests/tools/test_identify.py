@@ -14,6 +14,7 @@ from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.plant.as_built import as_built
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.identify import identify, lowest_peak_hz
+from tests.refusal import refused
 
 
 def test_the_lowest_clear_peak_is_found_between_bins():
@@ -69,8 +70,8 @@ def test_the_envelopes_frequencies_are_the_thesiss_where_the_thesis_measured(env
         assert all(0.95 <= r.measured_hz <= 3.8 for r in inside)
 
 
-SOFT = ["structure.extension_ei_scale=0.8", "structure.shoulder_stiffness_scale=0.8",
-        "structure.bulk_modulus_scale=0.8"]
+SOFTER = 0.8   # every stiffness of the crane: the beams' (extension EI, shoulder) and the oil's (bulk modulus)
+SOFT = [f"structure.{key}={SOFTER}" for key in ("extension_ei_scale", "shoulder_stiffness_scale", "bulk_modulus_scale")]
 
 
 @pytest.mark.slow
@@ -85,9 +86,18 @@ def test_what_identification_writes_makes_the_scheduled_gains_fit_a_crane_20_per
     assert main(["identify", "--tolerance", "0", *plant, "--write-model", str(model), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     scale = json.loads(model.read_text())["frequency_scale"]
-    assert 0.85 < scale < 0.95   # softer: lower, by less than √0.8 as masses and geometry stay
-    assert scale == pytest.approx(float(np.exp(np.mean([math.log(r["measured_hz"] / r["estimate_hz"])
-                                                          for r in rows]))), rel=1e-9)
+    nominal_model = tmp_path / "nominal.json"   # the data sheet's crane, identified the same way
+    assert main(["identify", "--tolerance", "0", "--write-model", str(nominal_model), "--json"]) == 0
+    nominal_rows = json.loads(capsys.readouterr().out)
+    nominal = json.loads(nominal_model.read_text())["frequency_scale"]
+    # the beams' springs and each cylinder's hydraulic spring (A²β/V) SOFTER times as stiff, the masses as they
+    # were (domain §4-5): every mode of the crane rings √SOFTER times as fast, at every pose and load, so the factor
+    # the controller needs is √SOFTER times what the data sheet's crane needs
+    pose = ("shoulder_deg", "elbow_deg", "extension_m", "load_kg")
+    assert [[r[k] for k in pose] for r in rows] == [[r[k] for k in pose] for r in nominal_rows]
+    assert [r["measured_hz"] / n["measured_hz"] for r, n in zip(rows, nominal_rows, strict=True)] == \
+        pytest.approx([math.sqrt(SOFTER)] * len(rows), rel=0.015)
+    assert scale / nominal == pytest.approx(math.sqrt(SOFTER), rel=0.005)
     soft = ["plant.tolerance=0", "gain_scheduling=true", *(f"plant.{key}" for key in SOFT)]
     for joint in ("shoulder", "elbow"):
         steps = [*soft, f'steps.joint="{joint}"']
@@ -96,3 +106,38 @@ def test_what_identification_writes_makes_the_scheduled_gains_fit_a_crane_20_per
                          ["residual_oscillations_m"] for extra in ([], [f"controller_model='{model}'"]))
         assert sum(after[:2]) < 0.9 * sum(before[:2]), (joint, before, after)   # retracted
         assert all(a < 1.2 * b for a, b in zip(after, before, strict=True)), (joint, before, after)
+
+
+@pytest.fixture
+def no_tests(monkeypatch):
+    """Bad input is refused before any impulse test: a Dask cluster started for them fails the test at once."""
+    def started(*args, **kwargs):
+        raise AssertionError("the impulse tests started")
+    monkeypatch.setattr("cranehil.tools.batch.dask_client", started)
+
+
+ONE = ["--shoulder-deg", "20", "--elbow-deg", "-65", "--extension-m", "2", "--load-kg", "0"]
+
+
+@pytest.mark.parametrize(("options", "named"), [
+    (["--load-kg", "9000"], "--load-kg = 9000 kg is above what hmf680 may lift: rated 400 kg, 500 kg"),
+    (["--load-kg", "-5"], "--load-kg = -5 kg"),
+    (["--shoulder-deg", "200"], "--shoulder-deg = 200° is outside the shoulder's range on hmf680"),
+    (["--extension-m", "9"], "--extension-m = 9 m is outside the extension's range"),
+    (["--seconds", "-1"], "--seconds -1: "),
+    (["--seconds", "nan"], "--seconds nan: "),
+    (["--seconds", "0"], "--seconds 0: "),
+])
+def test_bad_input_is_refused_before_any_test(capsys, no_tests, options, named):
+    assert named in refused(["identify", *ONE, *options], capsys)
+
+
+@pytest.mark.parametrize("flag", ["--plot", "--write-model"])
+@pytest.mark.parametrize("where", ["folder", "under a file"])
+def test_an_output_that_cannot_be_written_is_refused_before_any_test(tmp_path, capsys, no_tests, flag, where):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "file").write_text("")
+    out = tmp_path / ("folder" if where == "folder" else "file/x")
+    err = refused(["identify", *ONE, flag, str(out)], capsys)
+    assert f"{flag} {out}: " in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "folder"] and not any((tmp_path / "folder").iterdir())

@@ -10,8 +10,9 @@ import pytest
 from cranehil.cli import main
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.tools.replay import replay
+from tests.refusal import refused
 
-from .test_export import SHORT, log  # noqa: F401 - the recorded-run fixture
+from .test_export import FIXTURE, SHORT, log  # noqa: F401 - the recorded-run fixture
 
 
 class FakeClock:
@@ -85,3 +86,12 @@ def test_the_command_replays_a_recording_onto_a_bus(log, capsys):  # noqa: F811
     recorded = [m.timestamp for m in LogFrames(log, FrameFilter(messages={"ShoulderAngle"}))]
     assert len(recorded) == n
     assert got[-1].timestamp - got[0].timestamp >= (recorded[-1] - recorded[0]) / 4 - 0.02   # the first may be late
+
+
+@pytest.mark.parametrize(("options", "named"), [
+    (["--loop", "-1"], "argument --loop: must be a whole number, 0 or more, not '-1'"),
+    (["--speed", "nan"], "argument --speed: must be a finite number above 0, not 'nan'"),
+    (["--speed", "10", "--start", "100"], "--start 100: after the end of"),
+])
+def test_bad_options_are_refused_before_a_frame_is_sent(capsys, options, named):
+    assert named in refused(["replay", str(FIXTURE), "--to-bus", "virtual:replay-refused", *options], capsys)

@@ -18,6 +18,7 @@ from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.recorded_run import recorded_scenario
 from cranehil.tools.resim import ResimError, controller_options, diff_frames, resimulate
+from tests.refusal import refused
 
 FIXTURES = sorted((Path(__file__).parent / "fixtures").glob("*.mcap"))
 SHORT = ["path.legs_m=[[0.3, 0.0]]", "lead_in_s=0.5", "settle_s=0.5"]
@@ -148,3 +149,24 @@ def test_the_valves_load_the_sets_the_recording_carries_when_the_store_is_gone(t
     run_scenario(load_scenario("line", [*SHORT, f"valve_store='{store}'"]), RunOptions(out=out))
     shutil.rmtree(store)
     assert resimulate(out, "plant").passed
+
+
+@pytest.mark.parametrize(("options", "named"), [
+    (["--tolerance", "NoSig=0.1"], "--tolerance 'NoSig=0.1': no signal 'NoSig' on the machine bus"),
+    (["--tolerance", "ShoulderAngle=nan"], "--tolerance 'ShoulderAngle=nan': the tolerance must be a finite"),
+    (["--tolerance", "ShoulderAngle.ShoulderAngle=-1"], "the tolerance must be a finite number, 0 or more"),
+    (["--steps", "nan"], "argument --steps: must be a finite number, 0 or more, not 'nan'"),
+    (["--steps", "-1"], "argument --steps: must be a finite number, 0 or more, not '-1'"),
+    (["--controller", "kp_per_s=-3"], "--controller: [controller] key 'kp_per_s' = -3.0 outside"),
+    (["--controller", "ki_per_s2=nan"], "--controller: [controller] key 'ki_per_s2' is NaN"),
+    (["--mode", "sensors", "--crane", "hmf999"], "--crane hmf999: no bundled crane named 'hmf999'"),
+])
+def test_bad_options_are_refused_before_the_re_simulation(capsys, options, named):
+    assert named in refused(["resim", str(FIXTURES[0]), *options], capsys)
+
+
+def test_controller_options_follow_a_scenarios_controller_table():
+    assert controller_options(["kp_per_s_per_hz=inf", "flow_sharing=false", "frequency_scale=0.9"]) == {
+        "kp_per_s_per_hz": float("inf"), "flow_sharing": False, "frequency_scale": 0.9}
+    with pytest.raises(ResimError, match="flow_sharing is true or false"):
+        controller_options(["flow_sharing=0.5"])

@@ -19,6 +19,9 @@ from cranehil.runtime.config import ConfigError
 from cranehil.tools.sweep import SweepPlan, parse_grid, plan_runs, split_values
 
 SHORT = ["--set", "path.legs_m=[[0.3, 0.0]]", "--set", "settle_s=0.5"]   # a 4 s line
+LIFT_M = 0.3
+LIFT = ["--set", f"path.legs_m=[[0.0, {LIFT_M}]]", "--set", "settle_s=0.5"]   # the same, straight up
+G = 9.81
 
 
 def test_values_split_at_top_level_commas_only():
@@ -66,7 +69,7 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path, capsys, args, named
 @pytest.mark.slow
 def test_a_sweep_writes_a_row_per_run_and_exit_1_names_what_failed(tmp_path, capsys):
     out = tmp_path / "sweep"
-    code = main(["sweep", "line", *SHORT, "--grid", "load_kg=0,200", "--grid", "bounds.end_error_m=0.0001,1.0",
+    code = main(["sweep", "line", *LIFT, "--grid", "load_kg=0,200", "--grid", "bounds.end_error_m=0.0001,1.0",
                  "--seeds", "2", "--workers", "2", "--out", str(out), "--json"])
     assert code == 1   # the 0.1 mm end bound fails, and only those runs
     result = json.loads(capsys.readouterr().out)
@@ -75,6 +78,14 @@ def test_a_sweep_writes_a_row_per_run_and_exit_1_names_what_failed(tmp_path, cap
     for row in rows:
         assert row["ok"] == (row["params"]["bounds.end_error_m"] == "1.0")
         assert row["error"] is None and 0.0 < row["metrics"]["end_error_m"] < 0.05
+    # each run ran the load it was given: lifting 200 kg more by the leg's 0.3 m (reached within the 5 cm asserted
+    # above) takes at least its potential energy more from the pump, crane by crane (seed) and bound by bound
+    energy = {tuple(sorted(r["params"].items())): r["metrics"]["pump_energy_j"] for r in rows}
+    loaded = [dict(key) for key in energy if dict(key)["load_kg"] == "200"]
+    assert len(loaded) == 4
+    for params in loaded:
+        extra = energy[tuple(sorted(params.items()))] - energy[tuple(sorted({**params, "load_kg": "0"}.items()))]
+        assert extra > 200 * G * (LIFT_M - 0.05), (params, extra)
     table = list(csv.DictReader((out / "results.csv").open()))
     assert len(table) == 8 and {r["load_kg"] for r in table} == {"0", "200"} and {r["seed"] for r in table} == \
         {"1", "2"}

@@ -61,7 +61,11 @@ def test_overrides_and_their_errors(tmp_path):
     (["seed=1.7"], r"key 'seed' must be a whole number in 0..4294967295, got 1.7"),
     (["seed=4294967296"], "key 'seed' must be a whole number"),
     (["seed=-1"], "key 'seed' must be a whole number"),
-    (["controller.kp_per_s=nan"], r"\[controller\] a gain is NaN"),
+    (["controller.kp_per_s=nan"], r"line\.toml: \[controller\] key 'kp_per_s' is NaN"),
+    (["shoulder_deg=200"], r"line\.toml: key 'shoulder_deg' = 200° is outside the shoulder's range on hmf680: "
+                           r"-15° to 85°"),
+    (["..=1"], r"override '\.\.=1': the key '\.\.' has an empty name in it"),
+    (["path.=1"], r"override 'path\.=1': the key 'path\.' has an empty name in it"),
 ])
 def test_bad_values_anywhere_are_refused_naming_the_key(sets, named):
     with pytest.raises(ConfigError, match=named):

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
@@ -144,3 +145,17 @@ def test_a_partial_recording_left_by_a_killed_run_is_not_recorded_over(tmp_path,
     assert main(["run", "line", "--out", str(tmp_path / "line.mcap")]) == 2
     assert "`cranehil recover` it" in capsys.readouterr().err
     assert part.read_bytes() == b"\x89MCAP0\r\n what a killed run left" and not (tmp_path / "line.mcap").exists()
+
+
+def test_recover_refuses_an_existing_out_unless_forced(tmp_path, capsys):
+    from cranehil.cli import main
+    from tests.refusal import refused
+
+    source, target = tmp_path / "in.mcap", tmp_path / "out.mcap"
+    source.write_bytes((Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap").read_bytes())
+    target.write_bytes(b"a complete recording")
+    err = refused(["recover", str(source), str(target)], capsys)
+    assert f"{target}: exists" in err and "--force" in err and target.read_bytes() == b"a complete recording"
+    assert main(["recover", str(source), str(target), "--force"]) == 0
+    _, count = summary_and_count(target)
+    assert count > 1000
