@@ -53,6 +53,9 @@ OnOff = _table_enum("OnOff", "OperatorSettings", "DeflectionCompensation")   # a
 ProgramChoice = _table_enum("ProgramChoice", "OperatorSettings", "ValveProgram")  # the operator picks the valves'
 ControllerMode = _table_enum("ControllerMode", "ControllerStatus", "Mode")
 Fmi = _table_enum("Fmi", "DM1", "FMI")
+# the J1939-21 transport protocol's connection management
+TpControl = _table_enum("TpControl", "TP_CM", "ControlByte")
+TpAbortReason = _table_enum("TpAbortReason", "TP_CM", "AbortReason")
 
 # joint → the CAN sensor message that measures it (its reading is the signal named as the message: rad, or m)
 JOINT_SENSORS = {"slew": "SlewAngle", "shoulder": "ShoulderAngle", "elbow": "ElbowAngle",

@@ -39,7 +39,7 @@ from cranehil.dbc.vocabulary import (
 )
 from cranehil.model import analog
 from cranehil.model.crane import JointSpec
-from cranehil.runtime.diagnostics import Dm1Reporter
+from cranehil.runtime.diagnostics import Dm1Reporter, network_dtcs
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node, Subscription
 
@@ -118,6 +118,7 @@ class ValveNode(Node):
         self.every("machine", f"ValveStatus_{n}", self._status)
         self.every("machine", f"ValveAnalogInputs_{n}", self._analog_inputs)
         self.diagnostics = Dm1Reporter(self, self.dtcs)
+        self._started_s = 0.0   # when it powered up: its inputs have a stale time to appear
 
     def _power_up(self) -> None:
         """The state the valve boots into: the committed parameters (or the defaults), nothing else kept."""
@@ -342,6 +343,7 @@ class ValveNode(Node):
         return not self._voltages_plausible or self._io.is_stale(self.now)
 
     def start(self, now: float) -> None:
+        self._started_s = now
         self._send_claim()
 
     def step(self, now: float) -> None:
@@ -406,10 +408,13 @@ class ValveNode(Node):
             out.append(dm1.Dtc(dm1.SPN_COMMAND_SEQUENCE, Fmi.NetworkDataError, sum(s.rejected for s in self._commands)))
         if self._io.rx_time is not None and self.sensor_fault:
             out.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate if self._io.is_stale(self.now) else Fmi.Erratic))
+        elif self._io.rx_time is None and self.now - self._started_s > self._io.stale_after_s:
+            out.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.VoltageBelowNormal))   # never connected: at their pull-down
         if self.param_fault:
             out.append(dm1.Dtc(dm1.SPN_PARAMETERS, Fmi.OutOfCalibration))
         if self.foreign_recently(self.now):
             out.append(dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError))
+        out += network_dtcs(self)
         return out
 
     # -- outputs ------------------------------------------------------------------

@@ -48,7 +48,7 @@ from cranehil.dbc.vocabulary import (
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import forward
 from cranehil.model.structure import chamber_volumes, estimate_hz
-from cranehil.runtime.diagnostics import Dm1Reporter
+from cranehil.runtime.diagnostics import Dm1Reporter, network_dtcs
 from cranehil.runtime.node import Node, Subscription
 
 from . import modes, redundancy
@@ -113,7 +113,8 @@ class ControllerNode(Node):
                                         np.array([LIMIT_MARGINS[j] for j in inplane]))
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
-        self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False, "hydraulic": False}
+        self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False, "hydraulic": False,
+                       "bus_off": False}   # its own machine-bus interface bus-off (until the driver restarts it)
         structure = crane.structure
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
@@ -244,6 +245,8 @@ class ControllerNode(Node):
         reported = any(valve_faulted(sub.values) for sub in self._valves.values() if sub.values is not None)
         booting = now < STARTUP_GRACE_S and (reported or all(sub.rx_time is None for sub in lost))
         self.faults["valve"] = self.mode != ControllerMode.Calibration and not booting and (bool(lost) or reported)
+        error = self.bus_errors.get("machine")
+        self.faults["bus_off"] = error is not None and error.state == "bus-off"
         return (starting and bool(stale)) or (booting and (bool(lost) or reported))
 
     def _control(self, now: float) -> None:
@@ -251,7 +254,7 @@ class ControllerNode(Node):
         op = self._op.values
         operator_ok = op is not None and not self._op.is_stale(now)
         self.faults["operator"] = not operator_ok and self.modes.moving
-        fault = self.faults["stale"] or self.faults["implausible"] or self.faults["valve"] or self.faults["hydraulic"]
+        fault = any(self.faults[k] for k in ("stale", "implausible", "valve", "hydraulic", "bus_off"))
         at_rest = self.ramp.stopped and self.levers.at_rest and self.slew_rate == 0.0
         mode = self.modes.update(modes.ModeInputs(
             requested=int(op["Mode"]) if operator_ok else None,
@@ -394,4 +397,5 @@ class ControllerNode(Node):
             dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, Fmi.AbnormalUpdateRate))
         if self.foreign_recently(self.now):
             dtcs.append(dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError))
+        dtcs += network_dtcs(self)
         return dtcs

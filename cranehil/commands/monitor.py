@@ -24,15 +24,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    monitor = BusMonitor(machine_codec() if args.dbc == "machine" else rig_codec())
-    bus = open_bus(parse_bus_spec(args.bus))
+    codec = machine_codec() if args.dbc == "machine" else rig_codec()
+    monitor = BusMonitor(codec)
+    bus = open_bus(parse_bus_spec(args.bus), codec.bitrate)
     live = sys.stdout.isatty() and args.duration is None
     start = time.monotonic()
     next_screen = start
     try:
         while args.duration is None or time.monotonic() - start < args.duration:
             msg = bus.recv(0.05)
-            if msg is not None and not msg.is_error_frame:
+            if msg is not None:
                 monitor.feed(msg)
             if live and time.monotonic() >= next_screen:
                 sys.stdout.write(CLEAR + monitor.render() + "\n")

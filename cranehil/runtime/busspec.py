@@ -5,12 +5,18 @@ in-process bus, the embedded default), `socketcan:vcan0`, `slcan:/dev/ttyACM0`
 (pyserial; `@BITRATE` may follow the device), `pcan:PCAN_USBBUS1`, and anything
 else python-can opens. `default` (or `None`) means python-can's own configuration
 (environment variables `CAN_INTERFACE`, `CAN_CHANNEL`, `CAN_BITRATE` or `can.rc`).
+A SocketCAN interface is checked before it is opened: one that is down, or a
+real controller at another bit rate than the bus's DBC, is refused with the
+`ip` command that fixes it (`check_interface`).
 """
 
 from __future__ import annotations
 
 import errno
+import json
+import subprocess
 from dataclasses import dataclass
+from pathlib import Path
 
 import can
 
@@ -68,10 +74,50 @@ def open_bus(spec: BusSpec, bitrate: int | None = None) -> can.BusABC:
         kwargs["bitrate"] = rate
     if spec.interface == "virtual":
         kwargs["preserve_timestamps"] = True
+    if spec.interface == "socketcan" and spec.channel:
+        check_interface(spec.channel, rate)
     try:
         return can.Bus(**kwargs)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise BusSpecError(f"cannot open bus {spec}: {exc}{_hint(spec, exc)}") from exc
+
+
+IFF_UP = 0x1
+SYS_NET = Path("/sys/class/net")
+
+
+def check_interface(name: str, bitrate: int | None) -> None:
+    """Refuse a SocketCAN interface that cannot carry the run, before anything opens it: one that is down (a real
+    controller cannot be brought up without a bit rate), or a real controller (type `can`) at another bit rate
+    than the bus's. A missing interface is left to python-can's error (with its hint)."""
+    flags = SYS_NET / name / "flags"
+    if not flags.exists():
+        return
+    up = int(flags.read_text(), 16) & IFF_UP
+    if up and not bitrate:
+        return
+    kind, actual = link_kind_and_bitrate(name)
+    if not up:
+        how = (f"ip link set {name} type can bitrate {bitrate or 250000} restart-ms 100 && ip link set up {name}"
+               if kind == "can" else f"ip link set up {name}")
+        raise BusSpecError(f"bus socketcan:{name}: the interface is down (bring it up: `{how}`)")
+    if kind == "can" and bitrate and actual != bitrate:
+        raise BusSpecError(f"bus socketcan:{name}: the controller runs at {actual or 'no'} bit/s, the bus's DBC says "
+                           f"{bitrate} (`ip link set {name} down && ip link set {name} type can bitrate {bitrate} "
+                           f"restart-ms 100 && ip link set up {name}`)")
+
+
+def link_kind_and_bitrate(name: str) -> tuple[str | None, int | None]:
+    """The interface's link kind (`can`, `vcan`, ...) and a CAN controller's bit rate, from `ip -details -json`;
+    (None, None) where iproute2 cannot say."""
+    try:
+        out = subprocess.run(["ip", "-details", "-json", "link", "show", "dev", name], capture_output=True, text=True,
+                             timeout=10, check=False)
+        info = json.loads(out.stdout)[0].get("linkinfo", {})
+    except (OSError, subprocess.TimeoutExpired, ValueError, IndexError):
+        return None, None
+    timing = info.get("info_data", {}).get("bittiming", {})
+    return info.get("info_kind"), timing.get("bitrate")
 
 
 def _hint(spec: BusSpec, exc: BaseException) -> str:

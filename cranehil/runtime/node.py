@@ -13,6 +13,9 @@ real-time runner; time is whatever the runner says it is, in seconds. A
 node's `transceiver` (None: a healthy one) stands between it and the buses,
 where a rig injects bus-level faults; its `value_filter` sees the values of
 every cyclic message before they are encoded, where a rig corrupts sensors.
+A frame the interface refuses (a full transmit queue, bus-off) is counted per
+bus (`tx_failed`), never raised out of the cycle; an error frame from the
+driver is read (`can_errors`) into `bus_errors` and `on_bus_error`.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from cranehil.dbc.checksum import SequenceChecker
 from cranehil.dbc.codec import Codec, Decoded, MessageSpec
 from cranehil.dbc.errors import ProtocolError
 
+from .can_errors import BusError, classify
 from .frame import AnyFrame, Frame
 from .port import BusPort
 
@@ -130,6 +134,9 @@ class Node:
         self.sent: dict[str, int] = dict.fromkeys(codecs, 0)   # frames sent per bus
         # of those, the bus's own frames (`Codec.is_own`): what lockstep counts
         self.sent_own: dict[str, int] = dict.fromkeys(codecs, 0)
+        self.tx_failed: dict[str, int] = dict.fromkeys(codecs, 0)   # frames the interface refused, per bus
+        self.last_tx_failure_s: float | None = None
+        self.bus_errors: dict[str, BusError] = {}   # the last error frame's reading, per bus
         self.errors: Counter[tuple[str, str]] = Counter()
         self.now = 0.0
         self._next_step: float | None = None
@@ -232,12 +239,20 @@ class Node:
         return self._transmit(bus, msg, is_own(msg.arbitration_id, msg.is_extended_id))
 
     def _transmit(self, bus: str, msg: AnyFrame, own: bool) -> bool:
+        if not self.ports[bus].send(msg, self.inboxes[bus]):   # refused: never on the bus, counted
+            self.tx_failed[bus] += 1
+            self.last_tx_failure_s = self.now
+            return False
         self.sent[bus] += 1
         if own:
             self.sent_own[bus] += 1
         if self._hooks_sent:
             self.on_sent(bus, msg)
-        return self.ports[bus].send(msg, self.inboxes[bus])
+        return True
+
+    def tx_failed_recently(self, now: float, window_s: float = FOREIGN_WINDOW_S) -> bool:
+        """Whether the interface refused one of this node's frames within the last `window_s`."""
+        return self.last_tx_failure_s is not None and now - self.last_tx_failure_s <= window_s
 
     def on_sent(self, bus: str, msg: AnyFrame) -> None:
         """Called with every frame this node sends (the recorder logs its own)."""
@@ -252,6 +267,9 @@ class Node:
     def handle_frame(self, bus: str, msg: AnyFrame) -> None:
         """Decode one received frame into its subscription; count anything wrong with it."""
         if msg.is_error_frame or msg.is_remote_frame:
+            if msg.is_error_frame:
+                error = self.bus_errors[bus] = classify(msg.arbitration_id, bytes(msg.data))
+                self.on_bus_error(bus, error)
             return
         rx = self._rx[bus].get((msg.arbitration_id, msg.is_extended_id))
         if rx is None:
@@ -316,6 +334,11 @@ class Node:
         self._power_up_if_due()
         if self.transceiver.lets_in(bus, msg, self.now):
             self.handle_frame(bus, msg)
+
+    def on_bus_error(self, bus: str, error: BusError) -> None:
+        """Called with what each error frame of `bus` says (its controller's state, what went wrong)."""
+        if error.state in ("error-passive", "bus-off"):
+            log.warning("%s: %s bus %s", self.name, bus, error.describe())
 
     def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: AnyFrame) -> None:
         """Called for a frame of a subscribed message that failed decoding or the counter check."""

@@ -13,11 +13,19 @@ would deliver a frame to nobody, so the frame is not made a `can.Message` for
 it; once another instance joins the channel, it gets every frame. Such a bus
 is not polled either while nothing waits in its queue (only another instance
 puts frames there).
+
+On a real bus a frame reaches the other local nodes only once the interface
+has taken it: one it refuses (a full transmit queue, ENOBUFS; a controller
+that is bus-off) was never on the bus, so nobody hears it, it is counted
+(`tx_errors`) and the sender told (False); an interface that fails to read
+is counted (`rx_errors`). Neither is raised. Error frames from the driver
+(controller state changes, bus errors) go to every local inbox.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 from collections import deque
 from collections.abc import Callable
 
@@ -40,6 +48,7 @@ class BusPort:
         self._hears: list[Hears | None] = []
         self._routes: dict[tuple[int, bool], tuple[deque[AnyFrame], ...]] | None = None
         self.tx_errors = 0
+        self.rx_errors = 0
         self.frames_sent = 0
         # a virtual bus's channel: the queues of the bus instances on it (python-can does not echo a bus's own)
         virtual = isinstance(bus, VirtualBus) and not bus.receive_own_messages
@@ -74,19 +83,19 @@ class BusPort:
         return targets
 
     def send(self, msg: AnyFrame, origin: deque[AnyFrame] | None = None) -> bool:
-        """Send a frame; False (and counted) when the interface refused it."""
+        """Send a frame; False (and counted, never raised) when the interface refused it."""
+        if not self._alone():   # a virtual bus alone on its channel would give it to nobody
+            try:
+                self.bus.send(msg.to_message() if type(msg) is Frame else msg)
+            except can.CanError as exc:
+                self.tx_errors += 1
+                if self.tx_errors == 1 or self.tx_errors % 1000 == 0:
+                    log.warning("%s bus: send of 0x%X failed (%d so far): %s", self.role, msg.arbitration_id,
+                                self.tx_errors, exc)
+                return False
         for inbox in self._targets(msg):
             if inbox is not origin:
                 inbox.append(msg)
-        if self._alone():   # nobody to get it
-            self.frames_sent += 1
-            return True
-        try:
-            self.bus.send(msg.to_message() if type(msg) is Frame else msg)
-        except can.CanError as exc:
-            self.tx_errors += 1
-            log.warning("%s bus: send of 0x%X failed: %s", self.role, msg.arbitration_id, exc)
-            return False
         self.frames_sent += 1
         return True
 
@@ -100,14 +109,25 @@ class BusPort:
         if not timeout and self._alone() and self._own_queue.empty():
             return 0
         moved = 0
-        msg = self.bus.recv(timeout)
+        msg = self._recv(timeout)
         while msg is not None:
-            if not msg.is_error_frame:
-                for inbox in self._targets(msg):
-                    inbox.append(msg)
-                moved += 1
-            msg = self.bus.recv(0.0)
+            for inbox in self.inboxes if msg.is_error_frame else self._targets(msg):
+                inbox.append(msg)
+            moved += 1
+            msg = self._recv(0.0)
         return moved
+
+    def _recv(self, timeout: float) -> can.Message | None:
+        """The next frame, or None; an interface that fails to read (taken down, gone) is counted and waited out
+        for `timeout`, never raised."""
+        try:
+            return self.bus.recv(timeout)
+        except can.CanError as exc:
+            self.rx_errors += 1
+            if self.rx_errors == 1 or self.rx_errors % 1000 == 0:
+                log.warning("%s bus: receive failed (%d so far): %s", self.role, self.rx_errors, exc)
+            time.sleep(timeout)
+            return None
 
     def close(self) -> None:
         self.bus.shutdown()

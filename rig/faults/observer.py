@@ -2,8 +2,8 @@
 
 A rig node that sends nothing. Every tick it samples the controller's mode and
 fault flags (None while its status is stale), each valve's mode (None while
-its status is stale: the valve is lost) and the true tool centre from the rig bus; every DM1 frame that names a
-fault is kept with its time and sender. `verdicts` judges a scenario's
+its status is stale: the valve is lost) and the true tool centre from the rig bus; every DTC of every DM1
+(a single frame, or a BAM transfer of many) is kept with its time and sender. `verdicts` judges a scenario's
 expectations from these.
 """
 
@@ -12,8 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from cranehil.dbc import dm1
-from cranehil.dbc.codec import Codec, Decoded
+from cranehil.dbc.codec import Codec
 from cranehil.model.crane import JOINTS, CraneSpec
+from cranehil.runtime.diagnostics import listen_dm1
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 
@@ -40,12 +41,10 @@ class ObserverNode(Node):
         self._status = self.subscribe("machine", "ControllerStatus")
         self._valves = {j: self.subscribe("machine", f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
         self._tool = self.subscribe("rig", "PlantTool")
-        self.subscribe("machine", "DM1", handler=self._on_dm1)
+        self.dm1 = listen_dm1(self, self._on_dm1)
 
-    def _on_dm1(self, decoded: Decoded, now: float) -> None:
-        dtc = dm1.dtc_of(decoded.values)
-        if dtc is not None:
-            self.seen.dm1.append((now, decoded.source, dtc.spn, dtc.fmi))
+    def _on_dm1(self, source: int | None, dtcs: list[dm1.Dtc], now: float) -> None:
+        self.seen.dm1.extend((now, source, dtc.spn, dtc.fmi) for dtc in dtcs)
 
     def send_frame(self, bus: str, msg: AnyFrame) -> bool:   # an observer never sends
         raise RuntimeError("the observer sends nothing")

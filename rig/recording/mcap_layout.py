@@ -26,6 +26,7 @@ from mcap.writer import CompressionType
 
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.errors import ProtocolError
+from cranehil.runtime.can_errors import classify
 from cranehil.runtime.strict_json import finite
 
 from . import frame_batch, signals_json
@@ -135,6 +136,14 @@ class Recording:
         except OSError as exc:
             self._stopped(exc, f"recording stopped at t = {now_s:.2f} s")
 
+    def note(self, text: str, time_ns: int) -> None:
+        """A warning on /log at `time_ns` (frames the interface refused: they are in no raw channel)."""
+        if self.error is None:
+            try:
+                self.writer.add_messages(time_ns, [self._log_line(text)])
+            except OSError as exc:
+                self._stopped(exc, f"recording stopped at t = {time_ns / 1e9:.2f} s")
+
     def flush(self, now_s: float) -> None:
         """Finish the open chunk, so that a killed recorder loses nothing before it."""
         if self.error is not None:
@@ -164,7 +173,9 @@ class Recording:
                 group, group_ns = [], time_ns
             batch.append((time_ns, time_ns if self.sim_time else round(timestamp * 1e9),
                           frame_batch.can_id(arb_id, ext, remote, error), dlc, data, 0))
-            if not (error or remote or bus not in self.codecs):   # a foreign frame is kept raw only
+            if error:   # raw on the bus's channel, and what it says on /log
+                group.append(self._log_line(f"{bus}: error frame: {classify(arb_id, data).describe()}"))
+            elif not (remote or bus not in self.codecs):   # a foreign frame is kept raw only
                 self._decode(group, members, bus, arb_id, data, ext)
         self._end_bus(group, group_ns, batch_bus, batch, members)
         if group:

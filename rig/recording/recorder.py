@@ -8,6 +8,8 @@ rig's (`Codec.is_own`: another ECU or a tester on a shared bus) go to a raw
 channel of their own, `/BUS/foreign`. The lockstep clock's frames
 (Tick, TickAck_*) are not recorded: they exist only where nodes run in other
 processes, and leaving them out makes a run record the same in any layout.
+The driver's error frames are recorded on the bus's raw channel (and read on
+`/log`); frames that an interface refused to send are marked on `/log`.
 Frames are logged at the time the recorder received them (in lockstep: the
 simulated time of the tick after the one they were sent in; its own frames at
 the tick it sent them); so a lockstep run gives the same file in any process
@@ -58,6 +60,7 @@ class RecorderNode(Node):
                            if not spec.is_extended and (spec.name == "Tick" or spec.name.startswith("TickAck_"))}
         self._batch: list[Entry] = []
         self._arrival = 0
+        self._refused = dict.fromkeys(codecs, 0)   # frames this process's interfaces refused, as last noted
         self.frames = {bus: 0 for bus in codecs}   # the rig's frames
         self.foreign = {bus: 0 for bus in codecs}  # frames from outside the rig
         self._last_flush = 0.0
@@ -93,7 +96,7 @@ class RecorderNode(Node):
             if not hears(bus, ext, ident):
                 continue
             self._arrival += 1
-            if is_own(ident, ext):
+            if is_own(ident, ext) or msg.is_error_frame:   # an error frame is the bus's own news
                 self.frames[bus] += 1
                 order, name = own_order, bus
             else:   # another ECU's, a tester's: recorded, marked as not the rig's
@@ -109,9 +112,19 @@ class RecorderNode(Node):
         batch, self._batch = self._batch, []
         if batch:
             self._recording.write(batch, now)
+        self._note_refused(now)
         if now - self._last_flush >= FLUSH_EVERY_S:
             self._recording.flush(now)
             self._last_flush = now
+
+    def _note_refused(self, now: float) -> None:
+        """Mark on /log the frames that this process's nodes sent and the interface refused (a full transmit
+        queue, bus-off): they were never on the bus, so no raw channel has them."""
+        for bus, port in self.ports.items():
+            if port.tx_errors != self._refused[bus]:
+                lost, self._refused[bus] = port.tx_errors - self._refused[bus], port.tx_errors
+                self._recording.note(f"{bus}: {lost} frames refused by the interface and never sent "
+                                     f"({port.tx_errors} so far): transmit queue full or bus-off", round(now * 1e9))
 
     def close(self) -> None:
         if self._batch:

@@ -121,6 +121,10 @@ class RecordingProcess:
             self._call("write", self._pending, self._pending_s)
             self._pending = []
 
+    def note(self, text: str, time_ns: int) -> None:
+        self._send_pending()
+        self._call("note", text, time_ns)
+
     def flush(self, now_s: float) -> None:
         self._send_pending()
         self._call("flush", now_s)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from cranehil.dbc.codec import bus_codecs
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.port import BusPort
 
@@ -24,7 +25,8 @@ def bus_ports(machine: str | None, rig: str | None, prefix: str = "cranehil",
     try:
         for role, name in (("machine", machine), ("rig", rig)):
             if role in roles:
-                ports[role] = BusPort(role, open_bus(parse_bus_spec(name, f"{prefix}-{role}")))
+                bitrate = bus_codecs()[role].bitrate   # an adapter is set to it, a controller checked against it
+                ports[role] = BusPort(role, open_bus(parse_bus_spec(name, f"{prefix}-{role}"), bitrate))
         yield ports
     finally:
         for port in ports.values():

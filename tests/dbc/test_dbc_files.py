@@ -77,6 +77,8 @@ def test_machine_bus_is_j1939_with_valid_pgns():
             assert pgn == 0xEE00
         elif spec.name == "Request":
             assert pgn == 0xEA00
+        elif spec.name in ("TP_CM", "TP_DT"):   # J1939-21's transport protocol
+            assert pgn == {"TP_CM": 0xEC00, "TP_DT": 0xEB00}[spec.name]
         else:
             assert 0xFF00 <= pgn <= 0xFFFF, f"{spec.name}: proprietary messages belong in PropB"
         if j1939.is_pdu1(pgn):

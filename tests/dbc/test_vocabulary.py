@@ -26,6 +26,8 @@ from cranehil.dbc.vocabulary import (
     RefMode,
     SensorStatus,
     Strategy,
+    TpAbortReason,
+    TpControl,
     UnlockResult,
     UnlockStep,
     ValveMode,
@@ -70,6 +72,8 @@ TABLES = {
     ProgramChoice: [("OperatorSettings", "ValveProgram")],
     ControllerMode: [("ControllerStatus", "Mode")],
     Fmi: [("DM1", "FMI"), *((f"DM1_Valve{n}", "FMI") for n in range(4))],   # and the per-sender copies of DM1
+    TpControl: [("TP_CM", "ControlByte"), *((f"TP_CM_Valve{n}", "ControlByte") for n in range(4))],
+    TpAbortReason: [("TP_CM", "AbortReason"), *((f"TP_CM_Valve{n}", "AbortReason") for n in range(4))],
 }
 
 
@@ -110,12 +114,31 @@ def test_the_tables_that_carry_each_others_values_agree():
         assert dbc_range(MACHINE, f"ParamRequest_{n}", "ActiveProgram") == (min(ValveProgram), max(ValveProgram))
 
 
-def test_the_joint_maps_name_the_dbc_sensor_messages_and_lever_signals():
-    assert tuple(JOINT_SENSORS) == tuple(JOINT_LEVERS) == tuple(JOINTS)
-    for joint, message in JOINT_SENSORS.items():   # the reading is the signal named as its message
-        assert dbc_signal(MACHINE, message, message).unit == ("m" if joint == "extension" else "rad")
-    for signal in JOINT_LEVERS.values():
-        assert dbc_signal(MACHINE, "OperatorLevers", signal).unit == "%"
+# joint → its sensor's message (and reading signal, named as the message) and the DBC node that sends it, its
+# lever's signal in OperatorLevers, its cylinder's pressure message (PROTOCOL.md); the slew has no cylinder
+JOINT_MAP = {"slew": ("SlewAngle", "SlewSensor", "SlewLever", None),
+             "shoulder": ("ShoulderAngle", "ShoulderSensor", "ShoulderLever", "CylinderPressures_Shoulder"),
+             "elbow": ("ElbowAngle", "ElbowSensor", "ElbowLever", "CylinderPressures_Elbow"),
+             "extension": ("ExtensionLength", "LengthSensor", "ExtensionLever", "CylinderPressures_Extension")}
+
+
+def test_the_joint_maps_name_each_joints_own_dbc_sensor_message_lever_signal_and_pressures():
+    """By identity, not by unit (the shoulder's and the elbow's sensors are both in rad): each joint's names, and
+    the DBC's own words for them (its comments name the joint)."""
+    assert tuple(JOINT_SENSORS) == tuple(JOINT_LEVERS) == tuple(JOINTS) == tuple(JOINT_MAP)
+    assert {j: sensor for j, (sensor, *_) in JOINT_MAP.items()} == JOINT_SENSORS
+    assert {j: lever for j, (_, _, lever, _) in JOINT_MAP.items()} == JOINT_LEVERS
+    assert {j: pressures for j, (*_, pressures) in JOINT_MAP.items() if pressures} == JOINT_PRESSURES
+    for joint, (message, sender, lever, pressures) in JOINT_MAP.items():
+        word = joint.capitalize()
+        sensor = MACHINE.get_message_by_name(message)
+        assert sensor.senders == [sender] and sensor.comment.startswith(f"{word} ")
+        reading = dbc_signal(MACHINE, message, message)   # the reading is the signal named as its message
+        assert reading.comment.startswith(f"{word} ") and reading.unit == ("m" if joint == "extension" else "rad")
+        lever_signal = dbc_signal(MACHINE, "OperatorLevers", lever)
+        assert lever_signal.comment == f"Manual lever, {joint}." and lever_signal.unit == "%"
+        if pressures:
+            assert MACHINE.get_message_by_name(pressures).comment == f"{word} cylinder pressures."
 
 
 def produce(node, message: str) -> dict[str, float]:

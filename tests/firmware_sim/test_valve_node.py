@@ -8,11 +8,12 @@ import pytest
 
 from cranehil.dbc import dm1
 from cranehil.dbc.vocabulary import Fmi, ValveMode, ValveState
-from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
+from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.model.crane import CRANE_DIR, load_crane
+from cranehil.runtime.diagnostics import listen_dm1
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
-from tests.runtime.helpers import CODECS, private_ports
+from tests.runtime.helpers import CODECS, STRANGER, dbc_senders, frame_of, private_ports, wrong_senders
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 VALVE = 1
@@ -28,8 +29,8 @@ class Commander(Node):
         super().__init__("Controller", CODECS, 0x20)
         self.stop_s, self.corrupt = stop_s, corrupt
         self.sent_at = []
-        self.dm1 = self.subscribe("machine", "DM1", handler=lambda d, now: self.dm1_log.append((now, d)))
-        self.dm1_log = []
+        self.dm1_log = []   # (time, sender, its active DTCs): every DM1, a single frame or a BAM transfer
+        listen_dm1(self, lambda source, dtcs, now: self.dm1_log.append((now, source, dtcs)))
         self.status = self.subscribe("machine", f"ValveStatus_{VALVE}")
         self.every("machine", AVC, self.command)
 
@@ -74,9 +75,9 @@ def test_fail_safe_within_time_out_plus_one_cycle_with_dm1():
     failsafe = min(t for t, mode, _ in trace if mode == ValveMode.FailSafe)
     assert last_rx + 0.1 < failsafe <= last_rx + 0.1 + valve.period_s + 1e-9
     assert all(s == 0.0 for t, _, s in trace if t >= failsafe)
-    dtcs = [dm1.dtc_of(d.values) for _, d in commander.dm1_log if d.source == 0x81]
-    assert dtcs[0] is None  # before the trip: DM1 with no active fault
-    assert dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, Fmi.AbnormalUpdateRate, 1) in dtcs
+    dtcs = [d for _, source, d in commander.dm1_log if source == 0x81]
+    assert dtcs[0] == []  # before the trip: DM1 with no active fault
+    assert any(dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, Fmi.AbnormalUpdateRate, 1) in d for d in dtcs)
     assert commander.status.values["FaultCommandTimeout"] == 1 and commander.status.values["Mode"] == ValveMode.FailSafe
 
 
@@ -87,7 +88,7 @@ def test_bad_checksum_or_frozen_counter_never_drives_the_spool(corrupt):
     assert all(mode != ValveMode.Operational and spool == 0.0 for _, mode, spool in trace)
     assert valve.subscription("machine", AVC).rejected >= 15
     assert commander.status.values["FaultSequence"] == 1
-    assert dm1.dtc_of(commander.dm1_log[-1][1].values).spn == dm1.SPN_COMMAND_SEQUENCE
+    assert dm1.SPN_COMMAND_SEQUENCE in [d.spn for d in commander.dm1_log[-1][2]]
 
 
 class RingingBeam(Node):
@@ -155,3 +156,82 @@ def test_a_valve_takes_commands_only_from_its_controller():
     moving = refs[10:45]   # (no plant here: the spool monitor stops the valve after 0.5 s)
     assert max(moving) < 0.5 and min(moving) > 0.05               # 20 % of the flow: never the stranger's 100 %
     assert dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError) in [dm1.Dtc(d.spn, d.fmi) for d in valve.dtcs()]
+
+
+def numbered_valve(n: int) -> ValveNode:
+    joint = next(j for j, spec in CRANE.joints.items() if spec.valve_number == n)
+    return ValveNode(CRANE.joint(joint), ValveSettings(n, VALVE_BASE_ADDRESS + n), CODECS)
+
+
+def message_kind(name: str) -> str:
+    """A per-valve message's name without its valve number."""
+    head, _, tail = name.rpartition("_")
+    return head if tail.isdigit() else name
+
+
+# The valve's J1939 messages it takes from any sender, by design: network management (any node contends for an
+# address, J1939-81; any node may request one, J1939-21) and the service exchange (a tool at any address may ask;
+# the seed-and-key decides what it may do, and makes the tool that unlocked it a commander). Every other one is
+# for control, taken only from the controller it serves (README: "a valve its controller's commands").
+OPEN_TO_ANY_SENDER = {"AddressClaimed", "Request", "ParamRequest", "ServiceUnlockRequest"}
+VALVE_NUMBERS = sorted(spec.valve_number for spec in CRANE.joints.values())
+
+
+def j1939_subscriptions(valve: ValveNode) -> list[str]:
+    """What the valve subscribes to with a sender in the identifier (the rig bus's frames carry none)."""
+    return [s.name for s in valve.subscriptions() if CODECS[s.bus].message(s.name).is_extended]
+
+
+@pytest.mark.parametrize(("n", "name"), [(n, name) for n in VALVE_NUMBERS for name in
+                                         j1939_subscriptions(numbered_valve(n))
+                                         if message_kind(name) not in OPEN_TO_ANY_SENDER])
+def test_every_control_message_the_valve_takes_it_takes_only_from_the_sender_the_dbc_names(n, name):
+    """Its commands, joint velocity references and damping gains, on each valve: after a frame from the
+    controller, the same message from every other node of the bus (the service tool included, while it has not
+    unlocked the valve) and from a stranger, saying something else, leaves what the valve holds as it was."""
+    valve = numbered_valve(n)
+    sub = valve.subscription("machine", name)
+    right = min(dbc_senders(name))
+    valve.handle_frame("machine", frame_of(name, 0.25, right))
+    held = dict(sub.values)
+    assert sub.source == right and sub.count == 1
+    wrong = wrong_senders(name)
+    assert CODECS["machine"].decode_message(frame_of(name, 0.75, STRANGER)).values != held
+    for k, source in enumerate(wrong, start=1):
+        valve.handle_frame("machine", frame_of(name, 0.75, source, k % 16))
+    assert sub.values == held and sub.source == right and sub.count == 1
+    assert sub.foreign == len(wrong)
+
+
+@pytest.mark.parametrize("n", VALVE_NUMBERS)
+def test_a_valve_takes_from_any_sender_only_network_management_and_service_requests(n):
+    valve = numbered_valve(n)
+    by_name = {s.name: s for s in valve.subscriptions()}
+    open_ = {message_kind(name) for name in j1939_subscriptions(valve) if by_name[name].sources is None}
+    assert open_ == OPEN_TO_ANY_SENDER
+
+
+class Wiring(Node):
+    """The plant's side of valve 1's connector: its spool and both analog inputs at mid-range (2.5 V)."""
+
+    def __init__(self):
+        super().__init__("Plant", CODECS)
+        self.every("rig", f"ValveInputs_{VALVE}", lambda now: {"SpoolPosition": 0.0, "AnalogInput1": 2.5,
+                                                              "AnalogInput2": 2.5})
+
+
+@pytest.mark.parametrize("wired", [False, True])
+def test_a_valve_whose_inputs_were_never_connected_reports_them_from_its_start(wired):
+    """Started without its sensors, the inputs sit at their pull-down (0 V): DM1 names them (FMI 4, voltage below
+    normal) once they are overdue (the inputs' stale time), not only after they were once seen; wired, never."""
+    commander = Commander(stop_s=0.0)
+    valve = ValveNode(CRANE.joint("shoulder"), ValveSettings(VALVE, 0x81), CODECS)
+    nodes = [commander, valve, *([Wiring()] if wired else [])]
+    LocalRunner(nodes, private_ports(), 0.01, clock_node=Node("RigClock", CODECS)).run_lockstep(0.3)
+    reports = [(t, dtcs) for t, source, dtcs in commander.dm1_log if source == 0x81]
+    sensor = [t for t, dtcs in reports if dm1.Dtc(dm1.SPN_SENSOR, Fmi.VoltageBelowNormal) in dtcs]
+    if wired:
+        assert reports and sensor == []
+    else:
+        stale_s = valve.subscription("rig", f"ValveInputs_{VALVE}").stale_after_s
+        assert reports[0][1] == [] and stale_s < sensor[0] <= stale_s + 0.03

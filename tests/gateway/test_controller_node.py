@@ -5,6 +5,7 @@ in manual mode; switching modes passes through a stop; calibration leaves the va
 import itertools
 import math
 
+import can
 import pytest
 
 from cranehil.dbc import dm1
@@ -13,6 +14,7 @@ from cranehil.gateway.controller_node import AGREEMENT_S, STARTUP_GRACE_S, Contr
 from cranehil.gateway.setpoint import ramp_time_s
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz
+from cranehil.runtime.can_errors import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
 from tests.runtime.helpers import CODECS, STRANGER, dbc_senders, frame_of, private_ports, wrong_senders
@@ -269,3 +271,36 @@ def test_every_message_the_controller_takes_it_takes_only_from_the_sender_the_db
         ctrl.handle_frame("machine", frame_of(name, 0.75, source, k % 16))
     assert sub.values == held and sub.source == right and sub.count == 1
     assert sub.foreign == len(wrong)
+
+
+class Driver(Node):
+    """The controller's CAN driver, reporting its interface by error frames (linux/can/error.h): bus-off at
+    0.5 s, restarted (restart-ms) at 0.8 s."""
+
+    def __init__(self):
+        super().__init__("ServiceTool", CODECS)   # any rig participant: lockstep acknowledges by name
+
+    def step(self, now):
+        for at, error_class in ((0.5, CAN_ERR_BUSOFF), (0.8, CAN_ERR_RESTARTED)):
+            if abs(now - at) < 1e-6:
+                self.send_frame("machine", can.Message(arbitration_id=error_class, is_error_frame=True,
+                                                       data=bytes(8)))
+
+
+def test_a_bus_off_of_its_own_interface_is_a_fault_reported_once_the_driver_has_restarted_it():
+    ctrl = ControllerNode(CRANE, CODECS)
+    seen = []
+
+    def sample():
+        seen.append((ctrl.now, ctrl.mode, [dm1.Dtc(d.spn, d.fmi) for d in ctrl.dtcs()], ctrl.faults["bus_off"]))
+        return False
+
+    nodes = [Sensors(), Valves(), Driver(), Operator(coordinated_until(NEVER)), ctrl]
+    LocalRunner(nodes, private_ports(), 0.01, clock_node=Node("RigClock", CODECS)).run_lockstep(1.2, sample)
+    bus_off = dm1.Dtc(dm1.SPN_NETWORK, Fmi.SpecialInstructions)
+    fault = min(t for t, mode, *_ in seen if mode == ControllerMode.Fault)
+    assert 0.5 < fault <= 0.53   # the error frame is heard a tick after the driver sent it
+    assert all(bus_off in dtcs and flag for t, _, dtcs, flag in seen if 0.52 <= t <= 0.8)
+    after = [(mode, dtcs, flag) for t, mode, dtcs, flag in seen if t > 0.82]
+    assert after and all(bus_off not in dtcs and not flag for _, dtcs, flag in after)
+    assert all(mode == ControllerMode.Fault for mode, _, _ in after)   # latched until the operator selects Off

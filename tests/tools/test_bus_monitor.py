@@ -4,7 +4,7 @@ import can
 import pytest
 
 from cranehil.cli import main
-from cranehil.dbc import dm1
+from cranehil.dbc import dm1, transport
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import machine_codec
 from cranehil.dbc.vocabulary import Fmi
@@ -74,3 +74,24 @@ def test_a_duration_or_refresh_that_shows_nothing_is_refused(capsys, option, val
     bounded = ["--duration", "0.2"] if option == "--refresh" else []   # (were it taken, the run still ends)
     err = refused(["monitor", "--bus", "virtual:monitor-refused", *bounded, option, value], capsys)
     assert f"argument {option}: must be a finite number above 0, not '{value}'" in err
+
+
+def bam(dtcs, source, t0, packets=None):
+    """A DM1 of `dtcs` from `source` by BAM, as frames from t0, 50 ms apart (the first `packets` of them)."""
+    message = dm1.payload(dtcs, dm1.dm1_values(dtcs, amber=True))
+    out = [frame("TP_CM", transport.bam_values(dm1.PGN_DM1, message), t0, source)]
+    out += [frame("TP_DT", transport.dt_values(i, data), t0 + 0.05 * i, source)
+            for i, data in enumerate(transport.packets(message), 1)]
+    return out[:packets]
+
+
+def test_every_dtc_of_a_dm1_by_bam_is_shown_and_a_broken_transfer_is_counted():
+    mon = BusMonitor(CODEC)
+    two = [dm1.Dtc(dm1.SPN_COMMAND_TIMEOUT, Fmi.AbnormalUpdateRate, 3), dm1.Dtc(dm1.SPN_SENSOR, Fmi.Erratic, 1)]
+    for msg in bam(two, 0x82, 1.0) + bam(two, 0x83, 1.0, packets=2):   # valve 3's transfer stops after a packet
+        mon.feed(msg)
+    faults = mon.faults()
+    assert "Valve2: DM1 SPN 520192 FMI 9 (x3)" in faults and "Valve2: DM1 SPN 520195 FMI 2 (x1)" in faults
+    assert not any(f.startswith("Valve3: DM1") for f in faults)
+    mon.feed(frame("TP_CM", transport.bam_values(dm1.PGN_DM1, bytes(20)), 1.3, 0x83))   # announced anew
+    assert "1 multi-packet transfers broken or aborted" in mon.faults()
