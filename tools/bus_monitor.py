@@ -1,6 +1,7 @@
 """What `cranehil monitor` shows, as plain state over received frames: per message its sender, measured
 cycle time against the DBC's, whether it has gone stale, and its last decoded signals; the bus load over the
-last second; and the faults on the bus (DM1 trouble codes per sender, the controller's and valves' fault bits).
+last second; and the faults on the bus (every active DM1 trouble code per sender, single frame or BAM, and the
+controller's and valves' fault bits, and the interface's own state from the driver's error frames).
 
 Frames the DBC does not know, or that do not decode, are counted, never raised.
 Time is the frames' own timestamps, so a replayed log monitors as it ran.
@@ -16,7 +17,9 @@ import can
 from cranehil.dbc import dm1
 from cranehil.dbc.busload import frame_bits
 from cranehil.dbc.codec import Codec
+from cranehil.dbc.dm1_receiver import Dm1Receiver
 from cranehil.dbc.errors import ProtocolError, UnknownFrameError
+from cranehil.runtime.can_errors import BusError, classify
 
 STALE_CYCLES = 3.0
 LOAD_WINDOW_S = 1.0
@@ -45,12 +48,19 @@ class BusMonitor:
         self.now = 0.0
         self._bits: deque[tuple[float, int]] = deque()
         self._bits_total = 0
-        self.dtcs: dict[str, dm1.Dtc] = {}
+        self.dtcs: dict[str, list[dm1.Dtc]] = {}   # sender → its active DTCs
+        self.dm1 = Dm1Receiver()
+        self.error_frames = 0
+        self.controller: BusError | None = None   # what the last error frame said
         self._names = {addr: name for name, addr in codec.node_addresses.items()}
 
     def feed(self, msg: can.Message) -> None:
         t = msg.timestamp
         self.now = max(self.now, t)
+        if msg.is_error_frame:   # the driver's word on the controller: its state, what went wrong
+            self.error_frames += 1
+            self.controller = classify(msg.arbitration_id, bytes(msg.data))
+            return
         bits = frame_bits(msg.dlc, msg.is_extended_id)
         self._bits.append((t, bits))
         self._bits_total += bits
@@ -75,12 +85,9 @@ class BusMonitor:
         stats.count += 1
         stats.last_s = t
         stats.values = decoded.values
-        if decoded.name == "DM1":
-            dtc = dm1.dtc_of(decoded.values)
-            if dtc is None:
-                self.dtcs.pop(sender, None)
-            else:
-                self.dtcs[sender] = dtc
+        done = self.dm1.feed(decoded, t)
+        if done is not None:
+            self.dtcs[sender] = done[1]
 
     @property
     def load(self) -> float:
@@ -89,7 +96,8 @@ class BusMonitor:
 
     def faults(self) -> list[str]:
         """Active faults: DM1 codes by sender, stale messages, fault bits set in status messages."""
-        out = [f"{sender}: DM1 SPN {d.spn} FMI {d.fmi} (x{d.occurrences})" for sender, d in sorted(self.dtcs.items())]
+        out = [f"{sender}: DM1 SPN {d.spn} FMI {d.fmi} (x{d.occurrences})"
+               for sender, dtcs in sorted(self.dtcs.items()) for d in dtcs]
         for stats in sorted(self.messages.values(), key=lambda s: s.name):
             if stats.stale(self.now):
                 out.append(f"{stats.sender}: {stats.name} stale ({self.now - stats.last_s:.2f} s old)")
@@ -97,6 +105,11 @@ class BusMonitor:
                     if k.startswith("Fault") and v]
         if self.malformed:
             out.append(f"{self.malformed} malformed frames")
+        if self.controller is not None:
+            out.append(f"interface {self.controller.describe()} ({self.error_frames} error frames)")
+        broken = self.dm1.transport.broken + self.dm1.transport.aborted + self.dm1.malformed
+        if broken:
+            out.append(f"{broken} multi-packet transfers broken or aborted")
         return out
 
     def render(self, max_signals: int = 6) -> str:

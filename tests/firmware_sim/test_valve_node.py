@@ -13,7 +13,7 @@ from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.runtime.diagnostics import listen_dm1
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
-from tests.runtime.helpers import CODECS, STRANGER, dbc_senders, frame_of, private_ports, wrong_senders
+from tests.runtime.helpers import CODECS, assert_takes_only_from_the_dbc_sender, private_ports
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 VALVE = 1
@@ -189,18 +189,7 @@ def test_every_control_message_the_valve_takes_it_takes_only_from_the_sender_the
     """Its commands, joint velocity references and damping gains, on each valve: after a frame from the
     controller, the same message from every other node of the bus (the service tool included, while it has not
     unlocked the valve) and from a stranger, saying something else, leaves what the valve holds as it was."""
-    valve = numbered_valve(n)
-    sub = valve.subscription("machine", name)
-    right = min(dbc_senders(name))
-    valve.handle_frame("machine", frame_of(name, 0.25, right))
-    held = dict(sub.values)
-    assert sub.source == right and sub.count == 1
-    wrong = wrong_senders(name)
-    assert CODECS["machine"].decode_message(frame_of(name, 0.75, STRANGER)).values != held
-    for k, source in enumerate(wrong, start=1):
-        valve.handle_frame("machine", frame_of(name, 0.75, source, k % 16))
-    assert sub.values == held and sub.source == right and sub.count == 1
-    assert sub.foreign == len(wrong)
+    assert_takes_only_from_the_dbc_sender(numbered_valve(n), name)
 
 
 @pytest.mark.parametrize("n", VALVE_NUMBERS)

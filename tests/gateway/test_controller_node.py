@@ -17,7 +17,7 @@ from cranehil.model.structure import estimate_hz
 from cranehil.runtime.can_errors import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
-from tests.runtime.helpers import CODECS, STRANGER, dbc_senders, frame_of, private_ports, wrong_senders
+from tests.runtime.helpers import CODECS, assert_takes_only_from_the_dbc_sender, private_ports
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")
 POSE = {"SlewAngle": 0.0, "ShoulderAngle": 0.5, "ElbowAngle": -0.6, "ExtensionLength": 3.0}
@@ -258,19 +258,7 @@ def test_every_message_the_controller_takes_it_takes_only_from_the_sender_the_db
     """Each subscription (operator, sensors, strain, pressures, valve status and analog inputs): after a frame
     from the DBC's sender, the same message from every other node of the bus and from a stranger, saying
     something else, leaves what the controller holds as it was; each is counted as foreign."""
-    ctrl = ControllerNode(CRANE, CODECS)
-    sub = ctrl.subscription("machine", name)
-    right = min(dbc_senders(name))
-    ctrl.handle_frame("machine", frame_of(name, 0.25, right))
-    held = dict(sub.values)
-    assert sub.source == right and sub.count == 1
-    wrong = wrong_senders(name)
-    other = CODECS["machine"].decode_message(frame_of(name, 0.75, STRANGER)).values
-    assert other != held   # the strangers say something else
-    for k, source in enumerate(wrong, start=1):
-        ctrl.handle_frame("machine", frame_of(name, 0.75, source, k % 16))
-    assert sub.values == held and sub.source == right and sub.count == 1
-    assert sub.foreign == len(wrong)
+    assert_takes_only_from_the_dbc_sender(ControllerNode(CRANE, CODECS), name)
 
 
 class Driver(Node):

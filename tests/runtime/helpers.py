@@ -92,3 +92,20 @@ def frame_of(name: str, fraction: float, source: int, counter: int = 0) -> can.M
     spec = codec.message(name)
     return can.Message(arbitration_id=codec.arbitration_id(spec, source), is_extended_id=spec.is_extended,
                        data=codec.encode(name, in_range_values(spec, fraction, counter)))
+
+
+def assert_takes_only_from_the_dbc_sender(node, name: str) -> None:
+    """After a frame of machine-bus message `name` from the DBC's sender, the same message from every other node
+    of the bus and from a stranger, saying something else, leaves what `node` holds as it was; each is counted as
+    foreign."""
+    sub = node.subscription("machine", name)
+    right = min(dbc_senders(name))
+    node.handle_frame("machine", frame_of(name, 0.25, right))
+    held = dict(sub.values)
+    assert sub.source == right and sub.count == 1
+    wrong = wrong_senders(name)
+    assert CODECS["machine"].decode_message(frame_of(name, 0.75, STRANGER)).values != held   # they say otherwise
+    for k, source in enumerate(wrong, start=1):
+        node.handle_frame("machine", frame_of(name, 0.75, source, k % 16))
+    assert sub.values == held and sub.source == right and sub.count == 1
+    assert sub.foreign == len(wrong)

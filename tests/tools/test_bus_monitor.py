@@ -95,3 +95,13 @@ def test_every_dtc_of_a_dm1_by_bam_is_shown_and_a_broken_transfer_is_counted():
     assert not any(f.startswith("Valve3: DM1") for f in faults)
     mon.feed(frame("TP_CM", transport.bam_values(dm1.PGN_DM1, bytes(20)), 1.3, 0x83))   # announced anew
     assert "1 multi-packet transfers broken or aborted" in mon.faults()
+
+
+def test_the_interfaces_state_from_the_drivers_error_frames_is_shown_and_is_no_traffic():
+    mon = BusMonitor(CODEC)
+    passive = can.Message(timestamp=1.0, arbitration_id=0x004 | 0x200, is_error_frame=True,
+                          data=bytes((0, 0x20, 0, 0, 0, 0, 130, 0)))   # controller problem: tx error-passive
+    mon.feed(passive)
+    mon.feed(can.Message(timestamp=1.5, arbitration_id=0x040, is_error_frame=True, data=bytes(8)))   # bus-off
+    assert "interface bus-off: bus-off (2 error frames)" in mon.faults()
+    assert mon.messages == {} and mon.unknown == 0 and mon.load == 0.0
