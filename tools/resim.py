@@ -38,6 +38,7 @@ from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import load_crane
+from cranehil.model.identified import check_frequency_scale
 from cranehil.rig.operator.scenario import CONTROLLER_KEYS, Scenario, controller_table
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
@@ -58,7 +59,8 @@ class ResimError(ValueError):
 
 def controller_options(assignments: list[str]) -> dict[str, float | bool]:
     """`kp_per_s=2.0`-style assignments, checked against the controller's keyword arguments; the gains, the
-    acceleration cap and `flow_sharing` by the rules of a scenario's `[controller]` table (`controller_table`)."""
+    acceleration cap and `flow_sharing` by the rules of a scenario's `[controller]` table (`controller_table`), the
+    frequency scale by an identified model's."""
     known = [p.name for p in inspect.signature(ControllerNode.__init__).parameters.values()
              if p.kind is inspect.Parameter.KEYWORD_ONLY]
     options: dict[str, float | bool] = {}
@@ -69,6 +71,8 @@ def controller_options(assignments: list[str]) -> dict[str, float | bool]:
         options[key] = _option_value(text, key, value)
     table = {k: v for k, v in options.items() if k in (*CONTROLLER_KEYS, "flow_sharing")}
     controller_table(Config(table, "--controller", "controller"))
+    if "frequency_scale" in options:
+        check_frequency_scale(options["frequency_scale"], "--controller frequency_scale")
     return options
 
 

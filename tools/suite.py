@@ -79,7 +79,7 @@ def run_case(case: SuiteCase) -> dict:
     checks = _checks(scenario, result)
     out = {"scenario": case.name, "file": case.path, "wall_time_s": result["wall_time_s"], "checks": checks,
            "passed": bool(checks) and all(c["passed"] for c in checks)}   # a case that checks nothing fails
-    if case.vacuity_check and scenario.faults:
+    if case.vacuity_check and scenario.faults and checks:   # a case that checks nothing has failed already
         bare = _quiet_run(scenario, inject_faults=False)
         judged = [c for c in _checks(scenario, bare) if c["expectation"] or not scenario.expectations]
         out["wall_time_s"] += bare["wall_time_s"]

@@ -70,8 +70,7 @@ def main(args: argparse.Namespace) -> int:
     check_output("--write-model", args.write_model)
     check_output("--plot", args.plot)
     crane = load_crane(args.crane)
-    grid, total = grid_of(args, ENVELOPE)
-    _check_grid(grid, crane)
+    grid, total = _checked_grid(grid_of(args, ENVELOPE)[0], crane)
     table: dict = {"tolerance": args.tolerance}
     for assignment in args.plant:
         apply_override(table, assignment)
@@ -99,17 +98,43 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_grid(grid: dict[str, tuple[float, ...]], crane: CraneSpec) -> None:
-    """Every pose of the grid within the crane's joint ranges and every load within what it may lift (as a
-    scenario's start and load are), before any test."""
-    from cranehil.rig.operator.scenario import check_joint, check_load
+def _checked_grid(grid: dict[str, tuple[float, ...]], crane: CraneSpec) -> tuple[dict[str, tuple[float, ...]], int]:
+    """The grid with every pose within the crane's joint ranges and every load within what it may lift (as a
+    scenario's start and load are), before any test: a value the user gave outside them is refused; of a default
+    axis (the HMF 680's envelope) only what the crane reaches is kept, and a locked joint sits where it is locked."""
+    out = {}
     for key, values in grid.items():
         flag = f"--{key.replace('_', '-')}"
-        for value in values:
-            if key == "load_kg":
-                check_load(value, crane, flag)
-            else:
-                check_joint(crane, key.rsplit("_", 1)[0], value, flag)
+        if values is not ENVELOPE[key]:
+            for value in values:
+                _check_value(crane, key, value, flag)
+            out[key] = values
+            continue
+        joint = None if key == "load_kg" else crane.joint(key.rsplit("_", 1)[0])
+        if joint is not None and joint.locked:
+            out[key] = (joint.minimum if key.endswith("_m") else math.degrees(joint.minimum),)
+            continue
+        out[key] = tuple(v for v in values if _fits(crane, key, v, flag))
+        if not out[key]:
+            raise ConfigError(f"{flag}: none of the default grid's values ({', '.join(f'{v:g}' for v in values)}) "
+                              f"is within {crane.name}'s range: give its own")
+    return out, math.prod(len(v) for v in out.values())
+
+
+def _check_value(crane: CraneSpec, key: str, value: float, flag: str) -> None:
+    from cranehil.rig.operator.scenario import check_joint, check_load
+    if key == "load_kg":
+        check_load(value, crane, flag)
+    else:
+        check_joint(crane, key.rsplit("_", 1)[0], value, flag)
+
+
+def _fits(crane: CraneSpec, key: str, value: float, flag: str) -> bool:
+    try:
+        _check_value(crane, key, value, flag)
+    except ConfigError:
+        return False
+    return True
 
 
 def _plot(rows, path: Path) -> None:

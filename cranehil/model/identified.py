@@ -30,6 +30,15 @@ def load_identified(path: Path) -> IdentifiedModel:
         raise ConfigError(f"{path}: cannot read the identified model: {exc.strerror or exc}") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"{path}: not an identified model (`cranehil identify --write-model`): {exc!r}") from None
-    if not (math.isfinite(model.frequency_scale) and 0.2 <= model.frequency_scale <= 5.0):
-        raise ConfigError(f"{path}: key 'frequency_scale' = {model.frequency_scale} outside [0.2, 5]")
+    check_frequency_scale(model.frequency_scale, f"{path}: key 'frequency_scale'")
     return model
+
+
+FREQUENCY_SCALE_RANGE = (0.2, 5.0)   # measured / estimated natural frequency that a controller may be given
+
+
+def check_frequency_scale(value: float, where: str) -> None:
+    """Refuse a frequency scale that is not a finite number within FREQUENCY_SCALE_RANGE; `where` names it."""
+    low, high = FREQUENCY_SCALE_RANGE
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ConfigError(f"{where} = {value} outside [{low:g}, {high:g}]")

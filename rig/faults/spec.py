@@ -105,8 +105,8 @@ class Fault:
                 "end_s": None if self.for_s is None else self.end_s, "params": self.params}
 
 
-CHECKS = ("controller_mode", "valve_state", "dm1_spn", "motion_stops", "tool_excursion_max_m", "tool_excursion_min_m",
-          "path_deviation_max_m", "recovers")
+DISTANCES = ("tool_excursion_max_m", "tool_excursion_min_m", "path_deviation_max_m")   # checks of a distance (m)
+CHECKS = ("controller_mode", "valve_state", "dm1_spn", "motion_stops", *DISTANCES, "recovers")
 
 
 @dataclass(frozen=True)
@@ -278,8 +278,11 @@ def _check_value(table: Config, check: str, crane: CraneSpec) -> tuple[float | i
         if value != int(value):
             raise ConfigError(f"{where} must be an integer SPN, got {value}")
         return int(value), ""
-    if check in ("tool_excursion_max_m", "tool_excursion_min_m", "path_deviation_max_m"):
-        return table.number(check, minimum=0.0), ""
+    if check in DISTANCES:
+        value = table.number(check, minimum=0.0)
+        if check == "tool_excursion_min_m" and value <= 0:
+            raise ConfigError(f"{where} must be above 0 m: a distance of at least 0 holds whatever happens")
+        return value, ""
     value = table.get(check, bool)
     if not value:
         raise ConfigError(f"{where} can only be true (leave it out otherwise)")

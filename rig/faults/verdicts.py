@@ -34,7 +34,7 @@ from cranehil.dbc.vocabulary import ControllerMode, ValveMode
 from cranehil.rig.operator.path_metrics import distance_to_polyline
 
 from .observer import Observations
-from .spec import EPS, Expectation, Fault
+from .spec import DISTANCES, EPS, Expectation, Fault
 
 STOP_SPEED_M_S = 0.01
 STOP_WINDOW_S = 0.5
@@ -54,9 +54,6 @@ class Verdict:
     def as_dict(self) -> dict:
         return {"index": self.index, "check": self.check, "expectation": self.expectation,
                 "measured": self.measured, "limit": self.limit, "unit": self.unit, "passed": self.passed}
-
-
-DISTANCES = ("tool_excursion_max_m", "tool_excursion_min_m", "path_deviation_max_m")   # checks of a distance (m)
 
 
 def judge(expectations: tuple[Expectation, ...], faults: tuple[Fault, ...], seen: Observations,

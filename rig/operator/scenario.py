@@ -271,11 +271,20 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         faults=faults,
         expectations=read_expectations(cfg, faults, crane),
     )
+    _check_deviation_has_a_path(scenario, cfg.section("path"))
     late = [f.index for f in faults if f.at_s > scenario.duration_s]
     if late:
         raise ConfigError(f"{path}: [faults[{late[0]}]] key 'at_s': after the run's end "
                           f"({scenario.duration_s:.1f} s)")
     return scenario
+
+
+def _check_deviation_has_a_path(scenario: Scenario, path: Config) -> None:
+    """`path_deviation_max_m` measures from the planned path: a scenario whose operator moves the crane by lever
+    steps, or holds it, has none to measure from (the steps would count as deviation)."""
+    if any(e.check == "path_deviation_max_m" for e in scenario.expectations) and (scenario.steps or path.number("hold_s", 0.0) > 0):
+        raise ConfigError(f"{scenario.source}: [[expect]] path_deviation_max_m needs a path of legs to measure from; "
+                          "with [steps] or [path] hold_s use tool_excursion_max_m")
 
 
 OPERATORS = ("timed", "seek")

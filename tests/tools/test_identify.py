@@ -141,3 +141,20 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_test(tmp_path, c
     err = refused(["identify", *ONE, flag, str(out)], capsys)
     assert f"{flag} {out}: " in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "folder"] and not any((tmp_path / "folder").iterdir())
+
+
+def test_the_default_grid_keeps_what_another_crane_reaches_and_its_locked_joint_where_it_is_locked():
+    """The default grid is the HMF 680's envelope: on usewood (no telescope, a narrower elbow) identification keeps
+    only the poses it reaches and its extension where it is locked; a value the user gives outside is refused."""
+    from cranehil.commands.identify import _checked_grid
+    from cranehil.model.crane import CRANE_DIR, load_crane
+    from cranehil.runtime.config import ConfigError
+    from cranehil.tools.envelope import ENVELOPE
+    usewood = load_crane(CRANE_DIR / "usewood.toml")
+    grid, total = _checked_grid(dict(ENVELOPE), usewood)
+    elbow = usewood.joint("elbow")
+    assert grid["extension_m"] == (usewood.joint("extension").minimum,)
+    assert grid["elbow_deg"] and all(math.radians(v) >= elbow.minimum for v in grid["elbow_deg"])
+    assert set(grid["elbow_deg"]) < set(ENVELOPE["elbow_deg"]) and total == math.prod(map(len, grid.values()))
+    with pytest.raises(ConfigError, match="--elbow-deg = -20"):
+        _checked_grid({**ENVELOPE, "elbow_deg": (-20.0, -65.0)}, usewood)

@@ -159,6 +159,8 @@ def test_the_valves_load_the_sets_the_recording_carries_when_the_store_is_gone(t
     (["--steps", "-1"], "argument --steps: must be a finite number, 0 or more, not '-1'"),
     (["--controller", "kp_per_s=-3"], "--controller: [controller] key 'kp_per_s' = -3.0 outside"),
     (["--controller", "ki_per_s2=nan"], "--controller: [controller] key 'ki_per_s2' is NaN"),
+    (["--controller", "frequency_scale=nan"], "--controller frequency_scale = nan outside"),
+    (["--controller", "frequency_scale=-1"], "--controller frequency_scale = -1.0 outside"),
     (["--mode", "sensors", "--crane", "hmf999"], "--crane hmf999: no bundled crane named 'hmf999'"),
 ])
 def test_bad_options_are_refused_before_the_re_simulation(capsys, options, named):

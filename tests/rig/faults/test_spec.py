@@ -79,10 +79,18 @@ def test_a_bad_fault_is_refused_naming_its_key(faults, message):
     ('[{recovers=true}]', "'recovers' needs 'after' a fault that ends"),
     ('[{after=0, recovers=true}]', "'recovers' needs 'after' a fault that ends"),
     ('[{controller_mode="Fault", target="elbow"}]', r"unknown key\(s\): target"),
+    ('[{after=0, tool_excursion_min_m=0.0}]', "'tool_excursion_min_m' must be above 0 m"),
 ])
 def test_a_bad_expectation_is_refused_naming_its_key(expect, message):
     with pytest.raises(ConfigError, match=message):
         load_scenario("line", _with('[{kind="pump_loss", at_s=1.0}]', expect))
+
+
+@pytest.mark.parametrize("name", ["shoulder-steps", "manual-shoulder"])   # lever steps, and a hold
+def test_a_deviation_from_the_path_needs_a_path_of_legs(name):
+    with pytest.raises(ConfigError, match="path_deviation_max_m needs a path of legs"):
+        load_scenario(name, _with('[{kind="pump_loss", at_s=1.0}]', '[{after=0, path_deviation_max_m=0.05}]'))
+    assert load_scenario("line", _with('[{kind="pump_loss", at_s=1.0}]', '[{after=0, path_deviation_max_m=0.05}]'))
 
 
 def test_several_checks_in_one_table_are_several_expectations():

@@ -8,6 +8,7 @@ from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.tools.suite import SuiteCase, run_case
 
 CASES = sorted(SUITE_DIR.glob("*.toml"))
+assert len(CASES) >= 21, f"the bundled fault suite has {len(CASES)} cases"   # never an empty parametrization
 
 
 @pytest.mark.slow

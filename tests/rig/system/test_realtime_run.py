@@ -16,3 +16,7 @@ def test_realtime_run_follows_the_path_and_takes_real_time(tmp_path):
     assert result["path_error_max_m"] < scenario.bounds["path_error_max_m"]
     assert result["path_error_rms_m"] < scenario.bounds["path_error_rms_m"]
     assert result["frames"]["machine"] > 100
+    # how late its cycles were: counts that nest (later than 10 ms means a deadline passed unserved)
+    late = [result[f"late_over_{ms}ms"] for ms in (1, 5, 10)]
+    assert late[0] >= late[1] >= late[2] >= 0 and result["missed_cycles"] >= late[2]
+    assert late[0] <= result["ticks"] and result["max_lateness_s"] >= result["p99_lateness_s"]
