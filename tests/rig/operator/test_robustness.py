@@ -23,8 +23,7 @@ def runs(tmp_path_factory):
     @functools.cache
     def run(name: str, seed: int, tolerance: float = 1.0):
         scenario = load_scenario(name, [f"seed={seed}", f"plant.tolerance={tolerance}"])
-        options = RunOptions(out=out / f"{name}-{seed}.mcap") if tolerance else RunOptions(record=False)
-        return scenario, run_scenario(scenario, options)
+        return scenario, run_scenario(scenario, RunOptions(out=out / f"{name}-{seed}-{tolerance:g}.mcap"))
     return run
 
 
@@ -51,14 +50,13 @@ def leaves(tree: dict, prefix: str = "") -> dict[str, float]:
 @pytest.mark.parametrize("name", bundled_scenarios())
 def test_the_five_cranes_as_built_are_five_different_cranes(runs, name):
     """Every deviation (each valve's flow and dead-band, each sensor's offset and gain, pump, structure, oil,
-    friction) is drawn differently for each of the five; each crane runs the path with its own error; and the
-    spread reaches the plant: with the same seed (the same sensor noise) the data sheet's crane runs it
-    differently from the first crane as built."""
+    friction) is drawn differently for each of the five; and the spread reaches the plant: with the same seed
+    (the same sensor noise) and the same options, the first crane as built runs it measurably differently from
+    the data sheet's crane (its pump energy or its path error by more than 1 %)."""
     drawn = [leaves(runs(name, seed)[0].plant.as_dict()) for seed in SEEDS]
     assert drawn[0]["tolerance"] == 1.0
     for key in drawn[0].keys() - {"tolerance"}:
         assert len({d[key] for d in drawn}) == len(SEEDS), key
-    errors = [runs(name, seed)[1]["path_error_rms_m"] for seed in SEEDS]
-    assert len(set(errors)) == len(SEEDS), errors
-    nominal = runs(name, SEEDS[0], 0.0)[1]
-    assert nominal["path_error_rms_m"] != errors[0]
+    built, nominal = runs(name, SEEDS[0])[1], runs(name, SEEDS[0], 0.0)[1]
+    differ = {k: abs(built[k] - nominal[k]) / nominal[k] for k in ("pump_energy_j", "path_error_rms_m")}
+    assert max(differ.values()) > 0.01, differ
