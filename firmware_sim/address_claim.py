@@ -3,17 +3,19 @@
 The node claims its address at start-up and answers a request for the
 address-claimed PGN. When another node claims the same address, the lower
 64-bit NAME wins; a node that loses and is not arbitrary-address capable sends
-"cannot claim" (from the null address 254) and stops transmitting.
+"cannot claim" (from the null address 254) and stops transmitting. The NAME's
+reserved bit is sent as 0 (J1939-81) and counts in the comparison like every
+other bit, as the kernel's J1939 stack and other ECUs compare the 8 bytes.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-NAME_FIELDS = ("IdentityNumber", "ManufacturerCode", "EcuInstance", "FunctionInstance", "Function",
+NAME_FIELDS = ("IdentityNumber", "ManufacturerCode", "EcuInstance", "FunctionInstance", "Function", "Reserved",
                "VehicleSystem", "VehicleSystemInstance", "IndustryGroup", "ArbitraryAddressCapable")
 _LAYOUT = {"IdentityNumber": (0, 21), "ManufacturerCode": (21, 11), "EcuInstance": (32, 3),
-           "FunctionInstance": (35, 5), "Function": (40, 8), "VehicleSystem": (49, 7),
+           "FunctionInstance": (35, 5), "Function": (40, 8), "Reserved": (48, 1), "VehicleSystem": (49, 7),
            "VehicleSystemInstance": (56, 4), "IndustryGroup": (60, 3), "ArbitraryAddressCapable": (63, 1)}
 
 

@@ -130,7 +130,8 @@ class ValveNode(Node):
         self.access = ServiceAccess(self.rng)
         self.claim = AddressClaim(settings.source_address, {
             "IdentityNumber": settings.identity, "ManufacturerCode": NAME_MANUFACTURER, "EcuInstance": 0,
-            "FunctionInstance": n, "Function": NAME_FUNCTION, "VehicleSystem": 0, "VehicleSystemInstance": 0,
+            "FunctionInstance": n, "Function": NAME_FUNCTION, "Reserved": 0, "VehicleSystem": 0,
+            "VehicleSystemInstance": 0,
             "IndustryGroup": NAME_INDUSTRY_GROUP, "ArbitraryAddressCapable": 0})
         self.damping = DampingUnit(self.period_s)
         self._rest_direction = 1   # the gains' direction at rest: that of the last correction

@@ -282,7 +282,8 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
 def _check_deviation_has_a_path(scenario: Scenario, path: Config) -> None:
     """`path_deviation_max_m` measures from the planned path: a scenario whose operator moves the crane by lever
     steps, or holds it, has none to measure from (the steps would count as deviation)."""
-    if any(e.check == "path_deviation_max_m" for e in scenario.expectations) and (scenario.steps or path.number("hold_s", 0.0) > 0):
+    no_legs = scenario.steps is not None or path.number("hold_s", 0.0) > 0
+    if no_legs and any(e.check == "path_deviation_max_m" for e in scenario.expectations):
         raise ConfigError(f"{scenario.source}: [[expect]] path_deviation_max_m needs a path of legs to measure from; "
                           "with [steps] or [path] hold_s use tool_excursion_max_m")
 

@@ -24,7 +24,7 @@ from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import decoded, first_difference
-from tests.vcan.vm import IN_GUEST
+from tests.vcan.vm import CAN_INTERFACES, IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
 pytestmark = [pytest.mark.vcan,
@@ -57,9 +57,24 @@ def test_python_can_socketcan_round_trip():
         b.shutdown()
 
 
-def cranehil_up(*args: str) -> list[str]:
-    return [sys.executable, "-m", "cranehil", "up", *args, "--bus", "socketcan:vcan0", "--rig-bus", "socketcan:vcan1",
-            "--ready-timeout", "900", "--tick-timeout", "120"]
+# the buses a rig runs on: the virtual ones, and the guest's emulated SJA1000 controllers (tests/vcan/vm.py)
+BUS_PAIRS = {"vcan": ("vcan0", "vcan1"), "sja1000": (CAN_INTERFACES["machine"][0], CAN_INTERFACES["rig"][0])}
+
+
+def on(pair: str) -> tuple[str, str]:
+    """The machine and rig interfaces of `pair`; the emulated controllers exist only in the test VM (a host with
+    vcan0 skips them, the guest must have them)."""
+    machine, rig = BUS_PAIRS[pair]
+    if not Path(f"/sys/class/net/{machine}").exists():
+        if os.environ.get(IN_GUEST):
+            pytest.fail(f"no {machine} in the test VM: tests/vcan/vm.py brings the emulated controllers up")
+        pytest.skip(f"no {machine} (the test VM has the emulated controllers)")
+    return machine, rig
+
+
+def cranehil_up(*args: str, buses: tuple[str, str] = BUS_PAIRS["vcan"]) -> list[str]:
+    return [sys.executable, "-m", "cranehil", "up", *args, "--bus", f"socketcan:{buses[0]}", "--rig-bus",
+            f"socketcan:{buses[1]}", "--ready-timeout", "900", "--tick-timeout", "120"]
 
 
 def kill_session(pid: int) -> None:
@@ -68,12 +83,13 @@ def kill_session(pid: int) -> None:
         os.killpg(pid, signal.SIGKILL)
 
 
-def run_up(*args: str, timeout_s: float = 840) -> subprocess.CompletedProcess:
+def run_up(*args: str, timeout_s: float = 840, buses: tuple[str, str] = BUS_PAIRS["vcan"]
+           ) -> subprocess.CompletedProcess:
     """`cranehil up` in a session of its own, killed whole at the end (or past `timeout_s`, within the guest's
     15 minutes a test: then with its error output), so no node process is left to load the guest for the
     tests after."""
-    proc = subprocess.Popen(cranehil_up(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(cranehil_up(*args, buses=buses), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
@@ -85,31 +101,35 @@ def run_up(*args: str, timeout_s: float = 840) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
-def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path):
+@pytest.mark.parametrize("pair", sorted(BUS_PAIRS))
+def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path, pair):
+    buses = on(pair)
     local = tmp_path / "local.mcap"
     run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=local))
     split = tmp_path / "split.mcap"
     sets = [a for o in SHORT for a in ("--set", o)]
-    proc = run_up("rectangle", *sets, "--out", str(split), "--json")
+    proc = run_up("rectangle", *sets, "--out", str(split), "--json", buses=buses)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.splitlines()[-1])
-    print(f"cranehil up on vcan0/vcan1: {result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s "
+    print(f"cranehil up on {'/'.join(buses)}: {result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s "
           f"({result['sim_time_s'] / result['wall_time_s']:.2f}x real time, {result['processes']} processes)")
     assert result["processes"] == 8 and all(result["passed"].values()), result
     assert first_difference(split, local) is None
 
 
 @pytest.mark.slow
-def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path):
-    """The fault suite's lost commands (the extension valve's, for 0.5 s) on vcan0 with one process per node: the
-    recording is the one-process run's byte for byte (the controller's transceiver loses the same frames and
-    lockstep counts only those sent), and the valve went to its fail-safe state."""
+@pytest.mark.parametrize("pair", sorted(BUS_PAIRS))
+def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path, pair):
+    """The fault suite's lost commands (the extension valve's, for 0.5 s) with one process per node, on vcan0 and
+    on the emulated controllers: the recording is the one-process run's byte for byte (the controller's
+    transceiver loses the same frames and lockstep counts only those sent), and the valve went to fail-safe."""
+    buses = on(pair)
     sets = [*SHORT, 'faults=[{kind="frame_drop", target="AuxValveCommand_3", at_s=1.0, for_s=0.5}]', "expect=[]"]
     scenario = str(SUITE_DIR / "command-drop.toml")
     local = tmp_path / "local.mcap"
     run_scenario(load_scenario(scenario, sets), RunOptions(out=local))
     split = tmp_path / "split.mcap"
-    proc = run_up(scenario, *[a for o in sets for a in ("--set", o)], "--out", str(split), "--json")
+    proc = run_up(scenario, *[a for o in sets for a in ("--set", o)], "--out", str(split), "--json", buses=buses)
     assert proc.returncode == 0, proc.stderr
     assert first_difference(split, local) is None
     modes = [(t / 1e9, values["Mode"]) for t, values in decoded(split, "/machine/ValveStatus_3")]

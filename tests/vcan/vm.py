@@ -1,13 +1,37 @@
-"""Run a command inside a small qemu guest whose kernel has SocketCAN, with vcan0 and vcan1 up.
+"""Run a command inside a small qemu guest whose kernel has SocketCAN: vcan0, vcan1 and four CAN controllers.
 
 Where the host kernel has no CAN (this machine, many containers and WSL), the
 SocketCAN tests run here instead: a stock Debian kernel (its .deb unpacked, no
-install), a busybox initramfs that loads virtio, 9p, overlay, can, can-raw and
-vcan, the host's root shared read-only over virtio-9p under a tmpfs overlay,
-no network device, software emulation (TCG; KVM here is PVM, where a stock
-kernel crawls). The command runs in the host's root with the same working
-directory; its exit status comes back over a second serial port. A boot that
-fails or a guest that hangs ends with a clear error, never a green run.
+install), a busybox initramfs that loads virtio, 9p, overlay, can, can-raw,
+can-bcm, can-j1939, can-dev, vcan, sja1000, kvaser_pci and slcan, the host's
+root shared read-only over virtio-9p under a tmpfs overlay, no network device,
+software emulation (TCG; KVM here is PVM, where a stock kernel crawls). The
+command runs in the host's root with the same working directory; its exit
+status comes back over a second serial port. A boot that fails, a guest whose
+interfaces cannot be brought up, or a guest that hangs ends with a clear
+error, never a green run.
+
+Besides vcan0 and vcan1 (virtual, as before) the guest has real CAN
+controllers: qemu's SJA1000 emulation behind a Kvaser PCIcan (`kvaser_pci`,
+one controller a card), two cards on each of two emulated buses (qemu
+`can-bus` objects), driven by the kernel's sja1000/kvaser_pci drivers and
+brought up as a real interface would be:
+
+    interface  PCI slot   emulated bus       set up as
+    can0       00:10.0    cranehil-machine   bitrate 250000 restart-ms 100, up
+    can1       00:11.0    cranehil-machine   bitrate 250000 restart-ms 100, up
+    can2       00:12.0    cranehil-rig       bitrate 1000000 restart-ms 100, up
+    can3       00:13.0    cranehil-rig       bitrate 1000000 restart-ms 100, up
+
+Each card sits at a fixed PCI slot, and the guest names the interface by the
+slot it finds it at (/sys/bus/pci/devices/0000:00:SS.0/net/), not by probe
+order, so the mapping above holds whatever order the kernel probes in. The
+command sees it as CRANEHIL_CAN_MACHINE=can0,can1 and CRANEHIL_CAN_RIG=can2,can3
+(`CAN_INTERFACES` here). devpts is mounted, so ptys work (slcanpty, pty.openpty).
+What the emulation models and what it does not: tests/vcan/test_can_controllers.py
+(in short: a frame crosses its own emulated bus, echoed to the sender, but the
+instant it is written, at any bitrate: no bus time, no ACK, no error counts or
+states, so never bus-off; a burst can overrun a receiver's 64-byte FIFO).
 
     python -m tests.vcan.vm [--timeout S] -- COMMAND...
 """
@@ -31,7 +55,15 @@ from pathlib import Path
 KERNEL_PACKAGE = "linux-image-6.1.0-58-amd64"
 KERNEL_VERSION = "6.1.0-58-amd64"
 MODULES = ["virtio_ring", "virtio", "virtio_pci_legacy_dev", "virtio_pci_modern_dev", "virtio_pci", "netfs",
-           "fscache", "9pnet", "9pnet_virtio", "9p", "overlay", "can", "can-raw", "can-dev", "vcan"]
+           "fscache", "9pnet", "9pnet_virtio", "9p", "overlay", "can", "can-raw", "can-bcm", "can-j1939", "can-dev",
+           "vcan", "sja1000", "kvaser_pci", "slcan"]   # in dependency order (insmod has no modules.dep)
+# The emulated controllers: bus name -> (bitrate, [(interface, PCI slot of its kvaser_pci card), ...]).
+CAN_BUSES = {"machine": (250_000, [("can0", 0x10), ("can1", 0x11)]),
+             "rig": (1_000_000, [("can2", 0x12), ("can3", 0x13)])}
+CAN_RESTART_MS = 100
+CAN_INTERFACES = {bus: [name for name, _ in cards] for bus, (_, cards) in CAN_BUSES.items()}
+CAN_ENV = {bus: f"CRANEHIL_CAN_{bus.upper()}" for bus in CAN_BUSES}   # in the guest: "can0,can1"
+SETUP_ERROR = "cranehil-vm-setup-error"   # on the status port: the guest's interfaces could not be brought up
 HOST_PACKAGES = {"qemu-system-x86_64": "qemu-system-x86", "busybox": "busybox-static", "cpio": "cpio",
                  "candump": "can-utils"}   # the guest runs the host's root: what the tests call must be on it
 IN_GUEST = "CRANEHIL_IN_VM"   # set in the guest: there a test that lacks a tool fails instead of skipping
@@ -95,6 +127,7 @@ mount -t sysfs sys /merged/sys
 mount -t devtmpfs dev /merged/dev
 mkdir -p /merged/dev/shm /merged/dev/pts
 mount -t tmpfs -o size=256m tmpfs /merged/dev/shm
+mount -t devpts -o ptmxmode=0666 devpts /merged/dev/pts
 mount -t tmpfs tmpfs /merged/run
 cp /run-cmd.sh /merged/run/cranehil-cmd.sh
 chroot /merged /bin/sh /run/cranehil-cmd.sh
@@ -111,10 +144,8 @@ def _initramfs(kernel_root: Path, command: list[str], cwd: str, env: dict[str, s
     if missing:
         raise VmError(f"kernel modules missing from {KERNEL_PACKAGE}: {', '.join(missing)}")
     exports = "".join(f"export {k}={shlex.quote(v)}\n" for k, v in env.items())
-    run_cmd = ("#!/bin/sh\nset -e\n" + exports
-               + "ip link add dev vcan0 type vcan && ip link set up vcan0\n"
-               + "ip link add dev vcan1 type vcan && ip link set up vcan1\n"
-               + f"cd {shlex.quote(cwd)}\nset +e\n{shlex.join(command)}\n")
+    run_cmd = ("#!/bin/sh\n" + exports + _interfaces_script()
+               + f"cd {shlex.quote(cwd)}\n{shlex.join(command)}\n")
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
         for d in ("bin", "proc", "sys", "dev", "modules"):
@@ -129,6 +160,25 @@ def _initramfs(kernel_root: Path, command: list[str], cwd: str, env: dict[str, s
         archive = subprocess.run(["cpio", "-o", "-H", "newc", "--quiet"], cwd=t, input=files.encode(),
                                  capture_output=True, check=True).stdout
     out.write_bytes(gzip.compress(archive, 1))
+
+
+def _interfaces_script() -> str:
+    """Shell lines that bring vcan0/vcan1 and the emulated controllers up (named by PCI slot, see the module's
+    docstring) and export CRANEHIL_CAN_*; any step that fails reports on the status port and ends the guest."""
+    lines = [f'fail() {{ echo "{SETUP_ERROR} $*" > /dev/ttyS1; echo "vcan vm: $*" >&2; exit 3; }}',
+             "ip link add dev vcan0 type vcan && ip link set up vcan0 || fail 'could not bring vcan0 up'",
+             "ip link add dev vcan1 type vcan && ip link set up vcan1 || fail 'could not bring vcan1 up'"]
+    cards = [(name, slot, bitrate) for bitrate, pairs in CAN_BUSES.values() for name, slot in pairs]
+    for i, (name, slot, _) in enumerate(cards):   # first aside, so that no final name is taken by another card
+        sysfs = f"/sys/bus/pci/devices/0000:00:{slot:02x}.0/net"
+        lines.append(f"n=$(ls {sysfs} 2>/dev/null); [ -n \"$n\" ] || fail 'no CAN interface at PCI slot "
+                     f"00:{slot:02x}.0 (kvaser_pci for {name})'")
+        lines.append(f"ip link set dev \"$n\" name cranehil-t{i} || fail 'could not rename '\"$n\"")
+    for i, (name, _, bitrate) in enumerate(cards):
+        lines.append(f"ip link set dev cranehil-t{i} name {name} && ip link set {name} type can bitrate {bitrate} "
+                     f"restart-ms {CAN_RESTART_MS} && ip link set up {name} || fail 'could not bring {name} up'")
+    lines += [f"export {CAN_ENV[bus]}={','.join(names)}" for bus, names in CAN_INTERFACES.items()]
+    return "\n".join(lines) + "\n"
 
 
 def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> int:
@@ -159,9 +209,12 @@ def _boot(kernel_root: Path, command: list[str], env: dict[str, str], timeout_s:
                 "-append", "console=ttyS0 panic=-1 quiet loglevel=3", "-nic", "none", "-display", "none",
                 "-no-reboot", "-monitor", "none",
                 "-virtfs", "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap",
-                "-serial", "stdio", "-serial", f"file:{status}"]
+                "-serial", "stdio", "-serial", f"file:{status}", *_can_devices()]
         returncode, console = _qemu(qemu, timeout_s)
         text = status.read_text(errors="replace") if status.exists() else ""
+        for line in text.splitlines():
+            if line.startswith(SETUP_ERROR):
+                raise VmError(f"the guest's interfaces could not be brought up: {line[len(SETUP_ERROR):].strip()}")
         for line in text.splitlines():
             if line.startswith("cranehil-vm-exit "):
                 return int(line.split()[1])
@@ -169,6 +222,16 @@ def _boot(kernel_root: Path, command: list[str], env: dict[str, str], timeout_s:
         if returncode == -signal.SIGABRT and QEMU_ASSERTION.search(console):
             raise QemuAborted(f"qemu aborted on an assertion of its own; console tail:\n{tail}")
         raise VmError(f"guest ended without an exit status (qemu exit {returncode}); console tail:\n{tail}")
+
+
+def _can_devices() -> list[str]:
+    """qemu's arguments for the emulated buses and their kvaser_pci cards, each at its fixed PCI slot."""
+    args = []
+    for bus, (_, cards) in CAN_BUSES.items():
+        args += ["-object", f"can-bus,id=cranehil-{bus}"]
+        for _, slot in cards:
+            args += ["-device", f"kvaser_pci,canbus=cranehil-{bus},addr={slot:02x}.0"]
+    return args
 
 
 def _qemu(cmd: list[str], timeout_s: float) -> tuple[int, bytes]:

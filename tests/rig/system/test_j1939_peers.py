@@ -119,6 +119,9 @@ def test_the_global_request_is_answered_by_every_valve_with_a_name_j1939_81_read
             fields["IdentityNumber"], fields["ManufacturerCode"], fields["Function"], fields["FunctionInstance"],
             fields["IndustryGroup"], fields["ArbitraryAddressCapable"])
         assert name.value == valve.claim.name
+        on_wire = [int.from_bytes(m.data, "little") for m in peer.frames
+                   if m.arbitration_id == 0x18EEFF00 | valve.claim.address]
+        assert on_wire and set(on_wire) == {valve.claim.name}   # the 8 bytes as a peer compares them (reserved bit 0)
     assert len({answered[v.claim.address][-1].value for v in valves}) == 4   # four distinct NAMEs
 
 
