@@ -6,7 +6,6 @@ import contextlib
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -19,6 +18,7 @@ import pytest
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.busload import bus_load
 from cranehil.dbc.codec import bus_codecs
+from tests.vcan.guest import need
 from tests.vcan.vm import IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
@@ -27,15 +27,6 @@ pytestmark = [pytest.mark.vcan,
                                  reason="no vcan0/vcan1 (make test runs these in a VM)")]
 BUSLOAD_MARGIN = 1.5   # percentage points: canbusload's whole-percent figure and its one-second windows
 SECONDS = 6
-
-
-def need(tool: str) -> str:
-    path = shutil.which(tool)
-    if path is None:
-        if os.environ.get(IN_GUEST):
-            pytest.fail(f"{tool} not installed (can-utils) in the test VM: tests/vcan/vm.py installs it")
-        pytest.skip(f"{tool} not installed (can-utils)")
-    return path
 
 
 def cyclic_log(dbc: Path, program: str, interface: str, seconds: float, out: Path) -> None:

@@ -21,7 +21,6 @@ import errno
 import json
 import os
 import re
-import shutil
 import socket
 import struct
 import subprocess
@@ -31,6 +30,7 @@ from pathlib import Path
 import can
 import pytest
 
+from tests.vcan.guest import need
 from tests.vcan.vm import CAN_BUSES, CAN_ENV, CAN_INTERFACES, CAN_RESTART_MS, IN_GUEST
 
 pytestmark = [pytest.mark.vcan,
@@ -42,15 +42,6 @@ SLOT = {name: slot for _, cards in CAN_BUSES.values() for name, slot in cards}
 TXQUEUELEN = 10   # the kernel's default for a CAN interface
 CAN_RAW_ERR_FILTER = 2   # linux/can/raw.h (the socket module lacks it)
 CAN_ERR_CRTL, CAN_ERR_CRTL_RX_OVERFLOW = 0x004, 0x01   # linux/can/error.h
-
-
-def need(tool: str) -> None:
-    """Skip where `tool` is missing, except in the test VM, which must have everything: there it fails."""
-    if shutil.which(tool) is None:
-        message = f"{tool} not installed"
-        if os.environ.get(IN_GUEST):
-            pytest.fail(f"{message} in the test VM: tests/vcan/vm.py installs it on the host")
-        pytest.skip(message)
 
 
 def interfaces(bus: str) -> list[str]:

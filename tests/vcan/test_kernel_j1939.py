@@ -6,7 +6,6 @@ valve yield (cannot claim, then silence) and the controller report the lost valv
 
 import contextlib
 import os
-import shutil
 import socket
 import subprocess
 import threading
@@ -25,6 +24,7 @@ from cranehil.model.crane import CRANE_DIR, JOINTS, load_crane
 from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.node import Node
 from cranehil.runtime.runner import LocalRunner
+from tests.vcan.guest import need
 from tests.vcan.vm import IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists()
@@ -155,8 +155,7 @@ def test_the_global_request_for_address_claimed_gets_every_valves_name():
 
 
 def test_j1939acd_winning_a_valves_address_silences_it_and_the_controller_reports_the_lost_valve():
-    if shutil.which("j1939acd") is None:
-        pytest.fail("j1939acd missing (can-utils): tests/vcan/vm.py installs it on the host")
+    j1939acd = need("j1939acd")
     nodes = valves()
     controller = ControllerNode(CRANE, CODECS)
     elbow = nodes[[j for j in JOINTS].index("elbow")]
@@ -172,7 +171,7 @@ def test_j1939acd_winning_a_valves_address_silences_it_and_the_controller_report
                 time.sleep(0.1)
             time.sleep(5.0)   # past the controller's start-up grace, every valve heard
             before = controller.faults["valve"]
-            acd = subprocess.Popen(["j1939acd", "-r", "0x82", "-a", "0x82", f"{winner:016x}", "vcan0"],
+            acd = subprocess.Popen([j1939acd, "-r", "0x82", "-a", "0x82", f"{winner:016x}", "vcan0"],
                                    stderr=subprocess.DEVNULL)
             deadline = time.monotonic() + 15
             while time.monotonic() < deadline and not controller.faults["valve"]:

@@ -8,7 +8,6 @@ guest that `python -m tests.vcan.vm` boots); elsewhere they are skipped, and
 import contextlib
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -24,6 +23,7 @@ from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import decoded, first_difference
+from tests.vcan.guest import need
 from tests.vcan.vm import CAN_INTERFACES, IN_GUEST
 
 HAVE_VCAN = Path("/sys/class/net/vcan0").exists() and Path("/sys/class/net/vcan1").exists()
@@ -32,13 +32,6 @@ pytestmark = [pytest.mark.vcan,
                                  reason="no vcan0/vcan1 (make test runs these in a VM)")]
 
 
-def need(tool: str) -> None:
-    """Skip where `tool` is missing, except in the test VM, which must have everything: there it fails."""
-    if shutil.which(tool) is None:
-        message = f"{tool} not installed (can-utils)"
-        if os.environ.get(IN_GUEST):
-            pytest.fail(f"{message} in the test VM: tests/vcan/vm.py installs it on the host")
-        pytest.skip(message)
 SHORT = ["path.legs_m=[[0.1, 0.0]]", "path.pause_s=0", "lead_in_s=0.5", "settle_s=0.3"]
 
 
