@@ -49,7 +49,8 @@ def dm1_values(dtcs: list[Dtc], *, amber: bool = False, red: bool = False) -> di
     return {
         "ProtectLamp": LAMP_OFF, "AmberWarningLamp": LAMP_ON if amber else LAMP_OFF,
         "RedStopLamp": LAMP_ON if red else LAMP_OFF, "MalfunctionLamp": LAMP_OFF,
-        "FlashProtectLamp": 3, "FlashAmberWarningLamp": 3, "FlashRedStopLamp": 3, "FlashMalfunctionLamp": 3,
+        "FlashProtectLamp": LAMP_NOT_AVAILABLE, "FlashAmberWarningLamp": LAMP_NOT_AVAILABLE,
+        "FlashRedStopLamp": LAMP_NOT_AVAILABLE, "FlashMalfunctionLamp": LAMP_NOT_AVAILABLE,
         "SPN_Low": first.spn & 0xFFFF, "SPN_High": (first.spn >> 16) & 0x7, "FMI": first.fmi,
         "OccurrenceCount": min(first.occurrences, 126), "SPNConversionMethod": 0,
     }

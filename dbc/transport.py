@@ -21,7 +21,6 @@ from .vocabulary import TpControl
 
 PACKET_BYTES = 7
 MAX_MESSAGE_BYTES = 255 * PACKET_BYTES   # 1785: 255 packets
-BAM_MAX_INTERVAL_S = 0.2                 # J1939-21 5.10.2.4: BAM packets 50..200 ms apart
 T1_S = 0.75                              # a receiver gives a transfer up after this long without a packet
 
 

@@ -158,7 +158,7 @@ def test_j1939acd_winning_a_valves_address_silences_it_and_the_controller_report
     j1939acd = need("j1939acd")
     nodes = valves()
     controller = ControllerNode(CRANE, CODECS)
-    elbow = nodes[[j for j in JOINTS].index("elbow")]
+    elbow = nodes[JOINTS.index("elbow")]
     winner = elbow.claim.name - (1 << 40)   # one function code below the valve's: the lower NAME wins
     wire = can.Bus(interface="socketcan", channel="vcan0")   # every frame on vcan0, in the order it came
     heard: list[can.Message] = []
@@ -184,8 +184,8 @@ def test_j1939acd_winning_a_valves_address_silences_it_and_the_controller_report
         wire.shutdown()
     assert elbow.claim.lost and (before, after) == (False, True), (before, after, controller.faults)
     frames = [(m.arbitration_id, bytes(m.data)) for m in heard if m.is_extended_id]
-    claims = [(k, f"{arb:08X}", data.hex()) for k, (arb, data) in enumerate(frames) if arb >> 8 & 0x3FF00 == 0xEE00
-              and not arb & 0xFF < 0x80]
+    claims = [(k, f"{arb:08X}", data.hex()) for k, (arb, data) in enumerate(frames)   # for the failure's message
+              if arb >> 8 & 0x3FF00 == 0xEE00 and arb & 0xFF in (0x82, 0xFE)]
     theirs = [k for k, (arb, data) in enumerate(frames) if arb & 0x3FFFFFF == 0x18EEFF82 & 0x3FFFFFF
               and int.from_bytes(data, "little") == winner]
     cannot = [k for k, (arb, data) in enumerate(frames) if arb & 0xFFFFFF == 0xEEFFFE
