@@ -8,7 +8,8 @@ between them is not given and the count is what makes the cut exact), runs its
 node for time t_k, and acknowledges with the number of machine frames it sent.
 The master waits for every acknowledgement; after the time-out it raises
 `LockstepTimeout`, naming the silent participants. Frames sent in tick k are
-seen by the others in tick k+1, in one process or across many, so a run with
+seen by the others in tick k+1 (the last tick's, at the stop, at the time
+tick k+1 would have had), in one process or across many, so a run with
 the same seed produces the same frames in every layout. Frames on a shared
 machine bus that are not the rig's (another ECU, a tester: not a DBC message
 from a DBC node, `Codec.is_own`) are handed to the nodes as they come but not
@@ -31,9 +32,13 @@ Wait = Callable[[str, float], object]  # wait(bus, timeout_s): pump that bus, bl
 
 
 class LockstepTimeout(RuntimeError):
-    def __init__(self, what: str, missing: Iterable[str], timeout_s: float):
+    def __init__(self, what: str, missing: Iterable[str], timeout_s: float, outside: Iterable[str] = ()):
+        """`outside`: the nodes joined from outside the rig (another program, a device), said as such."""
         self.missing = sorted(missing)
-        super().__init__(f"lockstep: no {what} from {', '.join(self.missing)} within {timeout_s:g} s")
+        joined = [n for n in self.missing if n in set(outside)]
+        hint = (f" ({', '.join(joined)}: joined from outside the rig, must answer every Tick with "
+                f"{', '.join(f'TickAck_{n}' for n in joined)}; dbc/INTERFACE.md, Lockstep)" if joined else "")
+        super().__init__(f"lockstep: no {what} from {', '.join(self.missing)} within {timeout_s:g} s{hint}")
 
 
 def _no_wait(_bus: str, _timeout: float) -> None:
@@ -43,8 +48,10 @@ def _no_wait(_bus: str, _timeout: float) -> None:
 class LockstepMaster:
     """Sends the ticks and collects the acknowledgements (runs inside a node's ports)."""
 
-    def __init__(self, node: Node, participants: Iterable[str], period_s: float, ack_timeout_s: float = 5.0):
+    def __init__(self, node: Node, participants: Iterable[str], period_s: float, ack_timeout_s: float = 5.0,
+                 outside: Iterable[str] = ()):
         self.node = node
+        self.outside = tuple(outside)   # participants joined from outside the rig (named so in a time-out)
         self.rig: Codec = node.codecs["rig"]
         self.participants = list(participants)
         self.period_s = period_s
@@ -75,7 +82,7 @@ class LockstepMaster:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise LockstepTimeout(f"acknowledgement of tick {self.tick}",
-                                      set(self.participants) - set(acks), self.ack_timeout_s)
+                                      set(self.participants) - set(acks), self.ack_timeout_s, self.outside)
             wait("rig", min(remaining, 0.05))
         self.machine_frames = sum(self._acks.pop(self.tick).values())
         self.tick += 1
@@ -95,13 +102,15 @@ class LockstepParticipant:
     """Runs one node one tick at a time under the master's ticks."""
 
     def __init__(self, node: Node, period_s: float, tick_timeout_s: float = 10.0):
+        """A node without a `TickAck_<name>` in the rig DBC (the observer) takes part without acknowledging, in
+        the master's process only (`acknowledges`), and may send no machine-bus frame: none would be counted."""
         self.node = node
         self.period_s = period_s
         self.tick_timeout_s = tick_timeout_s
         self.rig: Codec = node.codecs["rig"]
         self._tick_id = self.rig.message("Tick").frame_id
         self._ack = f"TickAck_{node.name}"
-        self.rig.message(self._ack)  # fails early for a node the rig DBC does not know
+        self.acknowledges = self._ack in self.rig.messages
         self._sent_machine_last = 0
         self.tick: int | None = None
 
@@ -119,6 +128,8 @@ class LockstepParticipant:
                     tick = int(v["TickNumber"])
                     if tick != STOP_TICK:
                         self.node.now = tick * self.period_s
+                    elif self.tick is not None:   # the last tick's frames are heard after it, as every frame is
+                        self.node.now = (self.tick + 1) * self.period_s   # heard the tick after it was sent
                     for frame in before:
                         self.node.receive("rig", frame)
                     return tick, int(v["MachineFrames"])
@@ -159,5 +170,9 @@ class LockstepParticipant:
         self.node.tick(tick * self.period_s)
         sent = self.node.sent_own.get("machine", 0) - before   # counted as the others count them: the bus's own
         self._sent_machine_last = sent
-        self.node.send("rig", self._ack, {"TickNumber": tick, "MachineFrames": sent})
+        if self.acknowledges:
+            self.node.send("rig", self._ack, {"TickNumber": tick, "MachineFrames": sent})
+        elif sent:
+            raise RuntimeError(f"lockstep: {self.node.name} sent {sent} machine-bus frames and has no TickAck_"
+                               f"{self.node.name} in the rig DBC to count them")
         return True

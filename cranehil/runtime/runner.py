@@ -65,8 +65,10 @@ def serve_lockstep(node: Node, ports: dict[str, BusPort], period_s: float, tick_
 
     This is the loop of a process (or thread) that hosts a single node; returns the ticks served.
     """
-    node.attach(ports)
     participant = LockstepParticipant(node, period_s, tick_timeout_s)
+    if not participant.acknowledges:   # in a process of its own the master could never count it
+        raise ValueError(f"lockstep: no TickAck_{node.name} in the rig DBC: {node.name} cannot take part")
+    node.attach(ports)
     ticks = 0
     try:
         while participant.run_tick(lambda bus, timeout: pump_ports(ports, bus, timeout)):
@@ -79,9 +81,10 @@ def serve_lockstep(node: Node, ports: dict[str, BusPort], period_s: float, tick_
 class LocalRunner:
     def __init__(self, nodes: list[Node], ports: dict[str, BusPort], period_s: float, *,
                  clock_node: Node | None = None, remote_participants: tuple[str, ...] = (),
-                 ack_timeout_s: float = 5.0, watch: Callable[[], None] | None = None):
+                 ack_timeout_s: float = 5.0, watch: Callable[[], None] | None = None, joined: tuple[str, ...] = ()):
         """`watch` is called whenever the runner waits for frames: a supervisor raises from it when a remote
-        participant's process has died, instead of waiting out the acknowledgement time-out."""
+        participant's process has died, instead of waiting out the acknowledgement time-out. `joined`: the
+        remote participants that are not the rig's own (another program, a device), named so in a time-out."""
         self.nodes = nodes
         self.watch = watch
         self.ports = ports
@@ -89,6 +92,7 @@ class LocalRunner:
         self.clock_node = clock_node
         self.remote_participants = remote_participants
         self.ack_timeout_s = ack_timeout_s
+        self.joined = joined
         for node in nodes:
             node.attach(ports)
         if clock_node is not None:  # the clock only talks on the rig bus: no machine inbox that nobody drains
@@ -105,9 +109,9 @@ class LocalRunner:
     def run_lockstep(self, duration_s: float, until: Callable[[], bool] | None = None) -> RunStats:
         if self.clock_node is None:
             raise ValueError("lockstep needs a clock node (the RigClock master)")
-        names = [n.name for n in self.nodes] + list(self.remote_participants)
-        master = LockstepMaster(self.clock_node, names, self.period_s, self.ack_timeout_s)
         parts = [LockstepParticipant(n, self.period_s) for n in self.nodes]
+        names = [p.node.name for p in parts if p.acknowledges] + list(self.remote_participants)
+        master = LockstepMaster(self.clock_node, names, self.period_s, self.ack_timeout_s, self.joined)
         n_ticks = round(duration_s / self.period_s) + 1
         with frozen_heap():
             return self._lockstep_ticks(master, parts, n_ticks, until)
@@ -160,7 +164,8 @@ class LocalRunner:
             if until is not None and until():
                 break
         self._pump_any(0.0)
-        for node in self.nodes:   # the frames of the last tick, as lockstep hands them over at the stop
+        for node in self.nodes:   # the frames of the last tick, heard after it, as lockstep hands them over
+            node.now = ticks * self.period_s
             for bus in node.inboxes:
                 node.drain(bus)
         return RunStats(ticks, (ticks - 1) * self.period_s, time.perf_counter() - t0)

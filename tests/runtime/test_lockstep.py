@@ -35,8 +35,8 @@ def test_frames_sent_in_a_tick_are_seen_in_the_next():
     # the plant sends its angle (= its time) every 20 ms; the controller gets each one tick later ...
     seen = [(round(ctrl_now, 2), d.values["ShoulderAngle"]) for ctrl_now, d in ctrl.timed]
     assert seen[:-1] == [(pytest.approx(t + 0.01), pytest.approx(t)) for t in [k * 0.02 for k in range(25)]]
-    # ... and the frames of the last tick with the end of the run
-    assert seen[-1] == (pytest.approx(0.5), pytest.approx(0.5))
+    # ... and the frames of the last tick after it, as every frame (so a recording shows when each was heard)
+    assert seen[-1] == (pytest.approx(0.51), pytest.approx(0.5))
 
 
 def test_silent_participant_is_named():
