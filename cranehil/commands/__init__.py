@@ -28,6 +28,7 @@ SUMMARIES = {
     "replay": "put a recording's frames back on a bus with their original timing",
     "resim": "re-simulate a recording with the current controller and diff the outputs",
     "export": "export a recording to BLF, ASC, candump log or CSV of decoded signals",
+    "judge": "judge a recording after the fact against a scenario's bounds and expectations",
     "analyze": "metrics, plots and an HTML report of a recording",
     "protocol": "bus load and protocol reference of the DBC files",
     "energy": "compare the redundancy strategies on energy over eight runs (Münzer 6.4)",

@@ -1,4 +1,5 @@
-"""Judging a scenario's expectations against what the observer saw: one verdict per check.
+"""Judging a run: its metrics against the scenario's `[bounds]`, and its expectations against what the
+observer saw, one verdict per check.
 
 Each check is timed from its fault's start (`after`) or the run's start, and
 must hold within `within_s` (or by the run's end):
@@ -21,6 +22,9 @@ must hold within `within_s` (or by the run's end):
 - `recovers`: after the fault ends, the controller is heard again with its
   fault flags clear and no valve reports fail-safe or fault, and so to the
   run's end (measured: how long after the fault's end, s).
+
+Observations without the truth (a real crane's log) leave the checks on the
+tool centre (`NEEDS_TRUTH`) not judged: not passed, never failed.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from .spec import DISTANCES, EPS, Expectation, Fault
 STOP_SPEED_M_S = 0.01
 STOP_WINDOW_S = 0.5
 HEALTHY_VALVE = (ValveMode.Init, ValveMode.Operational)
+NEEDS_TRUTH = ("motion_stops", *DISTANCES)   # measured on the true tool centre, which only the rig knows
 
 
 @dataclass(frozen=True)
@@ -50,10 +55,18 @@ class Verdict:
     limit: float      # inf: by the run's end
     unit: str
     passed: bool
+    judged: bool = True   # False: the check needs what was not observed (the truth of a real crane's log)
 
     def as_dict(self) -> dict:
         return {"index": self.index, "check": self.check, "expectation": self.expectation,
-                "measured": self.measured, "limit": self.limit, "unit": self.unit, "passed": self.passed}
+                "measured": self.measured, "limit": self.limit, "unit": self.unit, "passed": self.passed,
+                "judged": self.judged}
+
+
+def bound_verdicts(bounds: dict[str, float], metrics: dict[str, float]) -> dict[str, bool]:
+    """Each `[bounds]` key: whether the run's metric of that name is at most its bound (a metric the run did not
+    measure, or NaN, fails)."""
+    return {key: bool(metrics.get(key, math.inf) <= bound) for key, bound in bounds.items()}
 
 
 def judge(expectations: tuple[Expectation, ...], faults: tuple[Fault, ...], seen: Observations,
@@ -73,6 +86,9 @@ def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations, path: 
     limit = e.within_s if e.within_s is not None else math.inf
     if len(t) == 0:
         return _verdict(e, math.nan, float(e.value) if e.check in DISTANCES else limit, "", False)
+    if not seen.truth and e.check in NEEDS_TRUTH:
+        return Verdict(e.index, e.check, e.describe(), math.nan, float(e.value) if e.check in DISTANCES else limit,
+                       "m" if e.check in DISTANCES else "s", False, judged=False)
     if e.check in DISTANCES:
         return _distance(e, t, t0, limit, seen, path)
     if e.check == "motion_stops":
