@@ -36,6 +36,8 @@ class SuiteCase:
     name: str
     overrides: tuple[str, ...] = ()
     vacuity_check: bool = True   # also run it without its faults: its checks must then fail
+    buses: tuple[str, str] = ("virtual", "virtual")   # machine and rig bus
+    join: tuple[str, ...] = ()   # nodes (the controller) that another program on the buses is, in lockstep
 
 
 VACUOUS = "vacuous: every check also holds with the case's [[faults]] removed, so none depends on them"
@@ -58,12 +60,13 @@ def collect(paths: list[str]) -> list[Path]:
     return files
 
 
-def plan_cases(paths: list[str], sets: list[str], vacuity_check: bool = True) -> list[SuiteCase]:
+def plan_cases(paths: list[str], sets: list[str], vacuity_check: bool = True, buses: tuple[str, str] = ("virtual",
+               "virtual"), join: tuple[str, ...] = ()) -> list[SuiteCase]:
     """Every case loaded once, so that a bad file (or --set) stops the suite before any run, naming it."""
     cases = []
     for path in collect(paths):
         scenario = load_scenario(str(path), list(sets))
-        cases.append(SuiteCase(str(path), scenario.name, tuple(sets), vacuity_check))
+        cases.append(SuiteCase(str(path), scenario.name, tuple(sets), vacuity_check, buses, join))
     names = [c.name for c in cases]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
@@ -75,12 +78,12 @@ def run_case(case: SuiteCase) -> dict:
     """Run one case where it is called (a worker): its checks, each with measured value, limit and verdict, and
     (with the vacuity check, for a case with faults) whether they all still hold without its faults."""
     scenario = load_scenario(case.path, list(case.overrides))
-    result = _quiet_run(scenario, inject_faults=True)
+    result = _quiet_run(scenario, case, inject_faults=True)
     checks = _checks(scenario, result)
     out = {"scenario": case.name, "file": case.path, "wall_time_s": result["wall_time_s"], "checks": checks,
            "passed": bool(checks) and all(c["passed"] for c in checks)}   # a case that checks nothing fails
     if case.vacuity_check and scenario.faults and checks:   # a case that checks nothing has failed already
-        bare = _quiet_run(scenario, inject_faults=False)
+        bare = _quiet_run(scenario, case, inject_faults=False)
         judged = [c for c in _checks(scenario, bare) if c["expectation"] or not scenario.expectations]
         out["wall_time_s"] += bare["wall_time_s"]
         out["without_faults"] = judged
@@ -89,14 +92,15 @@ def run_case(case: SuiteCase) -> dict:
     return out
 
 
-def _quiet_run(scenario: Scenario, inject_faults: bool) -> dict:
-    """The run, unrecorded, in this process. The nodes' warnings about the frames a fault garbles are the fault
-    working, not news: kept out of the output."""
+def _quiet_run(scenario: Scenario, case: SuiteCase, inject_faults: bool) -> dict:
+    """The run, unrecorded, in this process (on the case's buses, with its joined nodes). The nodes' warnings
+    about the frames a fault garbles are the fault working, not news: kept out of the output."""
     log = logging.getLogger("cranehil")
     level = log.level
     log.setLevel(logging.ERROR)
     try:
-        return run_scenario(scenario, RunOptions(record=False, writer_process=False, inject_faults=inject_faults))
+        return run_scenario(scenario, RunOptions(*case.buses, record=False, writer_process=False,
+                                                 inject_faults=inject_faults, join=case.join))
     finally:
         log.setLevel(level)
 

@@ -23,9 +23,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--realtime", action="store_true", help="pace the run by the wall clock")
     p.add_argument("--bus", default="virtual", help="machine bus (default: virtual)")
     p.add_argument("--rig-bus", default="virtual", help="rig I/O bus (default: virtual)")
+    p.add_argument("--join", metavar="NODES",
+                   help="leave these nodes (e.g. Controller) to another program on the buses, which takes part in "
+                        "lockstep (dbc/INTERFACE.md)")
+    p.add_argument("--join-timeout", type=float, default=10.0,
+                   help="seconds the rig waits for a joined node's acknowledgement of a tick (default 10)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. --set load_kg=200 (repeatable)")
     p.set_defaults(func=main)
+
+
+def _joined(args: argparse.Namespace) -> tuple[str, ...]:
+    from cranehil.rig.system.node_names import joined_nodes
+    if args.join is None:
+        return ()
+    if args.realtime:
+        raise ValueError("--join takes part in lockstep; without --realtime (a real ECU runs on its own clock)")
+    if not args.join_timeout > 0:
+        raise ValueError(f"--join-timeout {args.join_timeout:g}: must be above 0 s")
+    return joined_nodes(args.join, in_process=True)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -35,9 +51,11 @@ def main(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
+    join = _joined(args)
     out = args.out or default_out(scenario)
     check_output("--out", out)   # before the run, not after it
-    options = RunOptions(args.bus, args.rig_bus, args.out, args.realtime)
+    options = RunOptions(args.bus, args.rig_bus, args.out, args.realtime, join=join,
+                         join_timeout_s=args.join_timeout)
     try:
         result = run_scenario(scenario, options)
     except KeyboardInterrupt:

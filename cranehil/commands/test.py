@@ -26,18 +26,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-vacuity-check", dest="vacuity_check", action="store_false",
                    help="do not also run each case with its [[faults]] removed (by default a case whose checks "
                         "all still hold without its faults is vacuous, and fails)")
+    p.add_argument("--join", metavar="NODES",
+                   help="test another program as these nodes (e.g. Controller), on --bus and --rig-bus in lockstep: "
+                        "one run at a time (dbc/INTERFACE.md)")
+    p.add_argument("--bus", default="virtual", help="machine bus, with --join (e.g. socketcan:vcan0)")
+    p.add_argument("--rig-bus", default="virtual", help="rig bus, with --join (e.g. socketcan:vcan1)")
     cluster_options(p)
     p.add_argument("--json", action="store_true", help='print {"results": [...], "passed": N, "failed": N}')
     p.set_defaults(func=main)
+
+
+def _joined(args: argparse.Namespace) -> tuple[str, ...]:
+    """The nodes --join names; they need buses another program reaches (not the embedded bus of a worker)."""
+    from cranehil.rig.system.node_names import joined_nodes
+    if args.join is None:
+        if (args.bus, args.rig_bus) != ("virtual", "virtual"):
+            raise ValueError("--bus/--rig-bus: only with --join (the suite runs on the embedded bus)")
+        return ()
+    if args.bus.startswith("virtual") or args.rig_bus.startswith("virtual"):
+        raise ValueError("--join: give --bus and --rig-bus that the joined program is on (socketcan:vcan0, ...), "
+                         "not the embedded bus of a worker process")
+    if args.scheduler:
+        raise ValueError("--join: runs one at a time on this machine's buses, not on --scheduler")
+    return joined_nodes(args.join, in_process=True)
 
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.tools.batch import BatchInterrupted, batch
     from cranehil.tools.suite import junit_xml, plan_cases, results_of, run_case, table
     check_output("--junit", args.junit)   # before any run
-    cases = plan_cases(args.paths, args.sets, args.vacuity_check)   # every file checked before any run
-    try:
-        outcomes = batch(run_case, cases, workers=args.workers, scheduler=args.scheduler)
+    join = _joined(args)
+    cases = plan_cases(args.paths, args.sets, args.vacuity_check, (args.bus, args.rig_bus), join)   # checked first
+    try:   # with a joined node, one run at a time: the other program is one
+        outcomes = batch(run_case, cases, workers=1 if join else args.workers, scheduler=args.scheduler)
         interrupted = False
     except BatchInterrupted as stop:
         outcomes, interrupted = stop.outcomes, True

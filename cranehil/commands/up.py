@@ -6,7 +6,11 @@ process on the given buses. In lockstep (the default, for vcan0 and CI) this
 process is the rig clock: it ticks the nodes as fast as they go, so the
 recording is the same as `cranehil run`'s. With real hardware on the bus
 (`--emulate` leaves those nodes out), real valves or a real controller cannot
-take part in lockstep: run `--realtime`, every node on the wall clock. A node
+take part in lockstep: run `--realtime`, every node on the wall clock. A
+program that answers the rig clock's ticks (`--join Controller`: a controller
+cranehil did not write, dbc/INTERFACE.md) takes part in lockstep like an
+emulated node. The bounds and [[expect]] are judged from the recording, by
+the code that judges a run in one process (`cranehil judge`). A node
 that dies is reported by name with its exit status and the run stops cleanly;
 Ctrl-C (or SIGTERM) stops every node and lets the recorder finish its file.
 """
@@ -21,7 +25,7 @@ from typing import TYPE_CHECKING
 
 from cranehil.commands import check_output, summary
 from cranehil.rig.system.buses import bus_ports
-from cranehil.rig.system.node_names import NODE_NAMES
+from cranehil.rig.system.node_names import NODE_NAMES, joined_nodes
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
@@ -55,6 +59,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--emulate", default=",".join(GROUPS),
                    help="nodes to emulate: groups plant, valves, controller, operator, recorder or node names "
                         "(default: all)")
+    p.add_argument("--join", metavar="NODES",
+                   help="nodes another program is (e.g. Controller: one not written by cranehil), which takes part "
+                        "in lockstep: the rig clock waits for its TickAck (dbc/INTERFACE.md)")
     p.add_argument("--realtime", action="store_true", help="every node on the wall clock (needed with hardware)")
     p.add_argument("--out", type=Path, help="MCAP file (default out/<scenario>-seed<N>.mcap)")
     p.add_argument("--ready-timeout", type=float, default=120.0, help="seconds for the node processes to start")
@@ -65,26 +72,30 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 
-def _one_process_only(scenario: Scenario) -> None:
-    """Refuse what only a run in one process has: a babbling node and the observer that judges [[expect]]."""
+def _refuse_unjudgeable(scenario: Scenario, names: list[str]) -> None:
+    """Refuse what a rig of processes cannot do: a babbling node (only in one process), and [[expect]] without the
+    recorder, from whose recording they are judged."""
     if any(f.kind == "babbling" for f in scenario.faults):
         raise ConfigError(f"{scenario.source}: a 'babbling' fault needs the babbler node, which runs only in one "
                           "process (cranehil run, cranehil test)")
-    if scenario.expectations:
-        raise ConfigError(f"{scenario.source}: [[expect]] are judged by the observer of a run in one process "
-                          "(cranehil run, cranehil test); here add --set expect=[]")
+    if scenario.expectations and "Recorder" not in names:
+        raise ConfigError(f"{scenario.source}: [[expect]] are judged from the recording: emulate the recorder "
+                          "(or add --set expect=[])")
 
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.rig.operator.scenario import load_scenario
     from cranehil.rig.system.assembly import default_out, partial_path, refuse_over_partial
     scenario = load_scenario(args.scenario, args.overrides)
-    _one_process_only(scenario)
-    names = emulated_nodes(args.emulate)
-    if not args.realtime and len(names) < len(NODE_NAMES):
-        missing = [n for n in NODE_NAMES if n not in names]
-        raise ValueError(f"lockstep needs every node emulated ({', '.join(missing)} would be real hardware, which "
-                         "cannot take part): add --realtime")
+    args.join = joined_nodes(args.join) if args.join is not None else ()
+    names = [n for n in emulated_nodes(args.emulate) if n not in args.join]
+    _refuse_unjudgeable(scenario, names)
+    if args.join and args.realtime:
+        raise ValueError("--join takes part in lockstep; without --realtime (a real ECU runs on its own clock)")
+    missing = [n for n in NODE_NAMES if n not in names and n not in args.join]
+    if not args.realtime and missing:
+        raise ValueError(f"lockstep needs every node emulated or joined ({', '.join(missing)} would be real "
+                         "hardware on its own clock): add --realtime, or --join a node that answers the ticks")
     with bus_ports(args.bus, args.rig_bus):   # a bus that does not open is said once, before any node starts
         pass
     out = args.out or default_out(scenario)
@@ -127,19 +138,34 @@ def main(args: argparse.Namespace) -> int:
         if status != 0:   # stopped by a death, an interrupt or an error: end every node, the recorder last
             supervisor.stop()
     wall = time.perf_counter() - t0
-    metrics = (supervisor.result("Operator") or {}).get("metrics", {})
-    passed = {k: bool(metrics.get(k, float("inf")) <= b) for k, b in scenario.bounds.items()}
-    result = {"scenario": scenario.name, "seed": scenario.seed, "processes": len(names), "sim_time_s": sim_s,
-              "wall_time_s": wall, **metrics, "passed": passed, "mcap": str(out)}
+    judged = _judged(scenario, supervisor, out, "Recorder" in names)
+    lines = judged.pop("lines")
+    result = {"scenario": scenario.name, "seed": scenario.seed, "processes": len(names),
+              "joined": list(args.join), "sim_time_s": sim_s, "wall_time_s": wall, **judged, "mcap": str(out)}
     if args.json:
         emit_json(result)
     else:
         print(f"scenario {scenario.name}: {sim_s:.2f} s simulated in {wall:.2f} s "
-              f"({sim_s / max(wall, 1e-9):.2f}x) by {len(names)} processes")
-        for key, ok in passed.items():
-            print(f"  {key:20s} {metrics[key]:.4f}  bound {scenario.bounds[key]:g}  {'pass' if ok else 'FAIL'}")
+              f"({sim_s / max(wall, 1e-9):.2f}x) by {len(names)} processes"
+              + (f" and {', '.join(args.join)} from outside" if args.join else ""))
+        print("\n".join(lines))
         print(f"mcap: {out}")
-    return 0
+    return 0 if all(judged["passed"].values()) else 1
+
+
+def _judged(scenario: Scenario, supervisor: Supervisor, out: Path, recorded: bool) -> dict:
+    """The run's metrics and verdicts: judged from its recording (the same code and frames as a run in one
+    process), or without a recorder from the operator's own metrics."""
+    from cranehil.rig.faults.verdicts import bound_verdicts
+    from cranehil.tools.judge import describe, judge_recording
+    if recorded:
+        judgement = judge_recording(out, scenario)
+        return {**judgement.as_dict(), "lines": describe(judgement)}
+    metrics = (supervisor.result("Operator") or {}).get("metrics", {})
+    passed = bound_verdicts(scenario.bounds, metrics)
+    return {**metrics, "passed": passed,
+            "lines": [f"  {k:26s} {metrics.get(k, float('nan')):.4g}  {'pass' if ok else 'FAIL'}"
+                      for k, ok in passed.items()]}
 
 
 def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace, duration_s: float) -> float:
@@ -150,8 +176,9 @@ def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Names
     from cranehil.runtime.runner import LocalRunner
     codecs = bus_codecs()
     with bus_ports(args.bus, args.rig_bus) as ports:
-        runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs), remote_participants=tuple(names),
-                             ack_timeout_s=args.tick_timeout, watch=supervisor.check)
+        runner = LocalRunner([], ports, TICK_S, clock_node=Node("RigClock", codecs),
+                             remote_participants=(*names, *args.join), ack_timeout_s=args.tick_timeout,
+                             watch=supervisor.check, joined=args.join)
         try:
             return runner.run_lockstep(duration_s).sim_time_s
         except LockstepTimeout:

@@ -14,10 +14,23 @@ from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.runtime.node import Node
 
 from .babbler import BabblerNode
-from .frame_gate import FrameGate, applies
+from .frame_gate import FRAME_KINDS, FrameGate, applies
 from .plant_faults import PlantFaults
 from .signals import SignalFaults
 from .spec import Fault
+
+
+def faults_on(faults: tuple[Fault, ...], names: tuple[str, ...], crane: CraneSpec,
+              codecs: dict[str, Codec]) -> list[Fault]:
+    """The faults that act in the transceiver of a node named in `names`: on a message it sends (the DBC's
+    senders), or on the node itself."""
+    valves = {j: f"Valve{crane.joint(j).valve_number}" for j in JOINTS}
+
+    def on(fault: Fault, name: str) -> bool:
+        if fault.kind in FRAME_KINDS:
+            return any(fault.target in c.messages and name in c.message(fault.target).senders for c in codecs.values())
+        return applies(fault, name, valves)
+    return [f for f in faults if any(on(f, name) for name in names)]
 
 
 def install_faults(nodes: list[Node], faults: tuple[Fault, ...], crane: CraneSpec, codecs: dict[str, Codec],

@@ -19,6 +19,7 @@ else is read as a path.
 
 from __future__ import annotations
 
+import inspect
 import math
 import tomllib
 from collections.abc import Callable
@@ -34,6 +35,7 @@ from cranehil.rig.faults.spec import Expectation, Fault, read_expectations, read
 from cranehil.rig.operator.path_metrics import METRIC_KEYS, MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.config import Config, ConfigError, resolve_named
+from cranehil.runtime.node_class import node_class
 
 from .bundled import SCENARIO_DIR
 from .reach import first_unreachable, reachable
@@ -84,6 +86,7 @@ class Scenario:
     text: str
     overrides: tuple[str, ...] = ()   # the --set assignments applied on top of `text`
     controller: dict[str, float | bool] = field(default_factory=dict)   # the controller's keyword arguments
+    controller_node: str | None = None   # `package.module:Class` of a node that replaces cranehil's controller
     plant: AsBuilt = field(default_factory=AsBuilt)   # how the run's crane differs from the data sheet
     valve_store: Path | None = None   # the folder whose committed parameter sets the emulated valves load
     operator: str = "timed"           # "timed" velocity steps (the thesis's tests) or "seek" each leg's end
@@ -148,8 +151,8 @@ def _segments(path: Config, steps: Steps | None) -> tuple[list[Segment], list[tu
     pause = path.number("pause_s", minimum=0.0)
     legs = path.get("legs_m", list)
     hold = path.number("hold_s", 0.0, minimum=0.0)
-    if hold:  # no tool-centre motion, only time (the manual-shoulder test)
-        return [Segment(0.0, 0.0, hold)], [(0.0, 0.0)]
+    if hold:  # no tool-centre motion, only time (the manual-shoulder test), after the lever steps if any
+        return [*(_step_group(steps) if steps else []), Segment(0.0, 0.0, hold)], [(0.0, 0.0)]
     if not legs:
         raise ConfigError(f"{path.source}: [{path.path}] key 'legs_m': a path needs at least one leg "
                           "(or hold_s for none)")
@@ -189,8 +192,20 @@ CONTROLLER_KEYS = ("kp_per_s", "ki_per_s2", "kp_per_s_per_hz", "max_accel_m_s2")
 
 
 def _controller(cfg: Config) -> dict[str, float | bool]:
-    """The optional `[controller]` table, checked by `controller_table`."""
-    return controller_table(cfg.section("controller")) if "controller" in cfg else {}
+    """The optional `[controller]` table, checked by `controller_table`, or for a `controller_node` class its
+    keyword arguments (numbers or true/false), checked against its signature."""
+    if "controller" not in cfg:
+        return {}
+    if "controller_node" not in cfg.data:
+        return controller_table(cfg.section("controller"))
+    table = cfg.section("controller")
+    out = {k: table.get(k, bool) if isinstance(table.data[k], bool) else table.number(k, finite=False)
+           for k in table.keys()}  # noqa: SIM118 - Config is not a dict
+    try:
+        inspect.signature(node_class(cfg.get("controller_node", str))).bind(None, None, **out)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{table.source}: [controller] does not fit controller_node: {exc}") from None
+    return out
 
 
 def controller_table(table: Config) -> dict[str, float | bool]:
@@ -232,14 +247,14 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
                      "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
                      "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator",
-                     "controller_model", "faults", "expect"})
+                     "controller_model", "controller_node", "faults", "expect"})
     seed = _seed(cfg)
     start = cfg.section("start")
     start.check_known({"x_m", "y_m"})
     steps = _steps(cfg)
     segments, rel = _segments(cfg.section("path"), steps)
     x0, y0 = start.number("x_m"), start.number("y_m")
-    bounds_cfg = cfg.section("bounds")
+    bounds_cfg = cfg.section("bounds") if "bounds" in cfg else None   # a fault case may judge by [[expect]] alone
     crane = crane_loader(cfg.get("crane", str))
     _check_reach(cfg, crane, [(x0 + dx, y0 + dy) for dx, dy in rel])
     faults = read_faults(cfg, bus_codecs(), crane)
@@ -265,6 +280,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         text=text,
         overrides=tuple(overrides or ()),
         controller={**_controller(cfg), **_identified(cfg)},
+        controller_node=_controller_node(cfg),
         plant=as_built(cfg.section("plant") if "plant" in cfg else None, seed),
         valve_store=_valve_store(cfg),
         operator=_operator(cfg),
@@ -289,6 +305,19 @@ def _check_deviation_has_a_path(scenario: Scenario, path: Config) -> None:
 
 
 OPERATORS = ("timed", "seek")
+
+
+def _controller_node(cfg: Config) -> str | None:
+    """The class that takes the controller's place (`package.module:Class`, constructed as cranehil's controller
+    is: crane data sheet, codecs, the [controller] keys), checked to import now."""
+    if "controller_node" not in cfg.data:
+        return None
+    ref = cfg.get("controller_node", str)
+    try:
+        node_class(ref)
+    except ValueError as exc:
+        raise ConfigError(f"{cfg.source}: key 'controller_node': {exc}") from None
+    return ref
 
 
 def _seed(cfg: Config) -> int:
@@ -338,7 +367,9 @@ def _shoulder(cfg: Config, crane: CraneSpec) -> float:
     return math.radians(degrees)
 
 
-def _bounds(table: Config) -> dict[str, float]:
+def _bounds(table: Config | None) -> dict[str, float]:
+    if table is None:
+        return {}
     unknown = sorted(set(table.keys()) - set(METRIC_KEYS))
     if unknown:
         raise ConfigError(f"{table.source}: [bounds] unknown metric(s): {', '.join(unknown)} "

@@ -9,7 +9,6 @@ the pass flags of the scenario's bounds.
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import subprocess
@@ -28,9 +27,9 @@ from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, Valv
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.kinematics import inverse_fixed_shoulder, inverse_two_link
-from cranehil.rig.faults.install import install_faults
+from cranehil.rig.faults.install import faults_on, install_faults
 from cranehil.rig.faults.observer import ObserverNode
-from cranehil.rig.faults.verdicts import judge
+from cranehil.rig.faults.verdicts import bound_verdicts, judge
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.plant.as_built import AsBuilt
@@ -40,6 +39,7 @@ from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.config import ConfigError
 from cranehil.runtime.node import Node
+from cranehil.runtime.node_class import node_class
 from cranehil.runtime.runner import LocalRunner, RunStats
 
 from .buses import bus_ports
@@ -54,6 +54,8 @@ class RunOptions:
     record: bool = True          # False: no recorder and no file (a run inside a sweep that keeps no MCAP)
     writer_process: bool = True  # False: the recorder writes in the run's own process (a sweep's worker)
     inject_faults: bool = True   # False: the scenario's [[faults]] do not happen, its [[expect]] are still judged
+    join: tuple[str, ...] = ()   # rig nodes left to another process or device that takes part in lockstep
+    join_timeout_s: float = 10.0   # how long the rig waits for a joined node's acknowledgement of a tick
 
 
 def git_revision() -> str:
@@ -139,11 +141,14 @@ def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str
 
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
                 record: bool = True, controller_options: dict[str, float] | None = None,
-                writer_process: bool = True) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+                writer_process: bool = True,
+                leave_out: tuple[str, ...] = ()) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
     `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
-    `writer_process` the recorder writes in this process. The recorder writes `partial_path(out)`:
-    `settle_recording` puts it in place once the run has finished."""
+    `writer_process` the recorder writes in this process. The controller is cranehil's or the scenario's
+    `controller_node` class; the nodes named in `leave_out` are not built (another process or device is
+    them). The recorder writes `partial_path(out)`: `settle_recording` puts it in place once the run has
+    finished."""
     crane = scenario.crane
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -158,9 +163,13 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
     plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program,
                                     scenario.plant, scenario.valve_store)
-    controller = ControllerNode(crane, codecs, **{**scenario.controller, **(controller_options or {})})
+    controller = _controller(scenario, codecs, controller_options)
     operator = OperatorNode(scenario, codecs)
-    nodes: list[Node] = [plant, *valves, controller, operator]
+    nodes: list[Node] = [n for n in (plant, *valves, controller, operator) if n.name not in leave_out]
+    outside = faults_on(scenario.faults, leave_out, crane, codecs)
+    if outside:
+        raise ConfigError(f"{scenario.source}: [faults[{outside[0].index}]] acts in a node joined from outside the "
+                          f"rig ({', '.join(leave_out)}), whose transceiver the rig does not have")
     nodes += install_faults(nodes, scenario.faults, crane, codecs, scenario.seed)
     if scenario.faults or scenario.expectations:
         nodes.append(ObserverNode(crane, codecs))
@@ -174,11 +183,26 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     return [*nodes, recorder], operator, recorder
 
 
+def _controller(scenario: Scenario, codecs: dict[str, Codec], options: dict[str, float] | None) -> Node:
+    """cranehil's controller, or the scenario's `controller_node` class in its place (made the same way)."""
+    make = node_class(scenario.controller_node) if scenario.controller_node else ControllerNode
+    node = make(scenario.crane, codecs, **{**scenario.controller, **(options or {})})
+    if node.name != "Controller":
+        raise ConfigError(f"{scenario.source}: key 'controller_node': {scenario.controller_node} names its node "
+                          f"{node.name!r}; the controller's place needs the name 'Controller'")
+    return node
+
+
 def run_nodes(nodes: list[Node], duration_s: float, options: RunOptions,
               until: Callable[[], bool] | None = None) -> RunStats:
     """Run nodes that all live in this process on the option's buses, tick by tick (or in real time); close them."""
     try:
         with bus_ports(options.machine_bus, options.rig_bus) as ports:
+            if options.join:   # the rig's clock ticks the nodes here and waits for the joined ones too
+                runner = LocalRunner(nodes, ports, TICK_S, clock_node=Node("RigClock", bus_codecs()),
+                                     remote_participants=options.join, ack_timeout_s=options.join_timeout_s,
+                                     joined=options.join)
+                return runner.run_lockstep(duration_s, until)
             runner = LocalRunner(nodes, ports, TICK_S)
             if options.realtime:
                 return runner.run_realtime(duration_s, until)
@@ -196,7 +220,7 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
     out = options.out or default_out(scenario)
     staged = scenario if options.inject_faults else replace(scenario, faults=())
     nodes, operator, recorder = build_nodes(staged, codecs, out, options.realtime, options.record,
-                                            writer_process=options.writer_process)
+                                            writer_process=options.writer_process, leave_out=options.join)
     try:
         stats = run_nodes(nodes, scenario.duration_s, options,
                           lambda: operator.done or (recorder is not None and recorder.error is not None))
@@ -209,7 +233,7 @@ def run_scenario(scenario: Scenario, options: RunOptions) -> dict:
         if recorder.error is not None:
             raise recorder.error
     metrics = operator.metrics()
-    passed = {k: bool(metrics.get(k, math.inf) <= bound) for k, bound in scenario.bounds.items()}
+    passed = bound_verdicts(scenario.bounds, metrics)
     observer = next((n for n in nodes if isinstance(n, ObserverNode)), None)
     verdicts = (judge(scenario.expectations, scenario.faults, observer.seen, scenario.waypoints)
                 if observer is not None else [])

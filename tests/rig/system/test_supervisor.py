@@ -9,6 +9,7 @@ import pytest
 
 from cranehil.cli import main
 from cranehil.commands.up import emulated_nodes
+from cranehil.rig.system.node_names import joined_nodes
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
 
 CHILD = r'''
@@ -93,5 +94,22 @@ def test_emulated_node_groups_and_refusals(capsys):
         emulated_nodes("plant,pump")
     assert main(["up", "rectangle", "--bus", "socketcan:vcan0", "--rig-bus", "socketcan:vcan1",
                  "--emulate", "plant,controller,operator,recorder"]) == 2
-    assert "lockstep needs every node emulated (Valve0, Valve1, Valve2, Valve3 would be real hardware" in \
-        capsys.readouterr().err
+    assert "lockstep needs every node emulated or joined (Valve0, Valve1, Valve2, Valve3 would be real hardware" \
+        in capsys.readouterr().err
+    up = ["up", "rectangle", "--bus", "socketcan:vcan0", "--rig-bus", "socketcan:vcan1"]
+    assert main([*up, "--join", "Controller", "--realtime"]) == 2
+    assert "--join takes part in lockstep" in capsys.readouterr().err
+    assert main([*up, "--join", "Pump"]) == 2
+    assert "--join: Pump: name nodes of Plant" in capsys.readouterr().err
+    assert main([*up, "--emulate", "plant,valves,controller,operator", "--realtime", "--set",
+                 "expect=[{tool_excursion_min_m=0.1}]"]) == 2
+    assert "[[expect]] are judged from the recording: emulate the recorder" in capsys.readouterr().err
+
+
+def test_joined_nodes_keep_the_judges_of_a_run_in_one_process():
+    assert joined_nodes("Controller, Valve1") == ("Valve1", "Controller")   # in the rig's order
+    assert joined_nodes("Operator") == ("Operator",)   # cranehil up judges from the recording
+    with pytest.raises(ValueError, match=r"--join: Operator: .*the operator and the recorder judge the run"):
+        joined_nodes("Operator", in_process=True)
+    with pytest.raises(ValueError, match="--join: no node"):
+        joined_nodes(" , ")
