@@ -304,8 +304,8 @@ class ValveNode(Node):
 
     def send(self, bus: str, name: str, values: dict[str, float], *, source: int | None = None,
              destination: int | None = None) -> bool:
-        if self.claim.lost and source != NULL_ADDRESS:
-            return False  # a node without an address stays off the bus
+        if self.claim.lost and bus == "machine" and source != NULL_ADDRESS:
+            return False  # a node without an address stays off the machine bus (the rig's wiring stays)
         return super().send(bus, name, values, source=source, destination=destination)
 
     # -- inputs and control -------------------------------------------------------------

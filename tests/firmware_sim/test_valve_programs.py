@@ -110,3 +110,7 @@ def test_address_claim_contention_lower_name_wins():
         loser.tick(k * 0.01)
     assert loser.sent["machine"] == sent_before  # silent without an address
     assert math.isclose(loser.spool_reference, 0.0)
+    rig_before = loser.sent["rig"]
+    assert loser.send("rig", "TickAck_Valve1", {"TickNumber": 30, "MachineFrames": 0})   # lockstep goes on
+    loser.tick(0.31)
+    assert loser.sent["rig"] == rig_before + 2   # and its spool's wire to the plant: the ack and a reference
