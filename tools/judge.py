@@ -14,7 +14,6 @@ candump) is taken as the machine bus alone, its time from its first frame.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -28,7 +27,7 @@ from cranehil.rig.faults.observer import ObserverNode
 from cranehil.rig.faults.verdicts import Verdict, bound_verdicts, judge
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
-from cranehil.rig.recording.log_reader import LogFrames
+from cranehil.rig.recording.log_reader import FrameFilter, LogError, LogFrames
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
@@ -49,6 +48,8 @@ class DiscardingPort:
 
 @dataclass
 class Judgement:
+    """A run's metrics and verdicts, judged from what its log holds."""
+
     metrics: dict[str, float]
     bounds: dict[str, bool | None]   # None: not judged (no truth in the log)
     verdicts: list[Verdict]
@@ -67,46 +68,63 @@ class Judgement:
                 + [f"expect[{v.index}] {v.check}" for v in self.verdicts if not v.judged])
 
     def as_dict(self) -> dict:
+        """As `run --json` has them, with the checks not judged listed apart (never in `passed`)."""
         passed = {**{k: ok for k, ok in self.bounds.items() if ok is not None},
                   **{f"expect[{v.index}] {v.check}": v.passed for v in self.verdicts if v.judged}}
         return {**self.metrics, "passed": passed, "not_judged": self.not_judged, "truth": self.truth,
                 "ticks": self.ticks, "expectations": [v.as_dict() for v in self.verdicts]}
 
 
-def recorded_frames(path: Path) -> tuple[Iterator[can.Message], bool]:
-    """The log's frames with their channel as the bus (machine or rig) and time from the run's start (s), and
-    whether the log has the rig bus (the plant's truth)."""
-    if path.suffix.lower() == ".mcap":
-        frames = LogFrames(path)
-        return iter(frames), "rig" in frames.topics.values()
-    return _foreign_log(path), False
+def recorded_frames(path: Path) -> tuple[Iterable[can.Message], bool]:
+    """The log's frames with their channel as the bus (machine or rig) and the time they were heard on the run's
+    clock (s; a log not of a rig run from its first frame, heard at the first tick), and whether the log has the
+    plant's truth (the true tool centre, PlantTool)."""
+    if path.suffix.lower() != ".mcap":
+        return _python_can_log(path), False
+    frames = LogFrames(path, heard=True)
+    truth = "rig" in frames.topics.values() and _has_tool(path)
+    return (frames if "run" in frames.metadata else _from_first_frame(frames)), truth
 
 
-def _foreign_log(path: Path) -> Iterator[can.Message]:
-    """A log python-can reads, as the machine bus, its time from the first frame."""
+def _has_tool(path: Path) -> bool:
+    return next(iter(LogFrames(path, FrameFilter({"rig"}, messages={"PlantTool"}))), None) is not None
+
+
+def _python_can_log(path: Path) -> Iterator[can.Message]:
+    """A log python-can reads, as the machine bus; a file it cannot read is named."""
+    try:
+        reader = can.LogReader(path)
+        yield from _from_first_frame(reader, machine=True)
+    except Exception as exc:   # python-can's readers raise their own kinds (BLFParseError, ValueError, ...)
+        raise LogError(f"{path}: not a CAN log python-can reads ({type(exc).__name__}: {exc})") from None
+
+
+def _from_first_frame(frames: Iterable[can.Message], machine: bool = False) -> Iterator[can.Message]:
     start = None
-    for msg in can.LogReader(path):
+    for msg in frames:
         start = msg.timestamp if start is None else start
         msg.timestamp -= start - TICK_S   # heard at the first tick
-        msg.channel = "machine"
+        if machine:
+            msg.channel = "machine"
         yield msg
 
 
 def replay(nodes: list[Node], frames: Iterable[can.Message], period_s: float = TICK_S) -> int:
     """Hand the frames to the nodes at the ticks they were heard and tick the nodes as the run did: every tick
-    but the one after the last (the frames of a run's last tick are heard after it). Returns the ticks run."""
+    but the one after the last (the frames of a run's last tick are heard after it). A frame stamped before the
+    tick being handed over (a real-time log's two buses) comes with it. Returns the ticks run."""
     ports = {bus: DiscardingPort(bus) for bus in nodes[0].codecs}
     for node in nodes:
         node.attach(ports)
-    ticked = -1
-    for k, group in itertools.groupby(frames, key=lambda m: round(m.timestamp / period_s)):
-        for tick in range(ticked + 1, k):
+    ticked = -1   # the last tick run: the frames being handed over are heard at the next
+    for msg in frames:
+        heard = max(round(msg.timestamp / period_s), ticked + 1)
+        for tick in range(ticked + 1, heard):
             _tick(nodes, tick * period_s)
-        ticked = max(ticked, k - 1)
-        for msg in group:
-            for node in nodes:
-                node.now = k * period_s
-                node.receive(msg.channel if msg.channel == "rig" else "machine", msg)
+        ticked = heard - 1
+        for node in nodes:
+            node.now = heard * period_s
+            node.receive(msg.channel if msg.channel == "rig" else "machine", msg)
     return ticked + 1
 
 

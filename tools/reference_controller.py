@@ -29,7 +29,9 @@ deterministic and as fast as the rig goes:
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from collections import deque
 from pathlib import Path
 
 import can
@@ -43,6 +45,9 @@ NAME = {"IdentityNumber": 4242, "ManufacturerCode": 1234, "EcuInstance": 0, "Fun
         "Reserved": 0, "VehicleSystem": 0, "VehicleSystemInstance": 0, "IndustryGroup": 0,
         "ArbitraryAddressCapable": 0}
 PGN_ADDRESS_CLAIMED = 0xEE00
+PGN_REQUEST = 0xEA00
+GLOBAL = 0xFF
+SENSOR_GRACE_MS = 1000       # sensors never heard from in the first second are still starting: no fault
 RAMP_S = 0.5                 # a lever's full stroke reaches the valve in this time
 STALE_CYCLES = 3             # an input is lost once older than this many of its cycles
 SPN_OPERATOR_INPUT, FMI_ABNORMAL_UPDATE_RATE = 520197, 9
@@ -74,7 +79,7 @@ class Machine:
         self.db = cantools.database.load_file(path)
         self.addresses = {n.dbc.attributes["NmStationAddress"].value for n in self.db.nodes
                           if "NmStationAddress" in n.dbc.attributes}
-        self.by_pgn = {pgn_of(m.frame_id): m for m in self.db.messages}
+        self.by_pgn = {pgn_of(m.frame_id): m for m in self.db.messages}   # one per PGN (the last of a name's kin)
         self.counters: dict[str, int] = {}
 
     def encode(self, name: str, values: dict, source: int = ADDRESS) -> can.Message:
@@ -126,15 +131,20 @@ class ReferenceController:
         self.operator = machine.db.get_node_by_name("Operator").dbc.attributes["NmStationAddress"].value
 
     def receive(self, frame: can.Message, now_ms: int) -> list[can.Message]:
+        """Take one machine-bus frame; the frames to answer it with."""
+        if not frame.is_extended_id or frame.is_error_frame:
+            return []
+        pgn, source = pgn_of(frame.arbitration_id), frame.arbitration_id & 0xFF
+        if pgn == PGN_ADDRESS_CLAIMED:   # whoever claims: a claim of 0x20 is contested
+            return self._contest(bytes(frame.data)) if source == ADDRESS and not self.silent else []
         decoded = self.m.decode(frame)
         if decoded is None:
             return []
         name, values = decoded
-        source = frame.arbitration_id & 0xFF
-        if name == "Request" and values["RequestedPGN"] == PGN_ADDRESS_CLAIMED and not self.silent:
-            return [self._claim()]
-        if name == "AddressClaimed" and source == ADDRESS:
-            return self._contest(bytes(frame.data))
+        if pgn == PGN_REQUEST:   # to everyone, or to this node
+            asked = (frame.arbitration_id >> 8) & 0xFF in (GLOBAL, ADDRESS)
+            wanted = values["RequestedPGN"] == PGN_ADDRESS_CLAIMED and asked and not self.silent
+            return [self._claim()] if wanted else []
         if name.startswith("Operator") and source != self.operator:
             return []   # the operator's messages only from the operator
         self.heard[name] = (now_ms, values)
@@ -212,7 +222,7 @@ class ReferenceController:
         sensors_lost = any(self.fresh(sensor, now_ms) is None for _, sensor, _ in JOINTS.values())
         return self.m.encode("ControllerStatus", {
             "Mode": self.m.choice("ControllerStatus", "Mode", self.mode),
-            "FaultSensorStale": int(sensors_lost and self.start_ms is not None and now_ms - self.start_ms > 1000),
+            "FaultSensorStale": int(sensors_lost and now_ms - self.start_ms > SENSOR_GRACE_MS),
             "FaultOperatorLost": int(self._operator_lost(now_ms))})
 
     def _dm1(self, now_ms: int) -> can.Message:
@@ -245,22 +255,27 @@ def _send(bus: can.BusABC, frames: list[can.Message]) -> None:
 
 class Lockstep:
     """A participant of the rig's clock (dbc/INTERFACE.md, Lockstep): on each Tick take exactly the machine
-    frames the others sent last tick, run the tick, acknowledge with the count of machine frames sent."""
+    frames the others sent last tick, run the tick, acknowledge with the count of machine frames sent. Tick 0
+    starts a run: the controller afresh (a power-up), and what the bus held from before the Tick left behind."""
 
-    def __init__(self, controller: ReferenceController, bus: can.BusABC, rig_bus: can.BusABC, rig_dbc: Path,
+    def __init__(self, machine: Machine, bus: can.BusABC, rig_bus: can.BusABC, rig_dbc: Path,
                  timeout_s: float = 30.0):
-        self.controller, self.bus, self.rig_bus, self.timeout_s = controller, bus, rig_bus, timeout_s
+        self.machine, self.bus, self.rig_bus, self.timeout_s = machine, bus, rig_bus, timeout_s
         rig = cantools.database.load_file(rig_dbc)
         self.tick_msg = rig.get_message_by_name("Tick")
         self.ack = rig.get_message_by_name("TickAck_Controller")
+        self.controller = ReferenceController(machine)
         self.sent_last = 0
+        self.early: deque[can.Message] = deque()   # machine frames read while dropping the stale ones
 
     def run(self) -> int:
-        """Serve one run's ticks until the rig stops it (waiting as long as it takes for the first); the ticks
+        """Serve one run's ticks until the rig stops it (waiting as long as it takes for its first); the ticks
         served."""
         served = 0
         while True:
-            tick, machine_frames = self._next_tick(None if served == 0 else self.timeout_s)
+            tick, machine_frames, at = self._next_tick(None if served == 0 else self.timeout_s)
+            if tick == 0:
+                self._start_afresh(at)
             now_ms = (tick if tick != STOP_TICK else served) * TICK_MS
             sent = self._take(machine_frames - self.sent_last, now_ms)
             if tick == STOP_TICK:
@@ -271,33 +286,43 @@ class Lockstep:
                                           data=self.ack.encode({"TickNumber": tick, "MachineFrames": sent})))
             served += 1
 
-    def _next_tick(self, timeout_s: float | None) -> tuple[int, int]:
+    def _start_afresh(self, tick_at: float) -> None:
+        """A new run: a new controller, and of the frames waiting only those the bus got after the Tick (the
+        run's own: both buses' receive times are the same clock's)."""
+        self.machine.counters.clear()
+        self.controller, self.sent_last = ReferenceController(self.machine), 0
+        while (frame := self.bus.recv(0.0)) is not None:
+            if frame.timestamp >= tick_at:
+                self.early.append(frame)
+
+    def _next_tick(self, timeout_s: float | None) -> tuple[int, int, float]:
+        """The next Tick's number, machine-frame count and receive time."""
         deadline = time.monotonic() + timeout_s if timeout_s is not None else float("inf")
         while time.monotonic() < deadline:
             frame = self.rig_bus.recv(0.05)
             if frame is not None and not frame.is_extended_id and frame.arbitration_id == self.tick_msg.frame_id:
                 values = self.tick_msg.decode(bytes(frame.data))
-                return int(values["TickNumber"]), int(values["MachineFrames"])
-        raise TimeoutError(f"no Tick from the rig clock within {self.timeout_s:g} s")
+                return int(values["TickNumber"]), int(values["MachineFrames"]), frame.timestamp
+        raise TimeoutError(f"no Tick from the rig clock within {timeout_s:g} s")
 
     def _take(self, count: int, now_ms: int) -> int:
         """Hand the controller `count` of the rig's machine frames (foreign ones too, uncounted); the frames its
         answers sent."""
         sent, deadline = 0, time.monotonic() + self.timeout_s
         while count > 0:
-            frame = self.bus.recv(0.05)
+            frame = self.early.popleft() if self.early else self.bus.recv(0.05)
             if frame is None:
                 if time.monotonic() > deadline:
                     raise TimeoutError(f"{count} machine frames missing at {now_ms} ms")
                 continue
-            count -= self.controller.m.is_own(frame)
+            count -= self.machine.is_own(frame)
             sent += self._send(self.controller.receive(frame, now_ms))
         return sent
 
     def _send(self, frames: list[can.Message]) -> int:
         """Send `frames`; how many of them count (the rig's own: not the cannot-claim from 254)."""
         _send(self.bus, frames)
-        return sum(self.controller.m.is_own(f) for f in frames)
+        return sum(self.machine.is_own(f) for f in frames)
 
 
 def open_bus(spec: str) -> can.BusABC:
@@ -325,9 +350,13 @@ def main(argv: list[str] | None = None) -> int:
             run_realtime(ReferenceController(Machine(args.dbc)), bus, args.duration)
             return 0
         with open_bus(args.rig_bus) as rig_bus:
+            participant = Lockstep(Machine(args.dbc), bus, rig_bus, args.rig_dbc)
             runs = 0
-            while args.runs is None or runs < args.runs:   # every run starts the controller afresh (a power-up)
-                Lockstep(ReferenceController(Machine(args.dbc)), bus, rig_bus, args.rig_dbc).run()
+            while args.runs is None or runs < args.runs:
+                try:
+                    participant.run()
+                except TimeoutError as exc:   # the rig stopped without its stop tick: wait for the next run
+                    print(f"reference controller: {exc}; waiting for the next run", file=sys.stderr)
                 runs += 1
     return 0
 

@@ -29,6 +29,8 @@ from cranehil.runtime.config import ConfigError
 
 from .batch import Outcome
 
+EMBEDDED = ("virtual", "virtual")   # the machine and rig bus of a run in one process
+
 
 @dataclass(frozen=True)
 class SuiteCase:
@@ -36,7 +38,7 @@ class SuiteCase:
     name: str
     overrides: tuple[str, ...] = ()
     vacuity_check: bool = True   # also run it without its faults: its checks must then fail
-    buses: tuple[str, str] = ("virtual", "virtual")   # machine and rig bus
+    buses: tuple[str, str] = EMBEDDED   # machine and rig bus
     join: tuple[str, ...] = ()   # nodes (the controller) that another program on the buses is, in lockstep
 
 
@@ -60,8 +62,8 @@ def collect(paths: list[str]) -> list[Path]:
     return files
 
 
-def plan_cases(paths: list[str], sets: list[str], vacuity_check: bool = True, buses: tuple[str, str] = ("virtual",
-               "virtual"), join: tuple[str, ...] = ()) -> list[SuiteCase]:
+def plan_cases(paths: list[str], sets: list[str], vacuity_check: bool = True,
+               buses: tuple[str, str] = EMBEDDED, join: tuple[str, ...] = ()) -> list[SuiteCase]:
     """Every case loaded once, so that a bad file (or --set) stops the suite before any run, naming it."""
     cases = []
     for path in collect(paths):

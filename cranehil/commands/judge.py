@@ -45,8 +45,11 @@ def main(args: argparse.Namespace) -> int:
         scenario = recorded_scenario(args.log) if args.log.suffix.lower() == ".mcap" else None
         if scenario is None:
             raise ConfigError(f"{args.log}: carries no scenario; name the SCENARIO to judge it by")
+    checks = len(scenario.bounds) + len(scenario.expectations)
+    if not checks:
+        raise ConfigError(f"{scenario.source}: no [bounds] and no [[expect]]: nothing to judge by")
     judgement = judge_recording(args.log, scenario)
-    ok = not judgement.failed and len(judgement.not_judged) < len(scenario.bounds) + len(scenario.expectations)
+    ok = not judgement.failed and len(judgement.not_judged) < checks
     if args.json:
         emit_json({"log": str(args.log), "scenario": scenario.name, **judgement.as_dict()})
         return 0 if ok else 1

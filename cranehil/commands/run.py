@@ -11,6 +11,8 @@ from cranehil.commands import check_output, summary
 from cranehil.rig.operator.bundled import bundled_scenarios
 from cranehil.runtime.strict_json import emit_json
 
+JOIN_TIMEOUT_S = 10.0   # how long a run waits for a joined node's acknowledgement of a tick, s
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help=summary("run"),
@@ -26,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--join", metavar="NODES",
                    help="leave these nodes (e.g. Controller) to another program on the buses, which takes part in "
                         "lockstep (dbc/INTERFACE.md)")
-    p.add_argument("--join-timeout", type=float, default=10.0,
+    p.add_argument("--join-timeout", type=float, default=JOIN_TIMEOUT_S,
                    help="seconds the rig waits for a joined node's acknowledgement of a tick (default 10)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. --set load_kg=200 (repeatable)")
@@ -34,14 +36,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _joined(args: argparse.Namespace) -> tuple[str, ...]:
+    """The nodes --join leaves to another program: on buses it can reach (a named virtual channel is another
+    thread's; the bare embedded bus nobody else's)."""
     from cranehil.rig.system.node_names import joined_nodes
     if args.join is None:
+        if args.join_timeout != JOIN_TIMEOUT_S:
+            raise ValueError("--join-timeout: only with --join")
         return ()
-    if args.realtime:
-        raise ValueError("--join takes part in lockstep; without --realtime (a real ECU runs on its own clock)")
+    join = joined_nodes(args.join, in_process=True, realtime=args.realtime)
+    if "virtual" in (args.bus, args.rig_bus):
+        raise ValueError("--join: give --bus and --rig-bus that the joined program is on (socketcan:vcan0, ...); "
+                         "nothing else reaches the embedded bus")
     if not args.join_timeout > 0:
         raise ValueError(f"--join-timeout {args.join_timeout:g}: must be above 0 s")
-    return joined_nodes(args.join, in_process=True)
+    return join
 
 
 def main(args: argparse.Namespace) -> int:

@@ -39,8 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _joined(args: argparse.Namespace) -> tuple[str, ...]:
     """The nodes --join names; they need buses another program reaches (not the embedded bus of a worker)."""
     from cranehil.rig.system.node_names import joined_nodes
+    from cranehil.tools.suite import EMBEDDED
     if args.join is None:
-        if (args.bus, args.rig_bus) != ("virtual", "virtual"):
+        if (args.bus, args.rig_bus) != EMBEDDED:
             raise ValueError("--bus/--rig-bus: only with --join (the suite runs on the embedded bus)")
         return ()
     if args.bus.startswith("virtual") or args.rig_bus.startswith("virtual"):

@@ -84,14 +84,14 @@ def _refuse_unjudgeable(scenario: Scenario, names: list[str]) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cranehil.dbc.codec import bus_codecs
     from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import default_out, partial_path, refuse_over_partial
+    from cranehil.rig.system.assembly import default_out, partial_path, refuse_faults_on_joined, refuse_over_partial
     scenario = load_scenario(args.scenario, args.overrides)
-    args.join = joined_nodes(args.join) if args.join is not None else ()
+    args.join = joined_nodes(args.join, realtime=args.realtime) if args.join is not None else ()
     names = [n for n in emulated_nodes(args.emulate) if n not in args.join]
     _refuse_unjudgeable(scenario, names)
-    if args.join and args.realtime:
-        raise ValueError("--join takes part in lockstep; without --realtime (a real ECU runs on its own clock)")
+    refuse_faults_on_joined(scenario, args.join, bus_codecs())
     missing = [n for n in NODE_NAMES if n not in names and n not in args.join]
     if not args.realtime and missing:
         raise ValueError(f"lockstep needs every node emulated or joined ({', '.join(missing)} would be real "
@@ -155,17 +155,15 @@ def main(args: argparse.Namespace) -> int:
 
 def _judged(scenario: Scenario, supervisor: Supervisor, out: Path, recorded: bool) -> dict:
     """The run's metrics and verdicts: judged from its recording (the same code and frames as a run in one
-    process), or without a recorder from the operator's own metrics."""
+    process), or without a recorder from the operator's own metrics (no [[expect]]: refused before)."""
     from cranehil.rig.faults.verdicts import bound_verdicts
-    from cranehil.tools.judge import describe, judge_recording
+    from cranehil.tools.judge import Judgement, describe, judge_recording
     if recorded:
         judgement = judge_recording(out, scenario)
-        return {**judgement.as_dict(), "lines": describe(judgement)}
-    metrics = (supervisor.result("Operator") or {}).get("metrics", {})
-    passed = bound_verdicts(scenario.bounds, metrics)
-    return {**metrics, "passed": passed,
-            "lines": [f"  {k:26s} {metrics.get(k, float('nan')):.4g}  {'pass' if ok else 'FAIL'}"
-                      for k, ok in passed.items()]}
+    else:
+        metrics = (supervisor.result("Operator") or {}).get("metrics", {})
+        judgement = Judgement(metrics, bound_verdicts(scenario.bounds, metrics), [], truth=True, ticks=0)
+    return {**judgement.as_dict(), "lines": describe(judgement)}
 
 
 def _run_lockstep(supervisor: Supervisor, names: list[str], args: argparse.Namespace, duration_s: float) -> float:

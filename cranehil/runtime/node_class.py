@@ -15,8 +15,8 @@ def node_class(ref: str) -> type[Node]:
         raise ValueError(f"{ref!r} must name a class as package.module:Class")
     try:
         module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ValueError(f"{ref!r}: cannot import {module_name} ({exc})") from None
+    except Exception as exc:   # whatever the module does wrong at import is the user's to see
+        raise ValueError(f"{ref!r}: cannot import {module_name} ({type(exc).__name__}: {exc})") from None
     found = getattr(module, attr, None)
     if not (isinstance(found, type) and issubclass(found, Node)):
         raise ValueError(f"{ref!r}: {module_name} has no Node subclass named {attr}")

@@ -15,22 +15,28 @@ from cranehil.runtime.node import Node
 
 from .babbler import BabblerNode
 from .frame_gate import FRAME_KINDS, FrameGate, applies
-from .plant_faults import PlantFaults
-from .signals import SignalFaults
+from .plant_faults import PLANT_KINDS, PlantFaults
+from .signals import SIGNAL_KINDS, SignalFaults
 from .spec import Fault
 
 
 def faults_on(faults: tuple[Fault, ...], names: tuple[str, ...], crane: CraneSpec,
               codecs: dict[str, Codec]) -> list[Fault]:
-    """The faults that act in the transceiver of a node named in `names`: on a message it sends (the DBC's
-    senders), or on the node itself."""
+    """The faults that would act in a node named in `names`: in its transceiver (on the node, or on a message it
+    sends: the DBC's senders), in the plant's sensors and physics for the plant, and a babbler beside any of
+    them (it takes a node's address, which a node joined from outside keeps)."""
     valves = {j: f"Valve{crane.joint(j).valve_number}" for j in JOINTS}
+
+    def sends(name: str, message: str) -> bool:
+        return any(message in c.messages and name in c.message(message).senders for c in codecs.values())
 
     def on(fault: Fault, name: str) -> bool:
         if fault.kind in FRAME_KINDS:
-            return any(fault.target in c.messages and name in c.message(fault.target).senders for c in codecs.values())
-        return applies(fault, name, valves)
-    return [f for f in faults if any(on(f, name) for name in names)]
+            return fault.target == name or sends(name, fault.target)
+        if fault.kind in (*SIGNAL_KINDS, *PLANT_KINDS):
+            return name == "Plant"
+        return fault.kind == "babbling" or applies(fault, name, valves)
+    return [f for f in faults if names and any(on(f, name) for name in names)]
 
 
 def install_faults(nodes: list[Node], faults: tuple[Fault, ...], crane: CraneSpec, codecs: dict[str, Codec],

@@ -84,11 +84,11 @@ def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations, path: 
     fault = faults[e.after] if e.after is not None else None
     t0 = fault.at_s if fault is not None else 0.0
     limit = e.within_s if e.within_s is not None else math.inf
-    if len(t) == 0:
-        return _verdict(e, math.nan, float(e.value) if e.check in DISTANCES else limit, "", False)
     if not seen.truth and e.check in NEEDS_TRUTH:
         return Verdict(e.index, e.check, e.describe(), math.nan, float(e.value) if e.check in DISTANCES else limit,
                        "m" if e.check in DISTANCES else "s", False, judged=False)
+    if len(t) == 0:
+        return _verdict(e, math.nan, float(e.value) if e.check in DISTANCES else limit, "", False)
     if e.check in DISTANCES:
         return _distance(e, t, t0, limit, seen, path)
     if e.check == "motion_stops":

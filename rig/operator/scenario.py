@@ -192,20 +192,18 @@ CONTROLLER_KEYS = ("kp_per_s", "ki_per_s2", "kp_per_s_per_hz", "max_accel_m_s2")
 
 
 def _controller(cfg: Config) -> dict[str, float | bool]:
-    """The optional `[controller]` table, checked by `controller_table`, or for a `controller_node` class its
-    keyword arguments (numbers or true/false), checked against its signature."""
+    """The optional `[controller]` table: cranehil's controller's (`controller_table`), or with `controller_node`
+    the class's keyword arguments (`node_arguments`)."""
     if "controller" not in cfg:
         return {}
-    if "controller_node" not in cfg.data:
-        return controller_table(cfg.section("controller"))
     table = cfg.section("controller")
-    out = {k: table.get(k, bool) if isinstance(table.data[k], bool) else table.number(k, finite=False)
-           for k in table.keys()}  # noqa: SIM118 - Config is not a dict
-    try:
-        inspect.signature(node_class(cfg.get("controller_node", str))).bind(None, None, **out)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{table.source}: [controller] does not fit controller_node: {exc}") from None
-    return out
+    return node_arguments(table) if "controller_node" in cfg.data else controller_table(table)
+
+
+def node_arguments(table: Config) -> dict[str, float | bool]:
+    """A `[controller]` table for a `controller_node` class: numbers or true/false, its signature checks the names."""
+    return {k: table.get(k, bool) if isinstance(table.data[k], bool) else table.number(k, finite=False)
+            for k in table.keys()}  # noqa: SIM118 - Config is not a dict
 
 
 def controller_table(table: Config) -> dict[str, float | bool]:
@@ -258,6 +256,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     crane = crane_loader(cfg.get("crane", str))
     _check_reach(cfg, crane, [(x0 + dx, y0 + dy) for dx, dy in rel])
     faults = read_faults(cfg, bus_codecs(), crane)
+    controller = {**_controller(cfg), **_identified(cfg)}
     scenario = Scenario(
         name=cfg.get("name", str),
         source=str(path),
@@ -279,8 +278,8 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         bounds={**({} if faults else _default_bounds(segments)), **_bounds(bounds_cfg)},   # a fault stops the crane
         text=text,
         overrides=tuple(overrides or ()),
-        controller={**_controller(cfg), **_identified(cfg)},
-        controller_node=_controller_node(cfg),
+        controller=controller,
+        controller_node=_controller_node(cfg, controller),
         plant=as_built(cfg.section("plant") if "plant" in cfg else None, seed),
         valve_store=_valve_store(cfg),
         operator=_operator(cfg),
@@ -307,16 +306,19 @@ def _check_deviation_has_a_path(scenario: Scenario, path: Config) -> None:
 OPERATORS = ("timed", "seek")
 
 
-def _controller_node(cfg: Config) -> str | None:
-    """The class that takes the controller's place (`package.module:Class`, constructed as cranehil's controller
-    is: crane data sheet, codecs, the [controller] keys), checked to import now."""
+def _controller_node(cfg: Config, arguments: dict[str, float | bool]) -> str | None:
+    """The class that takes the controller's place (`package.module:Class`, made as cranehil's controller is: the
+    crane's data sheet, the codecs, `arguments` as keywords), checked now: it imports, and takes them."""
     if "controller_node" not in cfg.data:
         return None
     ref = cfg.get("controller_node", str)
     try:
-        node_class(ref)
+        inspect.signature(node_class(ref)).bind(None, None, **arguments)
     except ValueError as exc:
         raise ConfigError(f"{cfg.source}: key 'controller_node': {exc}") from None
+    except TypeError as exc:
+        raise ConfigError(f"{cfg.source}: key 'controller_node': {ref} does not take the [controller] keys "
+                          f"{sorted(arguments)}: {exc}") from None
     return ref
 
 

@@ -60,10 +60,13 @@ class FrameFilter:
 
 
 class LogFrames:
-    def __init__(self, path: str | Path, selection: FrameFilter | None = None, *, foreign: bool = True):
+    def __init__(self, path: str | Path, selection: FrameFilter | None = None, *, foreign: bool = True,
+                 heard: bool = False):
         """The recording's raw frames, the foreign ones (`/BUS/foreign`) among them unless `foreign` is False
-        (a re-simulation takes only the rig's)."""
+        (a re-simulation takes only the rig's), stamped with the bus's time stamp or, with `heard`, the log time:
+        when the recorder heard each (s, on the run's clock in a rig recording)."""
         self.path = Path(path)
+        self.heard = heard
         self.selection = selection or FrameFilter()
         if not self.path.exists():
             raise LogError(f"{self.path}: no such file")
@@ -83,6 +86,7 @@ class LogFrames:
             raise LogError(f"{self.path}: recording format {newer!r}, newer than this cranehil reads "
                            f"(up to {FORMAT_VERSION}); update cranehil")
         self.summary = summary
+        self.metadata = metadata
         self._formats = raw_topics(summary, foreign)
         self.topics = {topic: bus for topic, (bus, _) in self._formats.items()}
         if not self.topics:
@@ -112,7 +116,7 @@ class LogFrames:
                 keep &= cols.log_time_ns <= window[1]
             if sel.messages is not None:
                 keep &= self._wanted_messages(cols, reader.buses)
-            yield from _messages(cols, np.flatnonzero(keep), reader.buses)
+            yield from _messages(cols, np.flatnonzero(keep), reader.buses, self.heard)
         if reader.bad:
             log.warning("%s: %d malformed frame(s) or frame batch(es) left out", self.path, reader.bad)
 
@@ -164,10 +168,11 @@ def _read_ahead(batches: Iterable[T], depth: int = 2) -> Iterator[T]:
         stop.set()
 
 
-def _messages(cols, rows: np.ndarray, buses: list[str]) -> Iterator[can.Message]:
+def _messages(cols, rows: np.ndarray, buses: list[str], heard: bool = False) -> Iterator[can.Message]:
     data = cols.data[rows]
+    stamps = cols.log_time_ns[rows] / 1e9 if heard else cols.timestamp_s[rows]
     for k, (bus, t, ident, ext, remote, error, dlc, fd) in enumerate(zip(
-            cols.bus[rows].tolist(), cols.timestamp_s[rows].tolist(), cols.arbitration_id[rows].tolist(),
+            cols.bus[rows].tolist(), stamps.tolist(), cols.arbitration_id[rows].tolist(),
             cols.extended[rows].tolist(), cols.remote[rows].tolist(), cols.error[rows].tolist(),
             cols.dlc[rows].tolist(), cols.fd_flags[rows].tolist(), strict=True)):
         yield can.Message(timestamp=t, arbitration_id=ident, is_extended_id=ext, is_remote_frame=remote,

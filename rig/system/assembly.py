@@ -166,10 +166,7 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     controller = _controller(scenario, codecs, controller_options)
     operator = OperatorNode(scenario, codecs)
     nodes: list[Node] = [n for n in (plant, *valves, controller, operator) if n.name not in leave_out]
-    outside = faults_on(scenario.faults, leave_out, crane, codecs)
-    if outside:
-        raise ConfigError(f"{scenario.source}: [faults[{outside[0].index}]] acts in a node joined from outside the "
-                          f"rig ({', '.join(leave_out)}), whose transceiver the rig does not have")
+    refuse_faults_on_joined(scenario, leave_out, codecs)
     nodes += install_faults(nodes, scenario.faults, crane, codecs, scenario.seed)
     if scenario.faults or scenario.expectations:
         nodes.append(ObserverNode(crane, codecs))
@@ -181,6 +178,14 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
                             metadata=run_metadata(scenario), sim_time=not realtime, background=writer_process,
                             faults=[f.as_dict() for f in scenario.faults])
     return [*nodes, recorder], operator, recorder
+
+
+def refuse_faults_on_joined(scenario: Scenario, joined: tuple[str, ...], codecs: dict[str, Codec]) -> None:
+    """Refuse a fault that would act in a node another program is: the rig cannot make it happen there."""
+    outside = faults_on(scenario.faults, joined, scenario.crane, codecs)
+    if outside:
+        raise ConfigError(f"{scenario.source}: [faults[{outside[0].index}]] ({outside[0].kind}) acts in a node "
+                          f"joined from outside the rig ({', '.join(joined)}), where the rig cannot make it happen")
 
 
 def _controller(scenario: Scenario, codecs: dict[str, Codec], options: dict[str, float] | None) -> Node:

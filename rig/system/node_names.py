@@ -7,9 +7,11 @@ NODE_NAMES = ("Plant", "Valve0", "Valve1", "Valve2", "Valve3", "Controller", "Op
 JUDGED_BY = ("Operator", "Recorder")   # the nodes that judge a run in one process: never joined from outside there
 
 
-def joined_nodes(spec: str, in_process: bool = False) -> tuple[str, ...]:
+def joined_nodes(spec: str, in_process: bool = False, realtime: bool = False) -> tuple[str, ...]:
     """The rig nodes a comma-separated `--join` names (each answers the rig clock's ticks from outside); a run in
-    one process (`in_process`) keeps its judges, the operator and the recorder."""
+    one process (`in_process`) keeps its judges, the operator and the recorder. Lockstep only (not `realtime`)."""
+    if realtime:
+        raise ValueError("--join takes part in lockstep; without --realtime (a real ECU runs on its own clock)")
     names = tuple(s.strip() for s in spec.split(",") if s.strip())
     allowed = [n for n in NODE_NAMES if not (in_process and n in JUDGED_BY)]
     unknown = [n for n in names if n not in allowed]

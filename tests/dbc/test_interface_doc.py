@@ -23,7 +23,6 @@ import pytest
 from cranehil.dbc import dm1, j1939, transport
 from cranehil.dbc.checksum import crc8_j1850, message_checksum
 from cranehil.dbc.codec import bus_codecs
-from cranehil.dbc.errors import UnknownMessageError
 from cranehil.dbc.security import service_key
 from cranehil.dbc.vocabulary import (
     FailSafeMode,
@@ -353,7 +352,10 @@ def test_address_claim_and_conflict_as_the_document_says():
     assert [f.arbitration_id for f in cannot] == [MACHINE.arbitration_id(MACHINE.message("AddressClaimed"), 0xFE)]
     assert bytes(cannot[0].data) == valve.claim.name.to_bytes(8, "little")
     valve.tick(0.01)
-    assert tap.frames("machine") == [] and tap.frames("rig") == [], "then nothing, on either bus"
+    rig = tap.frames("rig")
+    assert tap.frames("machine") == [], "then nothing on the machine bus"
+    assert [RIG.lookup(f.arbitration_id, False).name for f in rig] == ["SpoolReference_0"]   # its wire: neutral
+    assert RIG.decode(rig[0].arbitration_id, bytes(rig[0].data), False).values["SpoolReference"] == 0.0
     assert valve.mode == ValveMode.Fault
     deliver(valve, "Request", request, 0xF9, 0.011)
     assert [j1939.source_of(f.arbitration_id) for f in tap.frames()] == [0xFE]
@@ -721,7 +723,7 @@ def test_lockstep_frames_and_layout():
     assert int(re.search(r"Tick\((0x[0-9A-F]+), the sum of the last acks\)", flat)[1], 16) == STOP_TICK
     assert re.search(r"id (0x[0-9A-F]+)\) on the rig bus", flat)[1] == f"0x{RIG.message('Tick').frame_id:03X}"
     assert set(NODE_NAMES) <= {a.removeprefix("TickAck_") for a in acks}
-    with pytest.raises((ValueError, UnknownMessageError)):   # a process of its own needs a TickAck
+    with pytest.raises(ValueError, match="no TickAck_Observer in the rig DBC"):   # a process of its own needs one
         serve_lockstep(Node("Observer", CODECS), private_ports(), TICK_S)
     template = re.search(r'fails with "(lockstep: no acknowledgement of tick k from N within T s)"', flat)[1]
     assert str(LockstepTimeout("acknowledgement of tick 7", ["Controller"], 5.0)) == \
@@ -747,10 +749,10 @@ def test_joining_lockstep_and_real_time_as_the_commands_take_them(capsys):
     buses = ["--bus", "virtual:interface-doc-m", "--rig-bus", "virtual:interface-doc-r"]
     for argv in (["run", "line", "--join", "Controller", "--realtime"],
                  ["up", "line", *buses, "--join", "Controller", "--realtime"]):
-        assert main(argv) != 0 and "--realtime" in capsys.readouterr().err
+        assert main(argv) == 2 and "--join takes part in lockstep; without --realtime" in capsys.readouterr().err
     assert "`cranehil up` without `--realtime` needs every node emulated or joined" in flat
-    assert main(["up", "line", *buses, "--emulate", "plant,valves,operator,recorder"]) != 0
-    assert "emulated or joined" in capsys.readouterr().err
+    assert main(["up", "line", *buses, "--emulate", "plant,valves,operator,recorder"]) == 2
+    assert "lockstep needs every node emulated or joined (Controller" in capsys.readouterr().err
 
 
 # -- the numbers table -----------------------------------------------------------------------------------------------

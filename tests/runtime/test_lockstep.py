@@ -57,3 +57,24 @@ def test_a_run_in_one_process_hands_frames_over_as_lockstep_does():
         assert stats.ticks == 51 and stats.sim_time_s == pytest.approx(0.5)
         seen[mode] = [(round(now, 6), d.values["ShoulderAngle"]) for now, d in ctrl.timed]
     assert seen["in_process"] == seen["lockstep"] and len(seen["lockstep"]) == 26
+
+
+def test_a_local_node_without_a_tickack_takes_part_only_if_it_sends_nothing_counted():
+    ports = private_ports()
+    watcher = Listener()
+    watcher.name = "Observer"   # no TickAck_Observer in rig.dbc: ticked, never acknowledging
+    runner = LocalRunner([Plant(), watcher], ports, 0.01, clock_node=Node("RigClock", CODECS))
+    assert runner.run_lockstep(0.1).ticks == 11 and watcher.angle.count > 0
+    talker = Plant()
+    talker.name = "Babbler"   # it sends the machine bus's own frames, which nobody could count
+    runner = LocalRunner([talker], private_ports(), 0.01, clock_node=Node("RigClock", CODECS))
+    with pytest.raises(RuntimeError, match="Babbler sent 1 machine-bus frames and has no TickAck_Babbler"):
+        runner.run_lockstep(0.1)
+
+
+def test_a_joined_node_that_does_not_answer_is_named_as_joined():
+    runner = LocalRunner([Plant()], private_ports(), 0.01, clock_node=Node("RigClock", CODECS),
+                         remote_participants=("Controller",), ack_timeout_s=0.2, joined=("Controller",))
+    with pytest.raises(LockstepTimeout, match=r"from Controller within 0.2 s \(Controller: joined from outside the "
+                                              r"rig, must answer every Tick with TickAck_Controller"):
+        runner.run_lockstep(0.1)

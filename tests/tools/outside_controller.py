@@ -38,9 +38,10 @@ def serving(runs: int) -> Iterator[tuple[str, str]]:
 
     def serve() -> None:
         try:
+            participant = ref.Lockstep(ref.Machine(ROOT / "dbc" / "crane.dbc"), bus, rig_bus, ROOT / "dbc" / "rig.dbc",
+                                       timeout_s=20.0)
             for _ in range(runs):
-                ref.Lockstep(ref.ReferenceController(ref.Machine(ROOT / "dbc" / "crane.dbc")), bus, rig_bus,
-                             ROOT / "dbc" / "rig.dbc", timeout_s=20.0).run()
+                participant.run()
         except BaseException as exc:   # handed to the test
             errors.append(exc)
 

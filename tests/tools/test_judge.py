@@ -6,11 +6,13 @@ from __future__ import annotations
 import json
 import math
 
+import can
 import pytest
 
 from cranehil.cli import main
 from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.judge import judge_recording
 
@@ -96,3 +98,17 @@ def test_bad_input_is_refused_naming_it(recorded, tmp_path, capsys):
     orphan = Done(capsys, "judge", str(out), "--set", "load_kg=1")
     assert orphan.returncode == 2 and "--set: give the SCENARIO" in orphan.stderr
     assert not math.isnan(json.loads(Done(capsys, "judge", str(out), "--json").stdout)["path_error_max_m"])
+
+
+def test_a_log_on_another_clock_is_judged_from_its_first_frame(recorded, tmp_path):
+    """A python-can writer's MCAP of the same frames stamped with the wall clock (as a real-time log on SocketCAN
+    is): judged on the same ticks, to the same verdicts (not 1.7e11 empty ticks from the epoch)."""
+    scenario, run, out = recorded["valve-silent"]
+    wall = tmp_path / "wall-clock.mcap"
+    writer = can.Logger(str(wall))
+    for msg in LogFrames(out, heard=True):
+        msg.timestamp += 1.7e9
+        writer.on_message_received(msg)
+    writer.stop()
+    judged = judge_recording(wall, scenario)
+    assert judged.ticks == run["ticks"] and judged.as_dict()["passed"] == run["passed"]

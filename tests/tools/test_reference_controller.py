@@ -9,16 +9,18 @@ import math
 import subprocess
 import sys
 
+import can
 import pytest
 
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.faults.install import faults_on
+from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.suite import SuiteCase, run_case
 
-from .outside_controller import CASES, ROOT, SOURCE, serving
+from .outside_controller import CASES, ROOT, SOURCE, load, serving
 
 pytestmark = pytest.mark.slow
 
@@ -112,15 +114,25 @@ def test_its_wall_clock_mode_runs_from_the_command_line():
     assert refused.returncode == 2 and "--lockstep needs --rig-bus" in refused.stderr
 
 
-def test_a_fault_in_the_joined_controllers_transceiver_is_refused():
-    from cranehil.rig.operator.bundled import SUITE_DIR
+@pytest.mark.parametrize(("case", "sets", "joined"), [
+    ("controller-bus-off", [], "Controller"),    # its own interface bus-off
+    ("command-drop", [], "Controller"),          # its commands, dropped as they are sent
+    ("command-drop", ['faults=[{kind="frame_drop", target="Controller", at_s=4.0, for_s=1.0}]', "expect=[]",
+                      "bounds.end_error_m=1"], "Controller"),   # every frame of the node
+    ("babbling", [], "Controller"),              # a babbler beside it
+    ("sensor-silent", [], "Plant"),              # the plant's sensors
+])
+def test_a_fault_that_would_act_in_a_joined_node_is_refused(case, sets, joined):
     from cranehil.runtime.config import ConfigError
-    for case in ("controller-bus-off", "command-drop"):   # its interface bus-off; its commands dropped as sent
+    scenario = load_scenario(str(SUITE_DIR / f"{case}.toml"), sets)
+    with pytest.raises(ConfigError, match=r"\[faults\[0\]\] \(\w+\) acts in a node joined from outside the rig"):
+        run_scenario(scenario, RunOptions(record=False, join=(joined,)))
+
+
+def test_a_fault_elsewhere_stays_with_a_joined_controller():
+    for case in ("sensor-silent", "valve-silent", "operator-silent"):   # the plant's, a valve's, the operator's
         scenario = load_scenario(str(SUITE_DIR / f"{case}.toml"), [])
-        with pytest.raises(ConfigError, match=r"\[faults\[0\]\] acts in a node joined from outside the rig"):
-            run_scenario(scenario, RunOptions(record=False, join=("Controller",)))
-    sensor = load_scenario(str(SUITE_DIR / "sensor-silent.toml"), [])   # the plant's: stays on the rig
-    assert faults_on(sensor.faults, ("Controller",), sensor.crane, bus_codecs()) == []
+        assert faults_on(scenario.faults, ("Controller",), scenario.crane, bus_codecs()) == [], case
 
 
 def test_joining_refuses_what_cannot_work(capsys):
@@ -134,5 +146,44 @@ def test_joining_refuses_what_cannot_work(capsys):
     assert "the operator and the recorder judge the run" in capsys.readouterr().err
     assert main(["run", lever, "--join", "Controller", "--realtime"]) == 2
     assert "--join takes part in lockstep" in capsys.readouterr().err
-    assert main(["run", lever, "--join", "Controller", "--join-timeout", "0"]) == 2
+    assert main(["run", lever, "--join", "Controller"]) == 2   # nobody else reaches the embedded bus
+    assert "nothing else reaches the embedded bus" in capsys.readouterr().err
+    named = ["--bus", "virtual:m", "--rig-bus", "virtual:r"]
+    assert main(["run", lever, *named, "--join", "Controller", "--join-timeout", "0"]) == 2
     assert "--join-timeout 0: must be above 0 s" in capsys.readouterr().err
+    assert main(["run", lever, "--join-timeout", "3"]) == 2
+    assert "--join-timeout: only with --join" in capsys.readouterr().err
+    up = ["up", str(SUITE_DIR / "controller-bus-off.toml"), "--bus", "socketcan:vcan0", "--rig-bus", "socketcan:vcan1"]
+    assert main([*up, "--join", "Controller"]) == 2   # refused before any bus is opened
+    assert "[faults[0]] (bus_off) acts in a node joined from outside the rig (Controller)" in capsys.readouterr().err
+
+
+def _claim_frame(source: int, name: int) -> can.Message:
+    return can.Message(arbitration_id=(0x18EEFF00 | source), data=name.to_bytes(8, "little"), is_extended_id=True)
+
+
+def test_it_claims_its_address_and_yields_it_to_a_lower_name_as_j1939_81_says():
+    ref = load()
+    controller = ref.ReferenceController(ref.Machine(ROOT / "dbc" / "crane.dbc"))
+    first = controller.tick(0)
+    claim = first[0]
+    assert claim.arbitration_id == 0x18EEFF20   # AddressClaimed, to everyone, from 0x20
+    ours = int.from_bytes(claim.data, "little")
+    decoded = stock_cantools().decode_message("AddressClaimed", claim.data)
+    assert decoded["Reserved"] == 0 and decoded["IdentityNumber"] == ref.NAME["IdentityNumber"]
+    request = stock_cantools().get_message_by_name("Request")
+    asking = {dest: can.Message(arbitration_id=(0x18EA0000 | dest << 8 | 0xF9), is_extended_id=True,
+                                data=request.encode({"RequestedPGN": 0xEE00})) for dest in (0xFF, 0x20, 0x80)}
+    assert [f.arbitration_id for f in controller.receive(asking[0xFF], 10)] == [0x18EEFF20]
+    assert [f.arbitration_id for f in controller.receive(asking[0x20], 10)] == [0x18EEFF20]
+    assert controller.receive(asking[0x80], 10) == []   # a request to another node
+    assert controller.receive(_claim_frame(0x81, ours - 1), 20) == []   # another address: no contest
+    assert [f.arbitration_id for f in controller.receive(_claim_frame(0x20, ours + 1), 30)] == [0x18EEFF20]
+    cannot = controller.receive(_claim_frame(0x20, ours - 1), 40)   # a lower NAME wins 0x20
+    assert [f.arbitration_id for f in cannot] == [0x18EEFFFE] and int.from_bytes(cannot[0].data, "little") == ours
+    assert controller.tick(40) == [] and controller.receive(asking[0xFF], 50) == []   # silent from then on
+
+
+def stock_cantools():
+    import cantools
+    return cantools.database.load_file(ROOT / "dbc" / "crane.dbc")

@@ -6,13 +6,13 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import first_difference
+from tests.rig.system.test_controller_node import controller_status_frames
 from tests.tools.outside_controller import CASES, SOURCE
 from tests.vcan.test_socketcan import HAVE_VCAN, kill_session, run_up
 from tests.vcan.vm import IN_GUEST
@@ -89,4 +89,5 @@ def test_a_controller_class_runs_as_a_node_process_of_its_own(tmp_path):
     split = tmp_path / "split.mcap"
     result = _result(run_up(LEVERS, *_sets(sets), "--out", str(split), "--json"))
     assert result["processes"] == 8 and all(result["passed"].values()), result
-    assert first_difference(split, local) is None and Path(split).stat().st_size > 0
+    assert first_difference(split, local) is None
+    assert controller_status_frames(split) == 0   # the class was the controller process, not cranehil's

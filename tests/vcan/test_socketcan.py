@@ -115,16 +115,22 @@ def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path,
 def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path, pair):
     """The fault suite's lost commands (the extension valve's, for 0.5 s) with one process per node, on vcan0 and
     on the emulated controllers: the recording is the one-process run's byte for byte (the controller's
-    transceiver loses the same frames and lockstep counts only those sent), and the valve went to fail-safe."""
+    transceiver loses the same frames and lockstep counts only those sent), its [[expect]] verdicts (judged from
+    the recording) are the one-process run's, and the valve went to fail-safe."""
     buses = on(pair)
-    sets = [*SHORT, 'faults=[{kind="frame_drop", target="AuxValveCommand_3", at_s=1.0, for_s=0.5}]', "expect=[]"]
+    sets = [*SHORT, 'faults=[{kind="frame_drop", target="AuxValveCommand_3", at_s=1.0, for_s=0.5}]']
     scenario = str(SUITE_DIR / "command-drop.toml")
     local = tmp_path / "local.mcap"
-    run_scenario(load_scenario(scenario, sets), RunOptions(out=local))
+    ran = run_scenario(load_scenario(scenario, sets), RunOptions(out=local))
     split = tmp_path / "split.mcap"
     proc = run_up(scenario, *[a for o in sets for a in ("--set", o)], "--out", str(split), "--json", buses=buses)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode in (0, 1), proc.stderr
     assert first_difference(split, local) is None
+    result = json.loads(proc.stdout.splitlines()[-1])
+    assert result["passed"] == ran["passed"] and len(result["passed"]) == 6
+    assert [v["measured"] for v in result["expectations"]] == pytest.approx(
+        [v["measured"] for v in ran["expectations"]], nan_ok=True)
+    assert proc.returncode == (0 if all(ran["passed"].values()) else 1)
     modes = [(t / 1e9, values["Mode"]) for t, values in decoded(split, "/machine/ValveStatus_3")]
     assert any(mode == 2 and 1.1 <= t <= 1.6 for t, mode in modes)   # ValveMode.FailSafe during the loss
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import pytest
 
 from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.runtime.config import ConfigError
 from tests.tools.outside_controller import CASES
@@ -21,9 +22,18 @@ def _excursion(*sets: str) -> float:
     return result["expectations"][0]["measured"]
 
 
-def test_a_class_named_by_the_scenario_drives_the_crane_with_its_keys():
-    full = _excursion(LEVERS)
-    assert full > 0.3   # its levers moved the crane as far as cranehil's controller does
+def controller_status_frames(path) -> int:
+    """How many ControllerStatus frames a recording holds: cranehil's controller sends one every 100 ms, the
+    lever class none."""
+    return sum(1 for _ in LogFrames(path, FrameFilter(messages={"ControllerStatus"})))
+
+
+def test_a_class_named_by_the_scenario_drives_the_crane_with_its_keys(tmp_path):
+    scenario = load_scenario(str(CASES / "lever-steps.toml"), [LEVERS])
+    result = run_scenario(scenario, RunOptions(out=tmp_path / "class.mcap"))
+    full = result["expectations"][0]["measured"]
+    assert full > 0.3   # its levers moved the crane
+    assert controller_status_frames(tmp_path / "class.mcap") == 0   # and it was the class, not cranehil's
     half = _excursion(LEVERS, "controller.lever_gain=0.5")
     assert 0.05 < half < 0.8 * full   # the [controller] key reached it: half the flow, a shorter move
 
@@ -45,5 +55,6 @@ def test_a_node_not_named_controller_is_refused():
 
 
 def test_a_controller_key_the_class_does_not_take_is_refused():
-    with pytest.raises(ConfigError, match=r"\[controller\] does not fit controller_node: .*'kp_per_s'"):
+    refusal = r"'controller_node': .* does not take the \[controller\] keys \['kp_per_s'\]"
+    with pytest.raises(ConfigError, match=refusal):
         load_scenario(str(CASES / "lever-steps.toml"), [LEVERS, "controller.kp_per_s=2"])
