@@ -6,7 +6,7 @@ the valve asks; `spool_slow`: it follows through a first-order lag of
 `tau_s`), and once a tick lets the faults start and end on the plant's
 parameters: `pump_loss` scales the pump's flow by `flow_scale`, `hose_burst`
 opens an orifice the size of the hose's bore (`bore_mm`) from a chamber's
-port to tank (`rig/plant/dynamics.py`: through the port's holding valve
+port to tank (`rig/plant/dynamics/cylinders.py`: through the port's holding valve
 where it has one), `load_drop` takes the payload off for good.
 """
 

@@ -19,6 +19,7 @@ import numpy as np
 from cranehil.model.crane import JOINTS, CraneSpec
 
 from . import dynamics
+from .dynamics.elements import cylinder_length_gain
 from .physics import G, PlantPhysics, load_physics, set_payload
 
 _INDEX = {j: i for i, j in enumerate(JOINTS)}
@@ -68,7 +69,7 @@ class CranePlant:
             x[dynamics.ALPHA] = theta_c["shoulder"] - g_a / p.structure.shoulder_stiffness_n_m_per_rad
             x[dynamics.BETA] = theta_c["elbow"] - g_b / p.structure.extension_stiffness(l2)
         for j, torque in ((1, g_a), (2, g_b)):
-            _, kg = dynamics.cylinder_length_gain(p.geo, j, theta_c[JOINTS[j]])
+            _, kg = cylinder_length_gain(p.geo, j, theta_c[JOINTS[j]])
             self._hold(x, j, torque / kg)
         tip_kg = sc[dynamics.LOAD] + sc[dynamics.M_PAYLOAD]
         self._hold(x, 3, (sc[dynamics.M_EXT] + tip_kg) * G * math.sin(x[dynamics.ALPHA] + x[dynamics.BETA]))
