@@ -35,10 +35,10 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
 
 def _bad_input(exc: BaseException) -> bool:
     """Whether `exc` is one of the errors that mean bad input (exit 2), not a bug."""
+    from cranehil.config import ConfigError
     from cranehil.dbc.errors import ProtocolError
     from cranehil.rig.recording.mcap_layout import RecordingError
     from cranehil.runtime.busspec import BusSpecError
-    from cranehil.runtime.config import ConfigError
     from cranehil.runtime.lockstep import LockstepTimeout
     return isinstance(exc, ConfigError | BusSpecError | ProtocolError | LockstepTimeout | RecordingError | ValueError
                       | OSError)

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import can
 
+from cranehil.config import Config
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
@@ -43,7 +44,6 @@ from cranehil.rig.operator.scenario import CONTROLLER_KEYS, Scenario, controller
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
-from cranehil.runtime.config import Config
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 

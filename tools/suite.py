@@ -22,10 +22,10 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from cranehil.config import ConfigError
 from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import Scenario, load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from cranehil.runtime.config import ConfigError
 
 from .batch import Outcome
 

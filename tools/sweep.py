@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cranehil.config import ConfigError
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from cranehil.runtime.config import ConfigError
 
 SEED_MAX = 2**32 - 1
 HOUSEKEEPING = ("scenario", "seed", "passed", "frames", "mcap", "wall_time_s", "ticks")   # in a row, but not metrics

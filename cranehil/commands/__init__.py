@@ -60,7 +60,7 @@ def check_output(flag: str, path: Path | None, *, folder: bool = False) -> None:
     """Refuse, before anything runs, an output `path` (a file, or with `folder` a folder) that cannot be written:
     a folder where a file is wanted (or the other way round), or under something that is not a writable folder.
     The error (ConfigError: exit 2) names `flag` and the path."""
-    from cranehil.runtime.config import ConfigError
+    from cranehil.config import ConfigError
     if path is None:
         return
     if folder and path.exists() and not path.is_dir():

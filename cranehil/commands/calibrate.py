@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cranehil.commands import check_output, summary
+from cranehil.config import ConfigError
 from cranehil.model.crane import JOINTS, CraneSpec, load_crane
-from cranehil.runtime.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:

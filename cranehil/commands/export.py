@@ -8,8 +8,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.commands import summary
+from cranehil.config import ConfigError
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
-from cranehil.runtime.config import ConfigError
 from cranehil.tools.export import export
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cranehil.commands import check_output, cluster_options, summary
-from cranehil.runtime.config import Config, ConfigError
+from cranehil.config import Config, ConfigError
 from cranehil.runtime.strict_json import emit_json
 from cranehil.tools.envelope import ENVELOPE
 

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from cranehil.commands import summary
-from cranehil.runtime.config import ConfigError
+from cranehil.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
 

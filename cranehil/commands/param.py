@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cranehil.commands import summary
+from cranehil.config import ConfigError
 from cranehil.model.crane import JOINTS
-from cranehil.runtime.config import ConfigError
 from cranehil.runtime.replacing import replacing
 from cranehil.runtime.strict_json import emit_json
 

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from cranehil.commands import check_output, summary
-from cranehil.runtime.config import ConfigError
+from cranehil.config import ConfigError
 from cranehil.tools.recover import recover
 
 

@@ -16,9 +16,9 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cranehil.commands import non_negative, summary
+from cranehil.config import ConfigError
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.clock import TICK_S
-from cranehil.runtime.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
 

@@ -54,7 +54,8 @@ def _joined(args: argparse.Namespace) -> tuple[str, ...]:
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import RunOptions, default_out, partial_path, run_scenario
+    from cranehil.rig.recording.run_file import default_out, partial_path
+    from cranehil.rig.system.assembly import RunOptions, run_scenario
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")

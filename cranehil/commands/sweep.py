@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cranehil.commands import cluster_options, summary
-from cranehil.runtime.config import ConfigError
+from cranehil.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:

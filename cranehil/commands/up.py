@@ -24,10 +24,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cranehil.commands import check_output, summary
+from cranehil.config import ConfigError
 from cranehil.rig.system.buses import bus_ports
 from cranehil.rig.system.node_names import NODE_NAMES, joined_nodes
 from cranehil.rig.system.supervisor import NodeDied, Supervisor
-from cranehil.runtime.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:
@@ -86,7 +86,8 @@ def _refuse_unjudgeable(scenario: Scenario, names: list[str]) -> None:
 def main(args: argparse.Namespace) -> int:
     from cranehil.dbc.codec import bus_codecs
     from cranehil.rig.operator.scenario import load_scenario
-    from cranehil.rig.system.assembly import default_out, partial_path, refuse_faults_on_joined, refuse_over_partial
+    from cranehil.rig.recording.run_file import default_out, partial_path, refuse_over_partial
+    from cranehil.rig.system.assembly import refuse_faults_on_joined
     scenario = load_scenario(args.scenario, args.overrides)
     args.join = joined_nodes(args.join, realtime=args.realtime) if args.join is not None else ()
     names = [n for n in emulated_nodes(args.emulate) if n not in args.join]

@@ -1,5 +1,7 @@
-"""Crane model math shared by the devices that are programmed with it: kinematics and cylinder geometry.
+"""The crane model shared by the devices programmed with it: the crane files (nominal data sheets, read once
+into a `CraneSpec` by `crane`), kinematics, cylinder geometry, flow characteristics and the natural-frequency
+estimate.
 
-Plain functions over numbers, no I/O. The plant uses them as the physical
+Apart from reading the crane files, plain functions over numbers. The plant uses them as the physical
 geometry, the controller and the valve firmware as their model of the crane.
 """

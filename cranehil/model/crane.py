@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from cranehil.runtime.config import Config, ConfigError, resolve_named
+from cranehil.config import Config, ConfigError, resolve_named
 
 from .cylinder import CylinderAreas, CylinderGeometry
 from .flow_characteristic import DirectionCurve, FlowCharacteristic

@@ -9,7 +9,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from cranehil.runtime.config import ConfigError
+from cranehil.config import ConfigError
 
 
 @dataclass(frozen=True)

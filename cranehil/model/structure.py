@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cranehil.runtime.config import Config, ConfigError
+from cranehil.config import Config, ConfigError
 
 from .natural_frequency import gravity_torques, hydraulic_stiffness, mass_matrix, natural_frequencies_hz, series
 from .units import BAR

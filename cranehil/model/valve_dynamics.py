@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from cranehil.runtime.config import Config
+from cranehil.config import Config
 
 from .units import BAR
 

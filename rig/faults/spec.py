@@ -23,10 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from cranehil.config import Config, ConfigError
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.vocabulary import ControllerMode, ValveMode
 from cranehil.model.crane import JOINTS, CraneSpec
-from cranehil.runtime.config import Config, ConfigError
 
 EPS = 1e-9   # s: times closer than this are the same tick
 SENSOR_SENDERS = ("SlewSensor", "ShoulderSensor", "ElbowSensor", "LengthSensor", "StrainSensor", "PressureSensor")

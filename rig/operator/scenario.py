@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
 
+from cranehil.config import Config, ConfigError, resolve_named
 from cranehil.dbc.codec import bus_codecs
 from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
@@ -34,7 +35,6 @@ from cranehil.model.identified import load_identified
 from cranehil.rig.faults.spec import Expectation, Fault, read_expectations, read_faults
 from cranehil.rig.operator.path_metrics import METRIC_KEYS, MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
-from cranehil.runtime.config import Config, ConfigError, resolve_named
 from cranehil.runtime.node_class import node_class
 
 from .bundled import SCENARIO_DIR

@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cranehil.config import Config
 from cranehil.model.crane import JOINTS, CraneSpec, JointSpec
 from cranehil.model.flow_characteristic import DirectionCurve, FlowCharacteristic
-from cranehil.runtime.config import Config
 
 from . import dynamics
 from .physics import PlantPhysics, load_physics

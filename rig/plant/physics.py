@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cranehil.config import Config, ConfigError
 from cranehil.model.crane import JOINTS, CraneSpec, JointSpec
 from cranehil.model.cylinder import CylinderGeometry
 from cranehil.model.structure import StructureSpec
 from cranehil.model.units import BAR, LPM, G
-from cranehil.runtime.config import Config, ConfigError
 
 from . import dynamics
 

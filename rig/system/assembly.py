@@ -8,20 +8,11 @@ the pass flags of the scenario's bounds.
 
 from __future__ import annotations
 
-import json
-import os
-import platform
-import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import can
-import cantools
-import mcap
-
-import cranehil
-from cranehil.dbc import MACHINE_DBC, RIG_DBC
+from cranehil.config import ConfigError
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.firmware_sim.valve_node import VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
@@ -34,10 +25,17 @@ from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.plant_node import PlantNode
-from cranehil.rig.recording.mcap_layout import Attachment
 from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.rig.recording.run_file import (
+    attachments,
+    default_out,
+    partial_path,
+    refuse_over_partial,
+    run_metadata,
+    settle_recording,
+    valve_store_path,
+)
 from cranehil.runtime.clock import TICK_S
-from cranehil.runtime.config import ConfigError
 from cranehil.runtime.node import Node
 from cranehil.runtime.node_class import node_class
 from cranehil.runtime.runner import LocalRunner, RunStats
@@ -56,72 +54,6 @@ class RunOptions:
     inject_faults: bool = True   # False: the scenario's [[faults]] do not happen, its [[expect]] are still judged
     join: tuple[str, ...] = ()   # rig nodes left to another process or device that takes part in lockstep
     join_timeout_s: float = 10.0   # how long the rig waits for a joined node's acknowledgement of a tick
-
-
-def git_revision() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
-                             text=True, timeout=5, check=False)
-    except (OSError, subprocess.TimeoutExpired):
-        return "unknown"
-    return out.stdout.strip() or "unknown"
-
-
-def run_metadata(scenario: Scenario) -> dict[str, str]:
-    return {"scenario": scenario.name, "seed": str(scenario.seed), "cranehil": cranehil.__version__,
-            "python-can": can.__version__, "cantools": cantools.__version__, "mcap": mcap.__version__,
-            "python": platform.python_version(), "git_revision": git_revision(), "tick_s": str(TICK_S),
-            "overrides": json.dumps(list(scenario.overrides)),
-            "as_built": json.dumps(scenario.plant.as_dict())}   # the truth the valves and controller do not know
-
-
-STORE_PREFIX = "valve-store/"   # the attachments that hold the valves' committed sets
-
-
-def attachments(scenario: Scenario) -> list[Attachment]:
-    """The protocol, the nominal crane, the scenario and what the valves believe (their committed sets)."""
-    stored = [Attachment(f"{STORE_PREFIX}{path.name}", "application/json", path.read_bytes())
-              for path in (valve_store_files(scenario.valve_store) if scenario.valve_store else [])]
-    return [Attachment("crane.dbc", "text/plain", MACHINE_DBC.read_bytes()),
-            Attachment("rig.dbc", "text/plain", RIG_DBC.read_bytes()),
-            Attachment(scenario.crane.file_name, "application/toml", scenario.crane.text.encode()),
-            Attachment(f"scenario-{scenario.name}.toml", "application/toml", scenario.text.encode()), *stored]
-
-
-def valve_store_path(store: Path, joint: str) -> Path:
-    """Where the valve of `joint` keeps its committed parameter set in a store folder."""
-    return store / f"valve-{joint}.json"
-
-
-def valve_store_files(store: Path) -> list[Path]:
-    return [p for j in JOINTS if (p := valve_store_path(store, j)).exists()]
-
-
-def default_out(scenario: Scenario) -> Path:
-    return Path("out") / f"{scenario.name}-seed{scenario.seed}.mcap"
-
-
-def partial_path(out: Path) -> Path:
-    """Where a run records until it has finished: beside `out`, an MCAP name that `cranehil recover` takes."""
-    return out.with_name(f"{out.stem}.partial{out.suffix or '.mcap'}")
-
-
-def refuse_over_partial(out: Path) -> None:
-    """Refuse to record at `out` while a run that did not finish has left its partial file there (all that is
-    left of that run)."""
-    if partial_path(out).exists():
-        raise ConfigError(f"{partial_path(out)}: the recording of a run that did not finish; `cranehil recover` "
-                          "it (or remove it) before recording there again")
-
-
-def settle_recording(out: Path, recorder: RecorderNode, finished: bool) -> None:
-    """Once the recorder has closed: a finished run's file replaces `out`; a run that did not finish leaves `out`
-    as it was and its partial file beside it for `cranehil recover` (none if it recorded nothing)."""
-    part = partial_path(out)
-    if finished and recorder.error is None:
-        os.replace(part, out)
-    elif not any(recorder.frames.values()):
-        part.unlink(missing_ok=True)
 
 
 def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,

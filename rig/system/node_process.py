@@ -18,10 +18,11 @@ from pathlib import Path
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.operator_node import OperatorNode
 from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.recording.run_file import settle_recording
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
 
-from .assembly import build_nodes, settle_recording
+from .assembly import build_nodes
 from .buses import bus_ports
 from .node_names import NODE_NAMES
 

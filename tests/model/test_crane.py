@@ -4,10 +4,10 @@ import math
 
 import pytest
 
+from cranehil.config import ConfigError
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.cylinder import CylinderGeometry
 from cranehil.rig.plant.physics import load_physics
-from cranehil.runtime.config import ConfigError
 
 HMF = (CRANE_DIR / "hmf680.toml").read_text()
 USEWOOD = (CRANE_DIR / "usewood.toml").read_text()

@@ -147,8 +147,8 @@ def test_the_default_grid_keeps_what_another_crane_reaches_and_its_locked_joint_
     """The default grid is the HMF 680's envelope: on usewood (no telescope, a narrower elbow) identification keeps
     only the poses it reaches and its extension where it is locked; a value the user gives outside is refused."""
     from cranehil.commands.identify import _checked_grid
+    from cranehil.config import ConfigError
     from cranehil.model.crane import CRANE_DIR, load_crane
-    from cranehil.runtime.config import ConfigError
     from cranehil.tools.envelope import ENVELOPE
     usewood = load_crane(CRANE_DIR / "usewood.toml")
     grid, total = _checked_grid(dict(ENVELOPE), usewood)

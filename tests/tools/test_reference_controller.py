@@ -123,7 +123,7 @@ def test_its_wall_clock_mode_runs_from_the_command_line():
     ("sensor-silent", [], "Plant"),              # the plant's sensors
 ])
 def test_a_fault_that_would_act_in_a_joined_node_is_refused(case, sets, joined):
-    from cranehil.runtime.config import ConfigError
+    from cranehil.config import ConfigError
     scenario = load_scenario(str(SUITE_DIR / f"{case}.toml"), sets)
     with pytest.raises(ConfigError, match=r"\[faults\[0\]\] \(\w+\) acts in a node joined from outside the rig"):
         run_scenario(scenario, RunOptions(record=False, join=(joined,)))

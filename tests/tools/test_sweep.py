@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from cranehil.cli import main
-from cranehil.runtime.config import ConfigError
+from cranehil.config import ConfigError
 from cranehil.tools.sweep import SweepPlan, parse_grid, plan_runs, split_values
 
 SHORT = ["--set", "path.legs_m=[[0.3, 0.0]]", "--set", "settle_s=0.5"]   # a 4 s line

@@ -3,10 +3,10 @@ mistake is refused naming the table and key."""
 
 import pytest
 
+from cranehil.config import ConfigError
 from cranehil.rig.faults.spec import KINDS
 from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.operator.scenario import load_scenario
-from cranehil.runtime.config import ConfigError
 
 
 def _with(faults: str, expect: str = "[]") -> list[str]:

@@ -6,10 +6,10 @@ import itertools
 
 import pytest
 
+from cranehil.config import ConfigError
 from cranehil.rig.operator.bundled import bundled_scenarios
 from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
-from cranehil.runtime.config import ConfigError
 
 
 @pytest.mark.parametrize("name", bundled_scenarios())

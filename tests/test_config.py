@@ -2,8 +2,8 @@
 
 import pytest
 
+from cranehil.config import Config, ConfigError
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.runtime.config import Config, ConfigError
 
 
 def write(tmp_path, text):
