@@ -14,8 +14,8 @@ from pathlib import Path
 import can
 
 from cranehil.dbc.codec import bus_codecs
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 

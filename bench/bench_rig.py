@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cranehil.rig.operator.scenario import Scenario, load_scenario
+from cranehil.rig.scenario import Scenario, load_scenario
 from cranehil.rig.system import assembly
 
 

@@ -12,7 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 SCENARIO = ["line", "--set", "path.legs_m=[[0.3, 0.0]]", "--set", "lead_in_s=0.5", "--set", "settle_s=0.5"]

@@ -27,10 +27,10 @@ import numpy as np
 
 from cranehil.dbc.busload import frame_bits
 from cranehil.rig.operator.path_metrics import PathError
-from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.recording.signal_columns import SignalColumns
+from cranehil.rig.scenario import Scenario
 
 from .recorded_run import recorded_scenario
 

@@ -51,7 +51,7 @@ def runs(strategies: tuple[str, ...] = STRATEGIES, paths: tuple[str, ...] = tupl
 
 def run_one(run: Run, out_dir: str | None = None) -> tuple[Run, float, float]:
     """(run, pump energy J, path error RMS m), recorded (in this process) into `out_dir` if given."""
-    from cranehil.rig.operator.scenario import load_scenario  # the rig loads where it runs: in a worker
+    from cranehil.rig.scenario import load_scenario  # the rig loads where it runs: in a worker
     from cranehil.rig.system.assembly import RunOptions, run_scenario
     out = Path(out_dir) / f"{run.strategy}-{run.name}.mcap" if out_dir else None
     result = run_scenario(load_scenario("line", run.overrides()),

@@ -26,8 +26,8 @@ from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.faults.observer import ObserverNode
 from cranehil.rig.faults.verdicts import Verdict, bound_verdicts, judge
 from cranehil.rig.operator.operator_node import OperatorNode
-from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogError, LogFrames
+from cranehil.rig.scenario import Scenario
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node

@@ -15,9 +15,9 @@ from pathlib import Path
 from mcap.reader import make_reader
 
 from cranehil.model.crane import CraneSpec, crane_from_text, load_crane
-from cranehil.rig.operator.scenario import Scenario, scenario_from_text
 from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.recording.run_file import STORE_PREFIX
+from cranehil.rig.scenario import Scenario, scenario_from_text
 
 
 def recorded_scenario(path: str | Path) -> Scenario | None:

@@ -40,8 +40,8 @@ from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import load_crane
 from cranehil.model.identified import check_frequency_scale
-from cranehil.rig.operator.scenario import CONTROLLER_KEYS, Scenario, controller_table
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
+from cranehil.rig.scenario import CONTROLLER_KEYS, Scenario, controller_table
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.frame import AnyFrame

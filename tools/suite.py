@@ -24,7 +24,7 @@ from pathlib import Path
 
 from cranehil.config import ConfigError
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import Scenario, load_scenario
+from cranehil.rig.scenario import Scenario, load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 from .batch import Outcome

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from cranehil.config import ConfigError
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 SEED_MAX = 2**32 - 1

@@ -57,7 +57,7 @@ def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int,
         return load_crane(args.crane or "hmf680"), None, 1 if args.seed is None else args.seed, args.store
     if args.crane is not None or args.seed is not None:
         raise ConfigError("--crane and --seed come from --scenario (use --set crane=... or --set seed=...)")
-    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.scenario import load_scenario
     scenario = load_scenario(args.scenario, args.overrides)
     return scenario.crane, scenario.plant, scenario.seed, args.store or scenario.valve_store
 

@@ -60,8 +60,8 @@ def main(args: argparse.Namespace) -> int:
 
     from cranehil.model.crane import load_crane
     from cranehil.model.identified import IdentifiedModel
-    from cranehil.rig.operator.scenario import apply_override
     from cranehil.rig.plant.as_built import as_built
+    from cranehil.rig.scenario import apply_override
     from cranehil.tools.batch import dask_client
     from cranehil.tools.identify import MIN_RECORD_S, frequency_scale, identify
     if not (math.isfinite(args.seconds) and args.seconds >= MIN_RECORD_S):
@@ -122,7 +122,7 @@ def _checked_grid(grid: dict[str, tuple[float, ...]], crane: CraneSpec) -> tuple
 
 
 def _check_value(crane: CraneSpec, key: str, value: float, flag: str) -> None:
-    from cranehil.rig.operator.scenario import check_joint, check_load
+    from cranehil.rig.scenario import check_joint, check_load
     if key == "load_kg":
         check_load(value, crane, flag)
     else:

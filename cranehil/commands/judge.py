@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.scenario import load_scenario
     from cranehil.tools.judge import describe, judge_recording
     from cranehil.tools.recorded_run import recorded_scenario
     if not args.log.is_file():

@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.scenario import load_scenario
     from cranehil.rig.system.node_process import serve_node
     scenario = load_scenario(args.scenario, args.overrides)
     ticks = serve_node(args.name, scenario, args.bus, args.rig_bus, args.out, realtime=args.realtime,

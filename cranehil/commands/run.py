@@ -53,8 +53,8 @@ def _joined(args: argparse.Namespace) -> tuple[str, ...]:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cranehil.rig.operator.scenario import load_scenario
     from cranehil.rig.recording.run_file import default_out, partial_path
+    from cranehil.rig.scenario import load_scenario
     from cranehil.rig.system.assembly import RunOptions, run_scenario
     overrides = list(args.overrides)
     if args.seed is not None:

@@ -31,7 +31,7 @@ from cranehil.rig.system.supervisor import NodeDied, Supervisor
 from cranehil.runtime.strict_json import emit_json
 
 if TYPE_CHECKING:
-    from cranehil.rig.operator.scenario import Scenario
+    from cranehil.rig.scenario import Scenario
 
 GROUPS = {"plant": ["Plant"], "valves": ["Valve0", "Valve1", "Valve2", "Valve3"], "controller": ["Controller"],
           "operator": ["Operator"], "recorder": ["Recorder"]}
@@ -85,8 +85,8 @@ def _refuse_unjudgeable(scenario: Scenario, names: list[str]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cranehil.dbc.codec import bus_codecs
-    from cranehil.rig.operator.scenario import load_scenario
     from cranehil.rig.recording.run_file import default_out, partial_path, refuse_over_partial
+    from cranehil.rig.scenario import load_scenario
     from cranehil.rig.system.assembly import refuse_faults_on_joined
     scenario = load_scenario(args.scenario, args.overrides)
     args.join = joined_nodes(args.join, realtime=args.realtime) if args.join is not None else ()

@@ -24,10 +24,10 @@ from cranehil.dbc.codec import Codec
 from cranehil.dbc.vocabulary import JOINT_LEVERS, DeadMan, OnOff, OperatorMode
 from cranehil.gateway.setpoint import MAX_ACCEL_M_S2
 from cranehil.model.structure import estimate_hz
+from cranehil.rig.scenario import Scenario
 from cranehil.runtime.node import Node
 
 from .path_metrics import ErrorStats, LegCheck, PathError, ReferenceTrajectory, leg_metrics
-from .scenario import Scenario
 from .script import Running, Script
 
 RELEASE_S = 1.0  # the lever's ramp-down after a step; the residual oscillation is measured after it

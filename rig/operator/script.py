@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .scenario import SEEK_TIMEOUT, Scenario, Segment
+from cranehil.rig.scenario import SEEK_TIMEOUT, Scenario, Segment
 
 SEEK_TOLERANCE_M = 0.005
 STOP_LEAD_S = 0.3   # about half a ramp time and the valves' delay: how far ahead of the corner the lever goes back

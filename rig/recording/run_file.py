@@ -19,7 +19,7 @@ import cranehil
 from cranehil.config import ConfigError
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.model.crane import JOINTS
-from cranehil.rig.operator.scenario import Scenario
+from cranehil.rig.scenario import Scenario
 from cranehil.runtime.clock import TICK_S
 
 from .mcap_layout import Attachment

@@ -22,7 +22,6 @@ from cranehil.rig.faults.install import faults_on, install_faults
 from cranehil.rig.faults.observer import ObserverNode
 from cranehil.rig.faults.verdicts import bound_verdicts, judge
 from cranehil.rig.operator.operator_node import OperatorNode
-from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.plant.as_built import AsBuilt
 from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.rig.recording.recorder import RecorderNode
@@ -35,6 +34,7 @@ from cranehil.rig.recording.run_file import (
     settle_recording,
     valve_store_path,
 )
+from cranehil.rig.scenario import Scenario
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.node_class import node_class

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.operator.operator_node import OperatorNode
-from cranehil.rig.operator.scenario import Scenario
 from cranehil.rig.recording.run_file import settle_recording
+from cranehil.rig.scenario import Scenario
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.runner import LocalRunner, serve_lockstep
 

@@ -39,9 +39,9 @@ from cranehil.firmware_sim.parameters import FLOW_KEYS, factory_defaults
 from cranehil.firmware_sim.valve_node import NULL_ADDRESS, VALVE_BASE_ADDRESS, ValveNode, ValveSettings
 from cranehil.model.crane import CRANE_DIR, JOINTS, load_crane
 from cranehil.rig.faults.observer import ObserverNode
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.plant.plant_node import SPOOL_REF_STALE_S
 from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import build_nodes
 from cranehil.rig.system.node_names import NODE_NAMES
 from cranehil.runtime.clock import TICK_S

@@ -37,8 +37,8 @@ from cranehil.dbc.vocabulary import (
 from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import CRANE_DIR, JOINTS, load_crane
-from cranehil.rig.operator.scenario import VALVE_PROGRAMS
 from cranehil.rig.plant.plant_node import PRESSURE_SIGNALS, PlantNode
+from cranehil.rig.scenario import VALVE_PROGRAMS
 from tests.runtime.helpers import CODECS
 
 MACHINE = cantools.database.load_file(str(MACHINE_DBC))

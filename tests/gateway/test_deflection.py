@@ -4,9 +4,9 @@ import pytest
 
 from cranehil.gateway.deflection import DeflectionEstimator
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.plant.as_built import as_built
 from cranehil.rig.plant.crane_plant import CranePlant
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 CRANE = load_crane(CRANE_DIR / "hmf680.toml")

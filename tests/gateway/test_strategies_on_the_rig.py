@@ -3,7 +3,7 @@
 
 import pytest
 
-from cranehil.rig.operator.scenario import STRATEGIES, load_scenario
+from cranehil.rig.scenario import STRATEGIES, load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import decoded
 

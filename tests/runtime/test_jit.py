@@ -19,7 +19,7 @@ def test_a_run_does_not_import_scipy_linalg():
     code = """
 import json, sys, tempfile
 from pathlib import Path
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 with tempfile.TemporaryDirectory() as tmp:
     result = run_scenario(load_scenario("line", ["path.legs_m=[[0.05, 0.0]]", "path.pause_s=0"]),

@@ -7,8 +7,8 @@ import can
 import pytest
 
 from cranehil.cli import main
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import LogError
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.analysis import analyze
 

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from cranehil.cli import main
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.tools.energy import PATHS, START_M, Run, ranking, runs
 
 

@@ -12,8 +12,8 @@ import can
 import pytest
 
 from cranehil.cli import main
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogError, LogFrames
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.export import export
 from tests.refusal import refused

@@ -12,7 +12,7 @@ from cranehil.dbc.codec import bus_codecs
 from cranehil.firmware_sim.parameters import FLOW_KEYS
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.flow_characteristic import DirectionCurve
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, emulated_crane, run_scenario
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node

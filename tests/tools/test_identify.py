@@ -10,8 +10,8 @@ import pytest
 
 from cranehil.cli import main
 from cranehil.model.crane import load_crane
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.plant.as_built import as_built
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.identify import identify, lowest_peak_hz
 from tests.refusal import refused

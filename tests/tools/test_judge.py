@@ -11,8 +11,8 @@ import pytest
 
 from cranehil.cli import main
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import LogFrames
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.judge import judge_recording
 

@@ -15,8 +15,8 @@ import pytest
 from cranehil.dbc.codec import bus_codecs
 from cranehil.rig.faults.install import faults_on
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.suite import SuiteCase, run_case
 

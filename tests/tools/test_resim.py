@@ -13,8 +13,8 @@ from cranehil.dbc.codec import machine_codec
 from cranehil.firmware_sim.param_store import ParamStore
 from cranehil.firmware_sim.parameters import factory_defaults
 from cranehil.model.crane import CRANE_DIR, load_crane
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import LogError
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.recorded_run import recorded_scenario
 from cranehil.tools.resim import ResimError, controller_options, diff_frames, resimulate

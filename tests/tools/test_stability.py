@@ -10,7 +10,7 @@ import pytest
 from cranehil import cli
 from cranehil.gateway.joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ
 from cranehil.model.crane import load_crane
-from cranehil.rig.operator.scenario import scenario_from_text
+from cranehil.rig.scenario import scenario_from_text
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.coupled_model import Gains
 from cranehil.tools.stability import check_point, error_levels

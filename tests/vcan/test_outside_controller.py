@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import first_difference
 from tests.rig.system.test_controller_node import controller_status_frames

@@ -20,7 +20,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import decoded, first_difference
 from tests.vcan.guest import need

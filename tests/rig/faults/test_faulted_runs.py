@@ -7,7 +7,7 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.resim import resimulate
 from tests.rig.recording.recorded import decoded

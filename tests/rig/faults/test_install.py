@@ -8,7 +8,7 @@ from cranehil.rig.faults.plant_faults import PLANT_KINDS
 from cranehil.rig.faults.signals import SIGNAL_KINDS
 from cranehil.rig.faults.spec import KINDS
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import build_nodes
 
 OPERATOR_KINDS = ("deadman_release",)   # the operator node reads it from its scenario

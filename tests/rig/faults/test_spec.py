@@ -6,7 +6,7 @@ import pytest
 from cranehil.config import ConfigError
 from cranehil.rig.faults.spec import KINDS
 from cranehil.rig.operator.bundled import SUITE_DIR
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 
 
 def _with(faults: str, expect: str = "[]") -> list[str]:

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 

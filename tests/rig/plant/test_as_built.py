@@ -10,9 +10,9 @@ import pytest
 from cranehil.config import Config, ConfigError
 from cranehil.dbc.codec import bus_codecs
 from cranehil.model.crane import load_crane
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.plant.as_built import CUT_SIGMA, SPREAD, AsBuilt, as_built
 from cranehil.rig.plant.crane_plant import CranePlant
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import build_nodes
 
 NOMINAL = load_crane("hmf680")

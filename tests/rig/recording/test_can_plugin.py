@@ -5,9 +5,9 @@ import sys
 
 import can
 
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 FRAMES = [

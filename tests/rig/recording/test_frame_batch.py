@@ -7,10 +7,10 @@ import can
 import pytest
 from mcap.writer import Writer
 
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording import frame_batch
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import LogError, LogFrames
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import raw_frames
 from tests.rig.system.test_rectangle_run import SHORT

@@ -9,7 +9,7 @@ from mcap.reader import make_reader
 
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
 from cranehil.dbc.codec import bus_codecs
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.rig.recording.recorded import format_2 as raw_frames_of
 from tests.rig.system.test_rectangle_run import SHORT

@@ -95,7 +95,7 @@ def test_full_disk_stops_the_recording_with_a_clear_error_and_keeps_what_was_wri
 
 
 def test_recover_command_on_a_truncated_file(tmp_path):
-    from cranehil.rig.operator.scenario import load_scenario
+    from cranehil.rig.scenario import load_scenario
     from cranehil.rig.system.assembly import RunOptions, run_scenario
 
     whole = tmp_path / "whole.mcap"

@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 
 from cranehil.config import ConfigError
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from tests.tools.outside_controller import CASES
 

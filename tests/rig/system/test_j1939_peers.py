@@ -18,7 +18,7 @@ from cranehil.dbc.codec import bus_codecs
 from cranehil.dbc.vocabulary import Fmi
 from cranehil.firmware_sim.valve_node import ValveNode, ValveSettings
 from cranehil.model.crane import CRANE_DIR, JOINTS, load_crane
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.rig.system.buses import bus_ports
 from cranehil.runtime.runner import LocalRunner

@@ -12,9 +12,9 @@ import pytest
 from mcap.reader import make_reader
 
 from cranehil.dbc.codec import bus_codecs
-from cranehil.rig.operator.scenario import load_scenario
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.rig.recording.run_file import settle_recording
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_scenario
 from cranehil.runtime.busspec import open_bus, parse_bus_spec
 from cranehil.runtime.clock import TICK_S

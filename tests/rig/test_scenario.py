@@ -8,7 +8,7 @@ import pytest
 
 from cranehil.config import ConfigError
 from cranehil.rig.operator.bundled import bundled_scenarios
-from cranehil.rig.operator.scenario import load_scenario
+from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 
 

@@ -33,11 +33,11 @@ from cranehil.dbc.vocabulary import ProgramChoice, Strategy
 from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.model.identified import load_identified
 from cranehil.rig.faults.spec import Expectation, Fault, read_expectations, read_faults
+from cranehil.rig.operator.bundled import SCENARIO_DIR
 from cranehil.rig.operator.path_metrics import METRIC_KEYS, MIN_LEG_PROGRESS
 from cranehil.rig.plant.as_built import AsBuilt, as_built
 from cranehil.runtime.node_class import node_class
 
-from .bundled import SCENARIO_DIR
 from .reach import first_unreachable, reachable
 
 SEEK_TIMEOUT = 3.0   # a sought leg that takes this many times its scripted time is given up
