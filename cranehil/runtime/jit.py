@@ -6,6 +6,12 @@ and 13 MB of every run, for linear algebra no kernel here calls. So they are loa
 here, on import, with `scipy.linalg` hidden from that thread while they load. numba
 then imports SciPy's BLAS itself when it compiles a kernel that needs it (`np.dot`,
 `np.linalg`); only `np.convolve` and `np.correlate` keep numba's own loop.
+
+numba's cache names a kernel's files after its line in the source (`module.kernel-42.py311.nbi`, `.nbc`), so
+an edit that moves a kernel leaves its old files behind, for good (hundreds in a working tree). The first
+kernel of a module compiled in a process prunes that module's cache files older than its source: those are
+stale (numba would not load them: its stamp is the source's time and size), current ones are rewritten as the
+kernels compile.
 """
 
 from __future__ import annotations
@@ -14,12 +20,15 @@ import contextlib
 import importlib.abc
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
-from numba import njit
+import numba
 from numba.core.registry import cpu_target
 
 __all__ = ["njit"]
+
+_pruned: set[str] = set()   # the source files whose stale cache files this process has pruned
 
 
 class _Hidden(importlib.abc.MetaPathFinder):
@@ -51,3 +60,32 @@ def _start_numba() -> None:
 
 
 _start_numba()
+
+
+def prune_stale_cache(source: Path) -> int:
+    """Delete the numba cache files of the module `source` that are older than it; how many."""
+    if not source.exists():
+        return 0
+    newest = source.stat().st_mtime
+    stale = [f for pattern in (f"{source.stem}.*.nbi", f"{source.stem}.*.nbc")
+             for f in (source.parent / "__pycache__").glob(pattern) if f.stat().st_mtime < newest]
+    for f in stale:
+        with contextlib.suppress(OSError):   # another process pruned it first
+            f.unlink()
+    return len(stale)
+
+
+def _pruning(fn: Callable) -> Callable:
+    source = fn.__code__.co_filename
+    if source not in _pruned:
+        _pruned.add(source)
+        prune_stale_cache(Path(source))
+    return fn
+
+
+def njit(*args: object, **options: object) -> Callable:
+    """numba's `njit` (as a decorator, with or without options); the kernel's module's stale cache pruned."""
+    if args and callable(args[0]):
+        return numba.njit(_pruning(args[0]), *args[1:], **options)
+    decorate = numba.njit(*args, **options)
+    return lambda fn: decorate(_pruning(fn))

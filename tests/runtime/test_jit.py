@@ -72,3 +72,21 @@ with _hidden("colorsys"):
 print(json.dumps(seen))
 """
     assert _fresh(code) == {"starting": "hidden", "other": "colorsys"}
+
+
+def test_an_edit_that_moves_a_kernel_leaves_no_stale_cache_files(tmp_path):
+    """numba names a kernel's cache files after its line: moved by an edit, the old ones would stay for good."""
+    module = tmp_path / "kernels.py"
+    body = "from cranehil.runtime.jit import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
+    code = (f"import json, sys, pathlib; sys.path.insert(0, {str(tmp_path)!r}); import kernels; kernels.twice(2.0); "
+            f"print(json.dumps(sorted(p.name for p in pathlib.Path({str(tmp_path)!r}, '__pycache__').glob('*.nb*'))))")
+
+    def cache_files() -> list[str]:
+        return _fresh(code)
+
+    module.write_text(body)
+    first = cache_files()
+    assert first and all(".twice-3." in name for name in first), first   # the kernel at line 3
+    module.write_text("# moved down a line by an edit\n" + body)
+    second = cache_files()
+    assert second and all(".twice-4." in name for name in second), second   # line 3's files are gone
