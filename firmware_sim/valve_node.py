@@ -4,8 +4,8 @@ Machine bus: Auxiliary Valve Commands (factory program) or joint velocity
 references (joint velocity program), both with rolling counter and checksum
 checked, and gain-scheduled damping (metering and at rest), all taken only
 from the controller it serves (another sender's are counted and reported in
-DM1); parameter get / set / commit and the service-unlock exchange; address
-claim. It sends Estimated and Measured Flow,
+DM1); parameter get / set / commit and the service-unlock exchange
+(`valve_service`); address claim. It sends Estimated and Measured Flow,
 its status, its converted analog inputs and DM1. Rig bus: the spool reference
 to the plant's physical spool out, the actual spool position and the two
 analog input voltages in. The decisions live in the plain classes it holds.
@@ -21,17 +21,13 @@ import numpy as np
 
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec, Decoded
-from cranehil.dbc.errors import ProtocolError, SignalRangeError
+from cranehil.dbc.errors import ProtocolError
 from cranehil.dbc.vocabulary import (
     DampingDirection,
     FailSafeMode,
     Fmi,
     LimitStatus,
-    ParamCommand,
-    ParamStatus,
     RefMode,
-    UnlockResult,
-    UnlockStep,
     ValveMode,
     ValveProgram,
     ValveState,
@@ -49,10 +45,11 @@ from .damping import DampingGains, DampingUnit
 from .deadband import DeadbandCompensator
 from .factory_program import FactoryProgram
 from .joint_velocity_program import JointVelocityProgram
-from .param_store import ParamStore, ParamStoreError
+from .param_store import ParamStore
 from .parameters import ValveParameters, factory_defaults, parameter_defs
 from .service_access import ServiceAccess
 from .spool_monitor import SpoolMonitor
+from .valve_service import ValveService
 
 VALVE_BASE_ADDRESS = 0x80
 NULL_ADDRESS = 0xFE
@@ -72,7 +69,7 @@ class ValveSettings:
     controller_address: int | None = None  # the only sender of its commands (None: the DBC's Controller)
 
 
-class ValveNode(Node):
+class ValveNode(ValveService, Node):
     period_s = 0.01
 
     def __init__(self, joint: JointSpec, settings: ValveSettings, codecs: dict[str, Codec]):
@@ -161,28 +158,6 @@ class ValveNode(Node):
 
     # -- parameters -------------------------------------------------------------
 
-    def _load_parameters(self) -> bool:
-        """Load the committed set; True (parameter fault, defaults in use; `param_fault_reason` says why) if it
-        is unusable."""
-        self.param_fault_reason = ""
-        if self.store is None:
-            return False
-        try:
-            stored = self.store.load()
-        except ParamStoreError as exc:
-            self.param_fault_reason = str(exc)
-            return True
-        if stored is None:
-            return False
-        values, version = stored
-        merged = {**self.params.defaults, **values}
-        problem = self.params.validate(merged)
-        if problem is not None:
-            self.param_fault_reason = str(problem)
-            return True
-        self.params.values, self.params.version = merged, version
-        return False
-
     def _apply_parameters(self) -> None:
         v = self.params.values
         compensator = DeadbandCompensator(self.params.flow_characteristic(), self.joint.rated_flow_m3s,
@@ -205,78 +180,12 @@ class ValveNode(Node):
         self.damping.retract = (self.scheduled_damping.get(DampingDirection.Retract)
                                 or DampingGains(v["DampGainRetract"], v["DampTauRetract"]))
 
-    def _respond(self, request: dict[str, float], status: int, pid: int, value: float) -> None:
-        name = self.params.defs[pid].name
-        self.send("machine", f"ParamResponse_{self.settings.number}", {
-            "Status": status, "Counter": int(request["Counter"]), "ParamId": pid, name: value,
-            "ParamSetVersion": self.params.version % 256})
-
-    def _on_param(self, decoded: Decoded, now: float) -> None:
-        req = decoded.values
-        cmd, pid = int(req["Command"]), int(req["ParamId"])
-        status, value = self.params.get(pid)
-        if cmd != ParamCommand.Get:
-            if not self.access.unlocked:
-                status = ParamStatus.Locked
-            elif cmd == ParamCommand.Set:
-                status = self.params.set(pid, req[self.params.defs[pid].name])
-                if status == ParamStatus.Ok and self.params.validate() is None:
-                    self._apply_parameters()  # live at once; an inconsistent set (a flow curve half
-                    # written) stays staged and the last consistent one keeps running
-            elif cmd == ParamCommand.Commit:
-                status = self._commit()
-            elif cmd == ParamCommand.RestoreDefaults:
-                self.params.restore_defaults()
-                self._apply_parameters()
-            else:
-                status = ParamStatus.BadRequest
-            value = self.params.values[self.params.defs[pid].name]
-        self._respond(req, status, pid, value)
-
-    def _commit(self) -> int:
-        """The `ParamStatus` of committing the parameter set."""
-        if self.params.validate() is not None:
-            return ParamStatus.CommitFailed
-        version = self.params.version + 1
-        if self.store is not None:
-            try:
-                self.store.commit(self.params.values, version)
-            except ParamStoreError:
-                return ParamStatus.CommitFailed
-        self.params.version = version
-        self.param_fault = False
-        return ParamStatus.Ok
-
     def on_rejected(self, sub: Subscription, exc: ProtocolError, msg: AnyFrame) -> None:
         if sub in self._commands:
             self.watchdog.invalid()
             self.sequence_fault = True
-        elif sub is self._param and isinstance(exc, SignalRangeError) and exc.signal != "ParamId":
-            # a set with a value outside the parameter's range: answer, with the value left as it was
-            data = bytes(msg.data)
-            pid = data[1]
-            if pid in self.params.defs:
-                self._respond({"Counter": data[0] >> 4}, ParamStatus.OutOfRange, pid, self.params.get(pid)[1])
-
-    def _on_unlock(self, decoded: Decoded, now: float) -> None:
-        req = decoded.values
-        step, seed = int(req["Step"]), 0
-        if step == UnlockStep.RequestSeed:
-            result, seed = self.access.request_seed(now)
-        elif step == UnlockStep.SendKey:
-            result = self.access.send_key(int(req["Key"]), now)
-        else:
-            result = self.access.lock()
-        # the service tool that unlocked the valve may command it too (the calibration drives the spool), until
-        # the session ends: its own lock, or a request that locks the valve again
-        if result == UnlockResult.Granted:
-            self._service_tool = decoded.source
-        elif not self.access.unlocked:
-            self._service_tool = None
-        tool = (self._service_tool,) if self._service_tool is not None else ()
-        self._avc.sources = self._jvr.sources = frozenset({self._controller, *tool})
-        self.send("machine", f"ServiceUnlockResponse_{self.settings.number}", {
-            "Result": result, "Counter": int(req["Counter"]), "Seed": seed, "AttemptsLeft": self.access.attempts_left})
+        elif sub is self._param:
+            self._param_rejected(exc, msg)
 
     def _on_damping(self, decoded: Decoded, now: float) -> None:
         v = decoded.values
