@@ -23,7 +23,7 @@ import inspect
 import math
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import IntEnum
 from pathlib import Path
 
@@ -63,35 +63,50 @@ class Steps:
     rest_s: float
 
 
+def read_from(*keys: str) -> dict[str, tuple[str, ...]]:
+    """A field's metadata: the top-level keys of a scenario file it is read from (none: worked out, not read)."""
+    return {"keys": keys}
+
+
 @dataclass(frozen=True)
 class Scenario:
-    name: str
-    source: str
-    crane: CraneSpec
-    seed: int
-    shoulder_rad: float
-    start_xy: tuple[float, float]
-    load_kg: float
-    deflection_compensation: bool
-    strategy: int        # a `Strategy`
-    thumbwheel_pct: float
-    valve_program: int   # a `ProgramChoice`
-    gain_scheduling: bool
-    lead_in_s: float
-    settle_s: float
-    segments: list[Segment]
-    waypoints: list[tuple[float, float]]
-    steps: Steps | None
-    bounds: dict[str, float]
-    text: str
-    overrides: tuple[str, ...] = ()   # the --set assignments applied on top of `text`
-    controller: dict[str, float | bool] = field(default_factory=dict)   # the controller's keyword arguments
-    controller_node: str | None = None   # `package.module:Class` of a node that replaces cranehil's controller
-    plant: AsBuilt = field(default_factory=AsBuilt)   # how the run's crane differs from the data sheet
-    valve_store: Path | None = None   # the folder whose committed parameter sets the emulated valves load
-    operator: str = "timed"           # "timed" velocity steps (the thesis's tests) or "seek" each leg's end
-    faults: tuple[Fault, ...] = ()    # what goes wrong during the run
-    expectations: tuple[Expectation, ...] = ()   # how the crane must react
+    """A whole run as its file describes it. Each field says which of the file's keys it is read from
+    (`SCENARIO_KEYS`, the keys a file may have, are those)."""
+
+    name: str = field(metadata=read_from("name", "description"))
+    source: str = field(metadata=read_from())
+    crane: CraneSpec = field(metadata=read_from("crane"))
+    seed: int = field(metadata=read_from("seed"))
+    shoulder_rad: float = field(metadata=read_from("shoulder_deg"))
+    start_xy: tuple[float, float] = field(metadata=read_from("start"))
+    load_kg: float = field(metadata=read_from("load_kg"))
+    deflection_compensation: bool = field(metadata=read_from("deflection_compensation"))
+    strategy: int = field(metadata=read_from("strategy"))              # a `Strategy`
+    thumbwheel_pct: float = field(metadata=read_from("thumbwheel_pct"))
+    valve_program: int = field(metadata=read_from("valve_program"))    # a `ProgramChoice`
+    gain_scheduling: bool = field(metadata=read_from("gain_scheduling"))
+    lead_in_s: float = field(metadata=read_from("lead_in_s"))
+    settle_s: float = field(metadata=read_from("settle_s"))
+    segments: list[Segment] = field(metadata=read_from("path", "steps"))
+    waypoints: list[tuple[float, float]] = field(metadata=read_from("path"))
+    steps: Steps | None = field(metadata=read_from("steps"))
+    bounds: dict[str, float] = field(metadata=read_from("bounds"))
+    text: str = field(metadata=read_from())
+    # the --set assignments applied on top of `text`
+    overrides: tuple[str, ...] = field(default=(), metadata=read_from())
+    # the controller's keyword arguments
+    controller: dict[str, float | bool] = field(default_factory=dict,
+                                                metadata=read_from("controller", "controller_model"))
+    # `package.module:Class` of a node in the controller's place
+    controller_node: str | None = field(default=None, metadata=read_from("controller_node"))
+    # how the run's crane differs from the data sheet
+    plant: AsBuilt = field(default_factory=AsBuilt, metadata=read_from("plant"))
+    # the folder whose committed parameter sets the emulated valves load
+    valve_store: Path | None = field(default=None, metadata=read_from("valve_store"))
+    # "timed" velocity steps (the thesis's tests) or "seek" each leg's end
+    operator: str = field(default="timed", metadata=read_from("operator"))
+    faults: tuple[Fault, ...] = field(default=(), metadata=read_from("faults"))   # what goes wrong during the run
+    expectations: tuple[Expectation, ...] = field(default=(), metadata=read_from("expect"))   # how the crane reacts
 
     def deadman_released(self, now: float) -> bool:
         """Whether a `deadman_release` fault has the operator's dead-man let go at `now`."""
@@ -104,6 +119,9 @@ class Scenario:
             return self.lead_in_s + sum(s.duration_s * (SEEK_TIMEOUT if s.leg is not None else 1.0)
                                         for s in self.segments) + self.settle_s
         return self.lead_in_s + sum(s.duration_s for s in self.segments) + self.settle_s
+
+
+SCENARIO_KEYS = frozenset(key for f in fields(Scenario) for key in f.metadata["keys"])   # a file's top-level keys
 
 
 def apply_override(data: dict, assignment: str) -> None:
@@ -242,10 +260,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     for assignment in overrides or []:
         apply_override(data, assignment)
     cfg = Config(data, str(path))
-    cfg.check_known({"name", "description", "crane", "seed", "shoulder_deg", "load_kg", "lead_in_s", "settle_s",
-                     "deflection_compensation", "strategy", "thumbwheel_pct", "valve_program", "gain_scheduling",
-                     "start", "path", "steps", "bounds", "controller", "plant", "valve_store", "operator",
-                     "controller_model", "controller_node", "faults", "expect"})
+    cfg.check_known(SCENARIO_KEYS)
     seed = _seed(cfg)
     start = cfg.section("start")
     start.check_known({"x_m", "y_m"})

@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.vcan, pytest.mark.slow,
                                  reason="no vcan0/vcan1 (make test runs these in a VM)")]
 
 LEVERS = str(CASES / "lever-steps.toml")
-SHORT = ["steps.move_s=1.0", "steps.rest_s=1.0", "lead_in_s=0.5", "settle_s=0.5",
+SHORT = ["steps.move_s=1.0", "steps.rest_s=1.5", "lead_in_s=0.5", "settle_s=0.5",
          "expect=[{tool_excursion_min_m=0.05}]"]   # a 1 s lever move: 0.12 m
 BUSES = ["--bus", "socketcan:vcan0", "--rig-bus", "socketcan:vcan1"]
 
