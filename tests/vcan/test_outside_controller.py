@@ -6,6 +6,8 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import pytest
 
@@ -31,14 +33,15 @@ def _sets(sets: list[str]) -> list[str]:
     return [a for o in sets for a in ("--set", o)]
 
 
-def reference_controller(runs: int) -> subprocess.Popen:
-    """The reference controller's own process, serving `runs` lockstep runs on vcan0/vcan1."""
-    return subprocess.Popen([sys.executable, str(SOURCE), *BUSES, "--lockstep", "--runs", str(runs)],
+@contextmanager
+def reference_controller(runs: int) -> Iterator[subprocess.Popen]:
+    """The reference controller's own process, serving `runs` lockstep runs on vcan0/vcan1; it must have ended
+    of itself once they are done, and is killed whatever happens (a process left on the bus would join the next
+    test's runs as a second controller)."""
+    proc = subprocess.Popen([sys.executable, str(SOURCE), *BUSES, "--lockstep", "--runs", str(runs)],
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-
-
-def _ended(proc: subprocess.Popen) -> None:
     try:
+        yield proc
         assert proc.wait(120) == 0, proc.stderr.read()
     finally:
         kill_session(proc.pid)
@@ -50,18 +53,16 @@ def _result(proc: subprocess.CompletedProcess) -> dict:
 
 
 def test_up_with_the_reference_controller_joined_records_what_one_process_records(tmp_path):
-    outside = reference_controller(runs=1)
     split = tmp_path / "split.mcap"
-    joined = _result(run_up(LEVERS, *_sets(SHORT), "--emulate", "plant,valves,operator,recorder", "--join",
-                            "Controller", "--out", str(split), "--json"))
-    _ended(outside)
+    with reference_controller(runs=1):
+        joined = _result(run_up(LEVERS, *_sets(SHORT), "--emulate", "plant,valves,operator,recorder", "--join",
+                                "Controller", "--out", str(split), "--json"))
     assert joined["processes"] == 7 and joined["joined"] == ["Controller"] and all(joined["passed"].values())
     assert joined["expectations"][0]["measured"] > 0.05   # its levers moved the crane
-    outside = reference_controller(runs=1)
     local = tmp_path / "local.mcap"
-    done = subprocess.run([sys.executable, "-m", "cranehil", "run", LEVERS, *_sets(SHORT), *BUSES, "--join",
-                           "Controller", "--out", str(local)], capture_output=True, text=True, timeout=600)
-    _ended(outside)
+    with reference_controller(runs=1):
+        done = subprocess.run([sys.executable, "-m", "cranehil", "run", LEVERS, *_sets(SHORT), *BUSES, "--join",
+                               "Controller", "--out", str(local)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert first_difference(split, local) is None
     own = _result(run_up(LEVERS, *_sets(SHORT), "--out", str(tmp_path / "own.mcap"), "--json"))
@@ -71,11 +72,10 @@ def test_up_with_the_reference_controller_joined_records_what_one_process_record
 
 
 def test_the_suite_on_vcan_fails_the_joined_controller_on_the_lost_valve(tmp_path):
-    outside = reference_controller(runs=1)
-    done = subprocess.run([sys.executable, "-m", "cranehil", "test", str(CASES / "lever-valve-silent.toml"), *BUSES,
-                           "--join", "Controller", "--no-vacuity-check", "--set", "settle_s=0.5", "--set",
-                           "steps.rest_s=0.5", "--json"], capture_output=True, text=True, timeout=900)
-    _ended(outside)
+    with reference_controller(runs=1):
+        done = subprocess.run([sys.executable, "-m", "cranehil", "test", str(CASES / "lever-valve-silent.toml"),
+                               *BUSES, "--join", "Controller", "--no-vacuity-check", "--set", "settle_s=0.5", "--set",
+                               "steps.rest_s=0.5", "--json"], capture_output=True, text=True, timeout=900)
     assert done.returncode == 1, done.stderr
     (case,) = json.loads(done.stdout)["results"]
     failed = {c["check"].split(" ")[0] for c in case["checks"] if not c["passed"]}

@@ -7,6 +7,7 @@ guest that `python -m tests.vcan.vm` boots); elsewhere they are skipped, and
 
 import contextlib
 import json
+import math
 import os
 import signal
 import subprocess
@@ -128,8 +129,8 @@ def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path, pair):
     assert first_difference(split, local) is None
     result = json.loads(proc.stdout.splitlines()[-1])
     assert result["passed"] == ran["passed"] and len(result["passed"]) == 6
-    assert [v["measured"] for v in result["expectations"]] == pytest.approx(
-        [v["measured"] for v in ran["expectations"]], nan_ok=True)
+    measured = [math.nan if v["measured"] is None else v["measured"] for v in result["expectations"]]  # JSON null
+    assert measured == pytest.approx([v["measured"] for v in ran["expectations"]], nan_ok=True)
     assert proc.returncode == (0 if all(ran["passed"].values()) else 1)
     modes = [(t / 1e9, values["Mode"]) for t, values in decoded(split, "/machine/ValveStatus_3")]
     assert any(mode == 2 and 1.1 <= t <= 1.6 for t, mode in modes)   # ValveMode.FailSafe during the loss
