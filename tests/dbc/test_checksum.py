@@ -47,3 +47,11 @@ def test_pgns_of_many_identifiers_clear_the_pdu1_destination():
     ids = np.array([0x18FECA80, 0x0CFE2080, 0x0C302080, 0x0C3020FF, 0x18EA00FE], np.int64)
     assert pgns_of(ids).tolist() == [0xFECA, 0xFE20, 0x3000, 0x3000, 0xEA00]
     assert pgns_of(ids).tolist() == [pgn_of(int(i)) for i in ids]
+
+
+def test_crc8_j1850_agrees_with_a_crc_library_cranehil_did_not_write():
+    from crc import Calculator, Crc8
+    stock = Calculator(Crc8.SAEJ1850)
+    rng = np.random.default_rng(7)
+    frames = [b"", b"\x00", bytes(range(256)), *(rng.integers(0, 256, 10, dtype=np.uint8).tobytes() for _ in range(50))]
+    assert [crc8_j1850(f) for f in frames] == [stock.checksum(f) for f in frames]

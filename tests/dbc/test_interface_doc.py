@@ -19,6 +19,7 @@ from pathlib import Path
 
 import cantools
 import pytest
+from crc import Calculator, Crc8
 
 from cranehil.dbc import dm1, j1939, transport
 from cranehil.dbc.checksum import crc8_j1850, message_checksum
@@ -216,15 +217,12 @@ def raised_dtcs() -> set[tuple[int, int, str]]:
     return out
 
 
-def crc8_sae_j1850_bitwise(data: bytes) -> int:
-    """CRC-8 SAE J1850 from its definition, one bit at a time: polynomial 0x1D, initial 0xFF, final XOR 0xFF,
-    most significant bit first, no reflection."""
-    crc = 0xFF
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
+SAE_J1850 = Calculator(Crc8.SAEJ1850)   # the `crc` library's CRC-8 SAE J1850: not the project's
+
+
+def crc8_of_the_crc_library(data: bytes) -> int:
+    """CRC-8 SAE J1850 as an implementation cranehil did not write computes it."""
+    return SAE_J1850.checksum(data)
 
 
 # -- buses and addresses -------------------------------------------------------------------------------------------
@@ -515,9 +513,9 @@ def test_the_crc_is_crc8_sae_j1850():
     text = section("Counters and CRC")
     m = re.search(r"polynomial (0x[0-9A-F]+), initial value (0x[0-9A-F]+), final\s+XOR (0x[0-9A-F]+)", text)
     assert tuple(int(x, 16) for x in m.groups()) == (0x1D, 0xFF, 0xFF)
-    assert crc8_sae_j1850_bitwise(b"123456789") == 0x4B   # the standard check value
+    assert crc8_of_the_crc_library(b"123456789") == 0x4B   # the standard check value
     for data in (b"", b"\x00", b"123456789", bytes(range(256)), b"\xff" * 11):
-        assert crc8_j1850(data) == crc8_sae_j1850_bitwise(data)
+        assert crc8_j1850(data) == crc8_of_the_crc_library(data)
 
 
 def test_worked_example():
@@ -550,7 +548,7 @@ def test_worked_example():
     crc_input = hex_bytes(items["CRC input"])
     assert crc_input == spec.key.to_bytes(3, "little") + data[:7]
     assert crc8_j1850(crc_input) == checksum == message_checksum(spec.key, data, spec.checksum_byte)
-    assert crc8_sae_j1850_bitwise(crc_input) == checksum == data[spec.checksum_byte]
+    assert crc8_of_the_crc_library(crc_input) == checksum == data[spec.checksum_byte]
     # stock cantools decodes the frame to the stated values (and raw values)
     db = DB["machine"]
     for decoded in (db.decode_message("AuxValveCommand_0", data, decode_choices=False),
