@@ -84,19 +84,10 @@ def _refuse_unjudgeable(scenario: Scenario, names: list[str]) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cranehil.dbc.codec import bus_codecs
     from cranehil.rig.recording.run_file import default_out, partial_path, refuse_over_partial
     from cranehil.rig.scenario import load_scenario
-    from cranehil.rig.system.assembly import refuse_faults_on_joined
     scenario = load_scenario(args.scenario, args.overrides)
-    args.join = joined_nodes(args.join, realtime=args.realtime) if args.join is not None else ()
-    names = [n for n in emulated_nodes(args.emulate) if n not in args.join]
-    _refuse_unjudgeable(scenario, names)
-    refuse_faults_on_joined(scenario, args.join, bus_codecs())
-    missing = [n for n in NODE_NAMES if n not in names and n not in args.join]
-    if not args.realtime and missing:
-        raise ValueError(f"lockstep needs every node emulated or joined ({', '.join(missing)} would be real "
-                         "hardware on its own clock): add --realtime, or --join a node that answers the ticks")
+    names = _layout(args, scenario)
     with bus_ports(args.bus, args.rig_bus):   # a bus that does not open is said once, before any node starts
         pass
     out = args.out or default_out(scenario)
@@ -138,16 +129,37 @@ def main(args: argparse.Namespace) -> int:
     finally:
         if status != 0:   # stopped by a death, an interrupt or an error: end every node, the recorder last
             supervisor.stop()
-    wall = time.perf_counter() - t0
+    return _report(args, scenario, supervisor, out, names, sim_s, time.perf_counter() - t0)
+
+
+def _layout(args: argparse.Namespace, scenario: Scenario) -> list[str]:
+    """The nodes to start as processes; what another program is (`--join`, into `args.join`) and what cannot run
+    this way refused first."""
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.rig.system.assembly import refuse_faults_on_joined
+    args.join = joined_nodes(args.join, realtime=args.realtime) if args.join is not None else ()
+    names = [n for n in emulated_nodes(args.emulate) if n not in args.join]
+    _refuse_unjudgeable(scenario, names)
+    refuse_faults_on_joined(scenario, args.join, bus_codecs())
+    missing = [n for n in NODE_NAMES if n not in names and n not in args.join]
+    if not args.realtime and missing:
+        raise ValueError(f"lockstep needs every node emulated or joined ({', '.join(missing)} would be real "
+                         "hardware on its own clock): add --realtime, or --join a node that answers the ticks")
+    return names
+
+
+def _report(args: argparse.Namespace, scenario: Scenario, supervisor: Supervisor, out: Path, names: list[str],
+            sim_s: float, wall_s: float) -> int:
+    """Print the run's verdicts (as JSON with --json); 0 when every one passed, else 1."""
     judged = _judged(scenario, supervisor, out, "Recorder" in names)
     lines = judged.pop("lines")
     result = {"scenario": scenario.name, "seed": scenario.seed, "processes": len(names),
-              "joined": list(args.join), "sim_time_s": sim_s, "wall_time_s": wall, **judged, "mcap": str(out)}
+              "joined": list(args.join), "sim_time_s": sim_s, "wall_time_s": wall_s, **judged, "mcap": str(out)}
     if args.json:
         emit_json(result)
     else:
-        print(f"scenario {scenario.name}: {sim_s:.2f} s simulated in {wall:.2f} s "
-              f"({sim_s / max(wall, 1e-9):.2f}x) by {len(names)} processes"
+        print(f"scenario {scenario.name}: {sim_s:.2f} s simulated in {wall_s:.2f} s "
+              f"({sim_s / max(wall_s, 1e-9):.2f}x) by {len(names)} processes"
               + (f" and {', '.join(args.join)} from outside" if args.join else ""))
         print("\n".join(lines))
         print(f"mcap: {out}")
