@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -86,7 +87,7 @@ class Config:
             raise ConfigError(f"{self._where()} key '{key}' = {value} outside [{minimum}, {maximum}]")
         return value
 
-    def check_known(self, known: set[str]) -> None:
+    def check_known(self, known: Collection[str]) -> None:
         """Reject keys the reader does not know (typos must not pass silently)."""
         unknown = sorted(set(self.data) - known)
         if unknown:

@@ -35,4 +35,4 @@ def test_data_files_ship_with_their_packages():
     assert {"*.dbc", "*.md"} <= set(data["cranehil.dbc"])
     for package, globs in data.items():
         assert all(list(_folder_of(package).glob(g)) for g in globs), package
-    assert "cranehil.model.cranes" in data and "cranehil.rig.scenarios" in data
+    assert "cranehil.model.cranes" in data and "cranehil.rig.operator.scenarios" in data

@@ -7,17 +7,20 @@ here, on import, with `scipy.linalg` hidden from that thread while they load. nu
 then imports SciPy's BLAS itself when it compiles a kernel that needs it (`np.dot`,
 `np.linalg`); only `np.convolve` and `np.correlate` keep numba's own loop.
 
-numba's cache names a kernel's files after its line in the source (`module.kernel-42.py311.nbi`, `.nbc`), so
-an edit that moves a kernel leaves its old files behind, for good (hundreds in a working tree). The first
-kernel of a module compiled in a process prunes that module's cache files older than its source: those are
-stale (numba would not load them: its stamp is the source's time and size), current ones are rewritten as the
-kernels compile.
+numba's cache names a kernel's files after its line in the source (`module.kernel-42.py311.nbi`, `.nbc`)
+and checks only the source of the module that defines it. So an edit that moves a kernel leaves its old files
+behind for good, and an edit to a module whose kernels another module's kernels call (the plant's package)
+would leave the callers' cached code stale. Each module with kernels (or a package compiled as a whole,
+`compiled_together`) keeps the SHA-256 of its sources beside its cache (`*.nbsrc`); when that changes, its
+cache files go before anything is compiled.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import importlib.abc
+import os
 import sys
 import threading
 from collections.abc import Callable, Iterator
@@ -28,7 +31,7 @@ from numba.core.registry import cpu_target
 
 __all__ = ["njit"]
 
-_pruned: set[str] = set()   # the source files whose stale cache files this process has pruned
+_refreshed: set[str] = set()   # the source files whose cache this process has checked
 
 
 class _Hidden(importlib.abc.MetaPathFinder):
@@ -62,30 +65,48 @@ def _start_numba() -> None:
 _start_numba()
 
 
-def prune_stale_cache(source: Path) -> int:
-    """Delete the numba cache files of the module `source` that are older than it; how many."""
-    if not source.exists():
-        return 0
-    newest = source.stat().st_mtime
-    stale = [f for pattern in (f"{source.stem}.*.nbi", f"{source.stem}.*.nbc")
-             for f in (source.parent / "__pycache__").glob(pattern) if f.stat().st_mtime < newest]
-    for f in stale:
-        with contextlib.suppress(OSError):   # another process pruned it first
-            f.unlink()
-    return len(stale)
+def refresh_cache(sources: list[Path], name: str, depends_on: list[Path] | None = None) -> bool:
+    """Delete the numba cache files of the modules `sources` (one folder's) when their content, or that of the
+    modules their kernels call (`depends_on`), differs from what the marker `name.nbsrc` says they were compiled
+    from; write the new marker. True when it deleted. A folder that cannot be written (a read-only mount) keeps
+    its files and its marker."""
+    cache = sources[0].parent / "__pycache__"
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in [*sorted(sources), *(depends_on or [])]
+                                     if f.exists())).hexdigest()
+    marker = cache / f"{name}.nbsrc"
+    with contextlib.suppress(OSError):
+        if marker.read_text() == digest:
+            return False
+    for source in sources:
+        for stale in [*cache.glob(f"{source.stem}.*.nbi"), *cache.glob(f"{source.stem}.*.nbc")]:
+            with contextlib.suppress(OSError):   # another process deleted it first, or the folder is read-only
+                stale.unlink()
+    with contextlib.suppress(OSError):
+        cache.mkdir(exist_ok=True)
+        part = cache / f"{name}.nbsrc.{os.getpid()}"
+        part.write_text(digest)
+        part.replace(marker)
+    return True
 
 
-def _pruning(fn: Callable) -> Callable:
+def compiled_together(package: Path, depends_on: list[Path] | None = None) -> None:
+    """The kernels of the package folder `package` call each other across its modules (and those of the modules
+    `depends_on`): an edit to any of them clears the cache of all. Call it from the package's `__init__` once its
+    modules are imported, before any kernel runs (numba compiles, or loads its cache, at the first call)."""
+    refresh_cache(sorted(package.glob("*.py")), "package", depends_on)
+
+
+def _refreshing(fn: Callable) -> Callable:
     source = fn.__code__.co_filename
-    if source not in _pruned:
-        _pruned.add(source)
-        prune_stale_cache(Path(source))
+    if source not in _refreshed:
+        _refreshed.add(source)
+        refresh_cache([Path(source)], Path(source).stem)
     return fn
 
 
 def njit(*args: object, **options: object) -> Callable:
-    """numba's `njit` (as a decorator, with or without options); the kernel's module's stale cache pruned."""
+    """numba's `njit` (as a decorator, with or without options); the kernel's module's stale cache cleared."""
     if args and callable(args[0]):
-        return numba.njit(_pruning(args[0]), *args[1:], **options)
+        return numba.njit(_refreshing(args[0]), *args[1:], **options)
     decorate = numba.njit(*args, **options)
-    return lambda fn: decorate(_pruning(fn))
+    return lambda fn: decorate(_refreshing(fn))

@@ -90,5 +90,3 @@ def settle_recording(out: Path, recorder: RecorderNode, finished: bool) -> None:
         os.replace(part, out)
     elif not any(recorder.frames.values()):
         part.unlink(missing_ok=True)
-
-

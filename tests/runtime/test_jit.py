@@ -79,7 +79,8 @@ def test_an_edit_that_moves_a_kernel_leaves_no_stale_cache_files(tmp_path):
     module = tmp_path / "kernels.py"
     body = "from cranehil.runtime.jit import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
     code = (f"import json, sys, pathlib; sys.path.insert(0, {str(tmp_path)!r}); import kernels; kernels.twice(2.0); "
-            f"print(json.dumps(sorted(p.name for p in pathlib.Path({str(tmp_path)!r}, '__pycache__').glob('*.nb*'))))")
+            f"cache = pathlib.Path({str(tmp_path)!r}, '__pycache__'); "
+            f"print(json.dumps(sorted(p.name for p in cache.glob('*.nb[ic]'))))")
 
     def cache_files() -> list[str]:
         return _fresh(code)
@@ -90,3 +91,25 @@ def test_an_edit_that_moves_a_kernel_leaves_no_stale_cache_files(tmp_path):
     module.write_text("# moved down a line by an edit\n" + body)
     second = cache_files()
     assert second and all(".twice-4." in name for name in second), second   # line 3's files are gone
+
+
+def test_a_kernel_package_recompiles_the_callers_of_an_edited_module(tmp_path):
+    """numba checks only a kernel's own module: a caller in another module would keep the old callee cached."""
+    package = tmp_path / "kernelpack"
+    package.mkdir()
+    (package / "__init__.py").write_text(
+        "from pathlib import Path\nfrom cranehil.runtime.jit import compiled_together, njit\nfrom .callee import f\n"
+        "@njit(cache=True)\ndef g(x):\n    return 10 * f(x)\n"
+        "compiled_together(Path(__file__).parent)\n")
+    code = f"import json, sys; sys.path.insert(0, {str(tmp_path)!r}); import kernelpack; print(kernelpack.g(1))"
+
+    def called() -> int:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
+        return int(out.stdout.split()[-1])
+
+    (package / "callee.py").write_text("from cranehil.runtime.jit import njit\n@njit(cache=True)\ndef f(x):\n"
+                                       "    return x + 1\n")
+    assert called() == 20
+    (package / "callee.py").write_text("from cranehil.runtime.jit import njit\n@njit(cache=True)\ndef f(x):\n"
+                                       "    return x + 2\n")
+    assert called() == 30   # g recompiled against the edited f, not loaded from its cache

@@ -42,9 +42,12 @@ per 10 ms rig tick run far faster than real time.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from cranehil.runtime.jit import njit
+from cranehil.model import cylinder
+from cranehil.runtime.jit import compiled_together, njit
 
 from .compiled import kernel
 from .cylinders import boom_cylinder
@@ -79,6 +82,9 @@ from .layout import (
 )
 from .mechanics import extension_rates, lever_arms, link_rates, mass_matrix, rope_forces, slew_rates, spool_rates
 from .valves import valve_flows
+
+# its kernels call each other across its modules, and the model's quadrangle: cached as one (before any compiles)
+compiled_together(Path(__file__).parent, depends_on=[Path(cylinder.__file__)])
 
 
 @kernel

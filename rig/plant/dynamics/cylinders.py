@@ -150,5 +150,3 @@ def boom_cylinder(x, sc, geo, hyd, lim, work, j, k_s, inertia, dx, aux):
     chamber_rates(x, sc, hyd, work, j, va, vb, xdot, dx)
     aux[AUX_THETA_C_SHOULDER + j - 1], aux[AUX_TORQUE_SHOULDER + j - 1] = theta_c, f_h * kg   # shoulder, elbow
     return tau
-
-

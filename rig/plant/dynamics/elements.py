@@ -49,8 +49,8 @@ LAMINAR_PA = 1e5      # orifices turn laminar below 1 bar drop
 def _quadrangle(g, theta):
     """Cylinder length (m) of a quadrangle drive, its geometry row `g`, at joint angle `theta` (rad)."""
     q = GEO_QUADRANGLE
-    return quadrangle_length_kernel(theta, g[q], g[q + 1], g[q + 2], g[q + 3], g[q + 4], g[q + 5], g[q + 6], g[q + 7],
-                              g[q + 8], g[q + 9])
+    return quadrangle_length_kernel(theta, g[q], g[q + 1], g[q + 2], g[q + 3], g[q + 4], g[q + 5], g[q + 6],
+                                    g[q + 7], g[q + 8], g[q + 9])
 
 
 @kernel
@@ -165,5 +165,3 @@ def supply_pressure(sc, work):
         else:
             lo = mid
     return 0.5 * (lo + hi)
-
-

@@ -169,5 +169,3 @@ def spool_rates(x, sc, u, dx):
     for j in range(4):
         dx[SPOOL + j] = x[SPOOL_D + j]
         dx[SPOOL_D + j] = sc[WN] * sc[WN] * (u[j] - x[SPOOL + j]) - 2.0 * sc[ZETA_V] * sc[WN] * x[SPOOL_D + j]
-
-

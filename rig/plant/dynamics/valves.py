@@ -139,5 +139,3 @@ def valve_flows(x, sc, hyd, flow, aux, work):
             aux[AUX_FLOW0 + j] = 0.0
     aux[AUX_PUMP_DELIVERED] = q_in_total
     return p_pump, q_in_total
-
-
