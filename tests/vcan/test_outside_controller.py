@@ -65,10 +65,8 @@ def test_up_with_the_reference_controller_joined_records_what_one_process_record
                                "Controller", "--out", str(local)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert first_difference(split, local) is None
-    own = _result(run_up(LEVERS, *_sets(SHORT), "--out", str(tmp_path / "own.mcap"), "--json"))
-    for who, result in (("the reference controller joined", joined), ("cranehil's controller", own)):
-        print(f"cranehil up with {who}: {result['sim_time_s']:.2f} s simulated in {result['wall_time_s']:.2f} s "
-              f"({result['sim_time_s'] / result['wall_time_s']:.2f}x)")
+    print(f"cranehil up with the reference controller joined: {joined['sim_time_s']:.2f} s simulated in "
+          f"{joined['wall_time_s']:.2f} s ({joined['sim_time_s'] / joined['wall_time_s']:.2f}x)")
 
 
 def test_the_suite_on_vcan_fails_the_joined_controller_on_the_lost_valve(tmp_path):
@@ -89,5 +87,7 @@ def test_a_controller_class_runs_as_a_node_process_of_its_own(tmp_path):
     split = tmp_path / "split.mcap"
     result = _result(run_up(LEVERS, *_sets(sets), "--out", str(split), "--json"))
     assert result["processes"] == 8 and all(result["passed"].values()), result
+    print(f"cranehil up with a controller class as its own process: {result['sim_time_s']:.2f} s simulated in "
+          f"{result['wall_time_s']:.2f} s ({result['sim_time_s'] / result['wall_time_s']:.2f}x)")
     assert first_difference(split, local) is None
     assert controller_status_frames(split) == 0   # the class was the controller process, not cranehil's
