@@ -53,15 +53,15 @@ def load_database(path: str | Path) -> cantools.database.Database:
         entry = cache_dir() / f"{_prefix(path)}{hashlib.sha256(content).hexdigest()[:32]}.pickle"
     except RuntimeError as exc:   # no home directory to keep a cache in
         log.debug("no DBC cache (%s): parsing %s", exc, path)
-        return _parse(content)
+        return parse_dbc(content)
     database = _cached(entry)
     if database is None:
-        database = _parse(content)
+        database = parse_dbc(content)
         _store(entry, database, _prefix(path))
     return database
 
 
-def _parse(content: bytes) -> cantools.database.Database:
+def parse_dbc(content: bytes) -> cantools.database.Database:
     """What `cantools.database.load_file` makes of a .dbc file's bytes (cp1252, undecodable bytes replaced)."""
     return cantools.database.load_string(content.decode("cp1252", errors="replace"), database_format="dbc",
                                          strict=True)

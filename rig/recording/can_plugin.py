@@ -7,8 +7,9 @@ when the frame has no channel) in the recorder's raw-frame format 2
 (`frame_batch`): frames that follow each other on one channel are batched
 over up to `BATCH_NS` of bus time, each batch logged at its first frame's time
 stamp, so that the file's order is the order the frames came in. The reader yields the raw
-frames of every such channel of any cranehil recording (format 1 or 2) in
-file order, as `LogFrames` does, with the bus name as the message's channel.
+frames of every such channel of any cranehil recording (format 2; format 1
+is refused, `cranehil recover --upgrade` converts it) in file order, as
+`LogFrames` does, with the bus name as the message's channel.
 """
 
 from __future__ import annotations

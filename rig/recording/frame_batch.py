@@ -8,8 +8,8 @@ from frame to frame (identifiers, lengths, time offsets that are zero in a
 simulated run), so zstd packs them to a few bytes a frame, less than BLF;
 they are read back into numpy columns by a compiled scan (`frame_columns`)
 without a Python object per frame. Recording format 1 (one JSON message per
-frame) is still read (`raw_channels`); the file's `cranehil.recording`
-metadata names the format.
+frame) is only read to upgrade it (`tools.upgrade`); the file's
+`cranehil.recording` metadata names the format.
 """
 
 from __future__ import annotations

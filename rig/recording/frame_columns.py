@@ -5,12 +5,10 @@ frame; analysis needs them far faster. This reader takes the summary's chunk
 index, reads and decompresses one chunk at a time (zstd or lz4, as the MCAP
 specification allows), and a compiled scan walks the chunk's records: each
 Message record on a raw-frame channel is a batch of binary columns (format
-2, `frame_batch`), copied into the columns, or in a format-1 file one
-flat JSON frame (keys in any order), parsed into them.
+2, `frame_batch`), copied into the columns.
 Memory is one chunk plus its columns. Frames come in file order, which for
-the recorder and the `.mcap` plugin is time order; a frame whose JSON cannot
-be parsed, or a batch whose records do not fit its header, is counted in
-`bad`, not yielded. A file without a summary (cut
+the recorder and the `.mcap` plugin is time order; a batch whose records do not fit
+its header is counted in `bad`, not yielded. A file without a summary (cut
 short) is refused with the file named, as `LogFrames` does.
 """
 
@@ -27,7 +25,6 @@ from cranehil.runtime.jit import njit
 
 from .frame_batch import MAX_DATA
 from .log_reader import FrameFilter, LogFrames
-from .raw_channels import raw_format
 
 OP_MESSAGE = 0x05
 _CHUNK_HEAD = struct.Struct("<BQQQQI")   # opcode, record length, start, end, uncompressed size, crc
@@ -45,132 +42,11 @@ class FrameColumns:
     error: np.ndarray        # bool
     remote: np.ndarray       # bool
     dlc: np.ndarray          # int16: the data length in bytes
-    fd_flags: np.ndarray     # uint8: `frame_batch.FD`, `BRS`, `ESI` (format 1: FD when longer than 8 bytes)
+    fd_flags: np.ndarray     # uint8: `frame_batch.FD`, `BRS`, `ESI`
     data: np.ndarray         # uint8, (n, 64), zero past the data
 
     def __len__(self) -> int:
         return len(self.bus)
-
-
-@njit(cache=True, nogil=True)
-def _number(buf, p, end):
-    """A JSON number at p: (value, next position); next = -1 when there is none."""
-    sign = 1.0
-    if p < end and buf[p] == 45:   # '-'
-        sign = -1.0
-        p += 1
-    mant, digits, exp10 = 0, 0, 0
-    while p < end and 48 <= buf[p] <= 57:
-        if digits < 18:
-            mant = mant * 10 + (buf[p] - 48)
-            digits += 1
-        else:
-            exp10 += 1
-        p += 1
-    if p < end and buf[p] == 46:   # '.'
-        p += 1
-        while p < end and 48 <= buf[p] <= 57:
-            if digits < 18:
-                mant = mant * 10 + (buf[p] - 48)
-                digits += 1
-                exp10 -= 1
-            p += 1
-    if digits == 0:
-        return 0.0, -1
-    if p < end and (buf[p] == 101 or buf[p] == 69):   # 'e' / 'E'
-        p += 1
-        esign = 1
-        if p < end and (buf[p] == 45 or buf[p] == 43):
-            esign = -1 if buf[p] == 45 else 1
-            p += 1
-        e = 0
-        while p < end and 48 <= buf[p] <= 57:
-            e = e * 10 + (buf[p] - 48)
-            p += 1
-        exp10 += esign * e
-    value = float(mant)
-    if exp10 > 0:
-        value *= 10.0 ** exp10
-    elif exp10 < 0:
-        value /= 10.0 ** (-exp10)
-    return sign * value, p
-
-
-@njit(cache=True, nogil=True)
-def _hex(c):
-    if 48 <= c <= 57:
-        return c - 48
-    if 97 <= c <= 102:
-        return c - 87
-    if 65 <= c <= 70:
-        return c - 55
-    return -1
-
-
-@njit(cache=True, nogil=True)
-def _frame(buf, p, end, row, ts, arb, ext, err, rem, dlc, data):
-    """Parse one flat JSON frame object in buf[p:end] into row `row`; False when it is not one."""
-    found = 0
-    while p < end and buf[p] != 123:   # '{'
-        p += 1
-    p += 1
-    while p < end:
-        c = buf[p]
-        if c == 125:   # '}'
-            return found == 127
-        if c != 34:    # not '"': separators and spaces
-            p += 1
-            continue
-        k0 = p + 1
-        p = k0
-        while p < end and buf[p] != 34:
-            p += 1
-        klen, first = p - k0, buf[k0]
-        p += 1
-        while p < end and (buf[p] == 58 or buf[p] == 32):   # ':' and spaces
-            p += 1
-        if p >= end:
-            return False
-        v = buf[p]
-        if v == 34:    # a string: only "data" (hex)
-            p += 1
-            n = 0
-            while p + 1 < end and buf[p] != 34:
-                hi, lo = _hex(buf[p]), _hex(buf[p + 1])
-                if hi < 0 or lo < 0 or n >= 64:
-                    return False
-                data[row, n] = hi * 16 + lo
-                n += 1
-                p += 2
-            p += 1
-            if klen == 4 and first == 100:
-                found |= 1
-        elif v == 116 or v == 102:   # true / false
-            flag = v == 116
-            p += 4 if flag else 5
-            if klen == 8 and first == 101:
-                ext[row] = flag
-                found |= 2
-            elif klen == 5 and first == 101:
-                err[row] = flag
-                found |= 4
-            elif klen == 6 and first == 114:
-                rem[row] = flag
-                found |= 8
-        else:
-            value, p = _number(buf, p, end)
-            if p < 0:
-                return False
-            if klen == 9 and first == 116:
-                ts[row] = value
-                found |= 16
-            elif klen == 2 and first == 105:
-                arb[row] = np.int64(value)
-                found |= 32
-            elif klen == 3 and first == 100:
-                dlc[row] = np.int16(value)
-                found |= 64
-    return False
 
 
 @njit(cache=True, nogil=True)
@@ -217,9 +93,8 @@ def _batch(buf, p, end, n, cols, bus_id, t):
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, bus_of_channel, format_of_channel, cols):
-    """Walk a chunk's records into the columns (`_COLUMNS`' order); returns (frames, bad frames or batches)."""
-    ts, arb, ext, err, rem, dlc, fd, data, bus, log_time = cols
+def _scan(buf, bus_of_channel, cols):
+    """Walk a chunk's records into the columns (`_COLUMNS`' order); returns (frames, bad batches)."""
     n, bad, p, size = 0, 0, 0, len(buf)
     while p + 9 <= size:
         op = buf[p]
@@ -232,20 +107,11 @@ def _scan(buf, bus_of_channel, format_of_channel, cols):
         if channel >= len(bus_of_channel) or bus_of_channel[channel] < 0:
             continue
         t = _le(buf, body + 6, 8)
-        if format_of_channel[channel] == 2:
-            after = _batch(buf, body + 22, p, n, cols, bus_of_channel[channel], t)
-            if after < 0:
-                bad += 1
-            else:
-                n = after
-        elif _frame(buf, body + 22, p, n, ts, arb, ext, err, rem, dlc, data):
-            bus[n] = bus_of_channel[channel]
-            log_time[n] = t
-            fd[n] = 1 if dlc[n] > 8 else 0
-            n += 1
-        else:
-            data[n, :] = 0
+        after = _batch(buf, body + 22, p, n, cols, bus_of_channel[channel], t)
+        if after < 0:
             bad += 1
+        else:
+            n = after
     return n, bad
 
 
@@ -264,10 +130,8 @@ class FrameReader:
         channels = {cid: self.buses.index(self.log.topics[ch.topic]) for cid, ch in summary.channels.items()
                     if ch.topic in wanted}
         self._bus_of_channel = np.full(max(summary.channels) + 1, -1, np.int8)
-        self._format_of_channel = np.zeros(max(summary.channels) + 1, np.int8)
         for cid, b in channels.items():
             self._bus_of_channel[cid] = b
-            self._format_of_channel[cid] = raw_format(summary.schemas.get(summary.channels[cid].schema_id))
         start, end = window_ns
         self._chunks = sorted((c for c in summary.chunk_indexes
                                if (start is None or c.message_end_time >= start)
@@ -305,7 +169,7 @@ class FrameReader:
         cols = FrameColumns(np.zeros(cap, np.int8), np.zeros(cap, np.int64), np.zeros(cap), np.zeros(cap, np.int64),
                             np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, bool), np.zeros(cap, np.int16),
                             np.zeros(cap, np.uint8), np.zeros((cap, MAX_DATA), np.uint8))
-        n, bad = _scan(buf, self._bus_of_channel, self._format_of_channel, tuple(getattr(cols, k) for k in _COLUMNS))
+        n, bad = _scan(buf, self._bus_of_channel, tuple(getattr(cols, k) for k in _COLUMNS))
         self.bad += bad
         return FrameColumns(*(getattr(cols, k)[:n] for k in FrameColumns.__dataclass_fields__))
 

@@ -1,13 +1,14 @@
 """The raw frames of a recording, streamed with filters, for the tools that read logs.
 
-Any cranehil MCAP (or one written by `can_logger -f x.mcap`), of recording
-format 1 or 2, has one raw-frame channel per bus; `LogFrames` yields them in
+Any cranehil MCAP (or one written by `can_logger -f x.mcap`) of recording
+format 2 has one raw-frame channel per bus; `LogFrames` yields them in
 file order (time order for the recorder's and the plugin's files) as
 `can.Message`s whose channel is the bus name, without loading the file,
 filtered by bus, time window (s from the first frame, on each frame's log
 time) and message name (through the DBC). Bad input fails with the file
-named: not there, not MCAP, cut short (then `cranehil recover` first), of a
-newer format; malformed frames inside are left out with a warning.
+named: not there, not MCAP, cut short (then `cranehil recover` first), of
+format 1 (then `cranehil recover --upgrade` once) or a newer one; malformed
+frames inside are left out with a warning.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from mcap.reader import make_reader
 
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
-from cranehil.rig.recording.frame_batch import BRS, ESI, FD, FORMAT_VERSION
-from cranehil.rig.recording.raw_channels import frame_count, newer_format, raw_topics
+from cranehil.rig.recording.frame_batch import BRS, ESI, FD
+from cranehil.rig.recording.raw_channels import frame_count, raw_topics, unreadable_format
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -81,17 +82,15 @@ class LogFrames:
                                "`cranehil recover` makes it whole") from None
         if summary is None:
             raise LogError(f"{self.path}: no summary, the recording was cut short (run `cranehil recover` first)")
-        newer = newer_format(metadata)
-        if newer is not None:
-            raise LogError(f"{self.path}: recording format {newer!r}, newer than this cranehil reads "
-                           f"(up to {FORMAT_VERSION}); update cranehil")
+        unreadable = unreadable_format(summary, metadata)
+        if unreadable is not None:
+            raise LogError(f"{self.path}: {unreadable}")
         self.summary = summary
         self.metadata = metadata
-        self._formats = raw_topics(summary, foreign)
-        self.topics = {topic: bus for topic, (bus, _) in self._formats.items()}
+        self.topics = raw_topics(summary, foreign)
         if not self.topics:
             raise LogError(f"{self.path}: no raw-frame channels (/<bus>/frames) in this MCAP file")
-        self.frame_count = frame_count(summary, metadata, self._formats)   # None: unknown (a recovered file)
+        self.frame_count = frame_count(summary, metadata, self.topics)   # None: unknown (a recovered file)
         self.start_ns = summary.statistics.message_start_time if summary.statistics else 0
         self.end_ns = summary.statistics.message_end_time if summary.statistics else 0
         unknown = (self.selection.buses or set()) - set(self.topics.values())

@@ -76,10 +76,12 @@ class RecordingError(RuntimeError):
 class Recording:
     def __init__(self, codecs: dict[str, Codec], stream: BinaryIO, *, name: str, attachments: list[Attachment],
                  metadata: dict[str, str], sim_time: bool = True, close_stream: bool = True,
-                 faults: list[dict] | None = None):
+                 faults: list[dict] | None = None, decode_notes: bool = True):
         """Starts the file on `stream` (closed at the end when `close_stream`); `name` is what errors call it.
         With `sim_time` the raw frames' timestamps are their log times (simulated), else their bus timestamps.
-        `faults` go on their own channel `/faults`, each a message at its start (kind, target, start, end)."""
+        `faults` go on their own channel `/faults`, each a message at its start (kind, target, start, end).
+        With `decode_notes` a frame the DBC does not know, and an error frame, get a line on /log (without:
+        the lines come from elsewhere, `log_line`)."""
         self.codecs = codecs
         self.name = name
         self.sim_time = sim_time
@@ -87,6 +89,7 @@ class Recording:
         self._close_stream = close_stream
         self.error: RecordingError | None = None
         self._unknown_logged: set[tuple[str, int]] = set()
+        self._decode_notes = decode_notes
         self._seq: dict[int, int] = {}
         self._frames: dict[str, int] = {}   # raw frames written, by entries' bus name
         self._closed = False
@@ -144,6 +147,14 @@ class Recording:
             except OSError as exc:
                 self._stopped(exc, f"recording stopped at t = {time_ns / 1e9:.2f} s")
 
+    def log_line(self, line: bytes, time_ns: int) -> None:
+        """A /log message as it is (a `cranehil.Log` JSON object) at `time_ns`."""
+        if self.error is None:
+            try:
+                self.writer.add_messages(time_ns, [(self._log, self._next(self._log), line)])
+            except OSError as exc:
+                self._stopped(exc, f"recording stopped at t = {time_ns / 1e9:.2f} s")
+
     def flush(self, now_s: float) -> None:
         """Finish the open chunk, so that a killed recorder loses nothing before it."""
         if self.error is not None:
@@ -173,9 +184,9 @@ class Recording:
                 group, group_ns = [], time_ns
             batch.append((time_ns, time_ns if self.sim_time else round(timestamp * 1e9),
                           frame_batch.can_id(arb_id, ext, remote, error), dlc, data, 0))
-            if error:   # raw on the bus's channel, and what it says on /log
+            if error and self._decode_notes:   # raw on the bus's channel, and what it says on /log
                 group.append(self._log_line(f"{bus}: error frame: {classify(arb_id, data).describe()}"))
-            elif not (remote or bus not in self.codecs):   # a foreign frame is kept raw only
+            elif not (error or remote or bus not in self.codecs):   # a foreign frame is kept raw only
                 self._decode(group, members, bus, arb_id, data, ext)
         self._end_bus(group, group_ns, batch_bus, batch, members)
         if group:
@@ -202,7 +213,7 @@ class Recording:
         try:
             decoded = self.codecs[bus].decode(arb_id, data, ext)
         except ProtocolError as exc:
-            if (bus, arb_id) not in self._unknown_logged:
+            if self._decode_notes and (bus, arb_id) not in self._unknown_logged:
                 self._unknown_logged.add((bus, arb_id))
                 group.append(self._log_line(f"{bus}: {exc}"))
             return

@@ -1,7 +1,6 @@
 """The columnar reader and decoder give what the per-frame path gives: the same frames, the same values,
-the same rejections, whatever the chunk compression or the JSON's key order."""
+the same rejections, whatever the chunk compression."""
 
-import json
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -13,20 +12,20 @@ from mcap.writer import CompressionType, Writer
 from cranehil.dbc.checksum import message_checksum
 from cranehil.dbc.codec import bus_codecs, machine_codec
 from cranehil.dbc.errors import ProtocolError
+from cranehil.rig.recording import frame_batch
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import LogError
 from cranehil.rig.recording.signal_columns import SignalColumns
 from tests.rig.recording.recorded import raw_frames
 
-FIXTURE = Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap"   # recording format 1 (JSON)
-FORMAT_1 = "cranehil.CanFrame"
+FIXTURE = Path(__file__).parents[2] / "tools" / "fixtures" / "line-short.mcap"
 
 
-def _json_frame(msg: can.Message) -> bytes:
-    """A frame as format 1 wrote it."""
-    return json.dumps({"timestamp": msg.timestamp, "id": msg.arbitration_id, "extended": msg.is_extended_id,
-                       "dlc": msg.dlc, "data": bytes(msg.data).hex(), "error": msg.is_error_frame,
-                       "remote": msg.is_remote_frame}).encode()
+def _batch_of_one(msg: can.Message) -> tuple[int, bytes]:
+    """A frame alone in a format-2 batch, at its log time (ns)."""
+    t = round(msg.timestamp * 1e9)
+    ident = frame_batch.can_id(msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame)
+    return t, frame_batch.encode_batch(t, [(t, t, ident, msg.dlc, bytes(msg.data), 0)])
 
 
 def _columnar(path, min_frames=1 << 16):
@@ -95,10 +94,10 @@ def test_bad_frames_are_rejected_as_the_codec_does_under_any_compression(tmp_pat
     with open(path, "wb") as f:
         w = Writer(f, compression=compression, chunk_size=512)
         w.start()
-        sid = w.register_schema(FORMAT_1, "jsonschema", b"{}")
-        cid = w.register_channel("/machine/frames", "json", sid)
+        sid = w.register_schema(frame_batch.SCHEMA_NAME, frame_batch.SCHEMA_ENCODING, frame_batch.SCHEMA_TEXT)
+        cid = w.register_channel("/machine/frames", frame_batch.MESSAGE_ENCODING, sid)
         for k, msg in enumerate(_frames(codec)):
-            w.add_message(cid, round(msg.timestamp * 1e9), _json_frame(msg), 0, k)
+            w.add_message(cid, *_batch_of_one(msg), 0, k)
         w.finish()
     reader, decoders, got = _columnar(path)
     want, rejected = _per_frame(path)
@@ -109,27 +108,6 @@ def test_bad_frames_are_rejected_as_the_codec_does_under_any_compression(tmp_pat
     # on the remote and error frames, which the columns count as unknown and leave out
     assert decoders["machine"].rejected["AuxValveCommand_0"] == 3 == rejected["machine"] - 3
     assert decoders["machine"].unknown == 1
-
-
-def test_json_in_any_key_order_and_broken_json(tmp_path):
-    path = tmp_path / "order.mcap"
-    texts = [b'{ "data": "0102", "remote": false, "dlc": 2, "id": 1536, "error": false, "extended": false, '
-             b'"timestamp": 1.5e-2 }',
-             b'{"timestamp":0.02,"id":1536,"extended":false,"dlc":2,"data":"0x","error":false,"remote":false}',
-             b'{"timestamp":0.03,"id":1536}']
-    with open(path, "wb") as f:
-        w = Writer(f)
-        w.start()
-        sid = w.register_schema(FORMAT_1, "jsonschema", b"{}")
-        cid = w.register_channel("/machine/frames", "json", sid)
-        for k, text in enumerate(texts):
-            w.add_message(cid, (k + 1) * 10_000_000, text, 0, k)
-        w.finish()
-    reader = FrameReader(path)
-    (batch,) = list(reader.batches())
-    assert reader.bad == 2 and len(batch) == 1
-    assert batch.timestamp_s[0] == pytest.approx(0.015) and batch.arbitration_id[0] == 1536
-    assert batch.dlc[0] == 2 and list(batch.data[0, :3]) == [1, 2, 0] and not batch.extended[0]
 
 
 def test_a_file_cut_short_is_refused_by_name(tmp_path):
