@@ -58,27 +58,15 @@ from .gain_schedule import DampingSchedule, FrequencyFilter, pressure_loop_cap
 from .joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ, JointLoop, position_gains
 from .manual import LeverRamp, lever_rate
 from .setpoint import MAX_ACCEL_M_S2, VelocityRamp, ramp_time_s
-from .supervision import Agreement, SensorPlausibility, valve_faulted
+from .supervisor import Faults, Supervisor
 
 HOLDING_MODES = (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration)   # every valve blocked
 ZERO_GAIN_TAU_S = 0.1   # the damping filter's time constant sent with a zero gain (any would do)
-STARTUP_GRACE_S = 1.0  # sensors and valves not yet heard from are not a fault during start-up
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
 MAX_SLEW_ACCEL = 0.2  # rad/s², the slew rate's ramp in coordinated mode
 ESTIMATE_EVERY = 5  # cycles between natural-frequency estimates (100 ms; the schedule's filter is ≥ 5 periods)
 FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
 LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
-PLAUSIBLE_MARGIN = {"slew": 0.2, "shoulder": 0.15, "elbow": 0.15, "extension": 0.3}  # rad or m beyond the stops
-PLAUSIBLE_RATE = {"slew": 1.0, "shoulder": 1.0, "elbow": 1.5, "extension": 1.5}     # rad/s or m/s
-# A joint's CAN sensor against the valve's analog input of it, compared as each analog frame arrives (their
-# samples at most about 30 ms apart: 1.5 mrad at 0.05 rad/s, 6 mm at 0.2 m/s; the analog input resolves 0.16 mrad
-# and 0.3 mm): a disagreement of more than this (rad or m) for 0.3 s is a stuck, drifting or offset sensor.
-AGREEMENT = {"slew": 0.005, "shoulder": 0.005, "elbow": 0.005, "extension": 0.015}
-AGREEMENT_S = 0.3
-# The pressure at a valve port and at its cylinder differ by the hose's loss (0.05 bar per L/min: a few bar);
-# far more for longer than two pressure frames is a burst hose, the holding valve keeping the cylinder's side.
-HOSE_LOSS_MAX_PA = 30e5
-HOSE_CHECK_S = 0.15
 
 
 class ControllerNode(Node):
@@ -113,8 +101,7 @@ class ControllerNode(Node):
                                         np.array([LIMIT_MARGINS[j] for j in inplane]))
         self.sharing = 1.0
         self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
-        self.faults = {"stale": False, "implausible": False, "valve": False, "operator": False, "hydraulic": False,
-                       "bus_off": False}   # its own machine-bus interface bus-off (until the driver restarts it)
+        self.faults = Faults()   # what the supervisor found at the last cycle
         structure = crane.structure
         self.structure = structure
         self.schedule = DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
@@ -137,17 +124,13 @@ class ControllerNode(Node):
         self._settings = self._from_sender("OperatorSettings", check_sequence=True)
         self._strain = self._from_sender("BeamStrain")
         self._sensors = {j: self._from_sender(msg) for j, msg in JOINT_SENSORS.items()}
-        self._plausible = {j: SensorPlausibility(crane.joint(j).minimum, crane.joint(j).maximum,
-                                                 PLAUSIBLE_MARGIN[j], PLAUSIBLE_RATE[j]) for j in JOINTS}
-        self._valves = {j: self._from_sender(f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS}
-        self._agreement = {j: Agreement(AGREEMENT[j], AGREEMENT_S) for j in JOINTS}
+        self.supervisor = Supervisor(crane, operator=self._op, sensors=self._sensors, strain=self._strain, valves={
+            j: self._from_sender(f"ValveStatus_{crane.joint(j).valve_number}") for j in JOINTS})
         for j in JOINTS:
             self._from_sender(f"ValveAnalogInputs_{crane.joint(j).valve_number}",
-                              handler=lambda d, now, j=j: self._cross_check(j, d.values, now))
-        self._hoses = {(j, side): Agreement(HOSE_LOSS_MAX_PA, HOSE_CHECK_S)
-                       for j in JOINT_PRESSURES for side in ("Piston", "Rod")}
+                              handler=lambda d, now, j=j: self.supervisor.cross_check(j, d.values, now))
         for j, message in JOINT_PRESSURES.items():
-            self._from_sender(message, handler=lambda d, now, j=j: self._hose_check(j, d.values, now))
+            self._from_sender(message, handler=lambda d, now, j=j: self.supervisor.hose_check(j, d.values, now))
         self.rates: dict[str, float] = {}
         for j in JOINTS:
             n = crane.joint(j).valve_number
@@ -220,46 +203,18 @@ class ControllerNode(Node):
         settings = self._settings.values
         return settings is not None and settings["DeflectionCompensation"] == OnOff.On
 
-    def _cross_check(self, joint: str, analog: dict[str, float], now: float) -> None:
-        """The valve's analog reading of `joint` against its CAN sensor's latest."""
-        sensor = self._sensors[joint]
-        if sensor.values is not None and not sensor.is_stale(now):
-            self._agreement[joint].check(sensor.values[JOINT_SENSORS[joint]], analog["Input1Converted"], now)
-
-    def _hose_check(self, joint: str, pressures: dict[str, float], now: float) -> None:
-        for side in ("Piston", "Rod"):
-            self._hoses[(joint, side)].check(pressures[f"{side}Pressure"], pressures[f"{side}PressureAtValve"], now)
-
-    def _supervise(self, now: float) -> bool:
-        """Update the fault flags; True while still starting up (silent sensors and valves are not faults)."""
-        relied_on = [*self._sensors.values(), *([self._strain] if self._compensating else [])]
-        stale = [sub for sub in relied_on if sub.is_stale(now)]
-        starting = now < STARTUP_GRACE_S and all(sub.rx_time is None for sub in stale)
-        self.faults["stale"] = bool(stale) and not starting
-        self.faults["implausible"] = any(
-            not self._plausible[j].check(sub.values[JOINT_SENSORS[j]], sub.rx_time)
-            for j, sub in self._sensors.items() if sub.values is not None) or any(
-            a.failed for a in self._agreement.values())
-        self.faults["hydraulic"] = any(h.failed for h in self._hoses.values())
-        lost = [sub for sub in self._valves.values() if sub.is_stale(now)]
-        reported = any(valve_faulted(sub.values) for sub in self._valves.values() if sub.values is not None)
-        booting = now < STARTUP_GRACE_S and (reported or all(sub.rx_time is None for sub in lost))
-        self.faults["valve"] = self.mode != ControllerMode.Calibration and not booting and (bool(lost) or reported)
-        error = self.bus_errors.get("machine")
-        self.faults["bus_off"] = error is not None and error.state == "bus-off"
-        return (starting and bool(stale)) or (booting and (bool(lost) or reported))
-
     def _control(self, now: float) -> None:
-        starting = self._supervise(now)
+        self.faults = self.supervisor.update(now, compensating=self._compensating,
+                                             calibrating=self.mode == ControllerMode.Calibration,
+                                             moving=self.modes.moving, bus_error=self.bus_errors.get("machine"))
         op = self._op.values
-        operator_ok = op is not None and not self._op.is_stale(now)
-        self.faults["operator"] = not operator_ok and self.modes.moving
-        fault = any(self.faults[k] for k in ("stale", "implausible", "valve", "hydraulic", "bus_off"))
+        operator_ok = self.supervisor.operator_ok(now)
         at_rest = self.ramp.stopped and self.levers.at_rest and self.slew_rate == 0.0
         mode = self.modes.update(modes.ModeInputs(
             requested=int(op["Mode"]) if operator_ok else None,
-            deadman=operator_ok and op["DeadMan"] == DeadMan.Pressed, fault=fault, at_rest=at_rest))
-        if starting or mode in (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration):
+            deadman=operator_ok and op["DeadMan"] == DeadMan.Pressed, fault=self.faults.blocking,
+            at_rest=at_rest))
+        if self.faults.starting_up or mode in (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration):
             self._block_all()
             return
         q = self._measured()
@@ -340,9 +295,9 @@ class ControllerNode(Node):
                 "DeflectionEstimate": max(self._deflection_range.minimum,
                                           min(self._deflection_range.maximum, self.theta_d)),
                 "NaturalFrequency": min(self.natural_frequency_hz, self._frequency_max_hz),
-                "FaultSensorStale": int(self.faults["stale"]),
-                "FaultSensorImplausible": int(self.faults["implausible"]), "FaultValve": int(self.faults["valve"]),
-                "FaultOperatorLost": int(self.faults["operator"]), "FaultHydraulic": int(self.faults["hydraulic"]),
+                "FaultSensorStale": int(self.faults.stale), "FaultSensorImplausible": int(self.faults.implausible),
+                "FaultValve": int(self.faults.valve), "FaultOperatorLost": int(self.faults.operator),
+                "FaultHydraulic": int(self.faults.hydraulic),
                 "FlowLimited": int(self.sharing < 1.0)}
 
     def _gains(self, q: np.ndarray) -> np.ndarray:
@@ -384,17 +339,7 @@ class ControllerNode(Node):
         return {"ToolRefX": x, "ToolRefY": y, "ToolVelRefX": self.ramp.vx, "ToolVelRefY": self.ramp.vy}
 
     def dtcs(self) -> list[dm1.Dtc]:
-        dtcs = []
-        if self.faults["stale"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate))
-        if self.faults["implausible"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.Erratic))
-        if self.faults["hydraulic"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_HYDRAULIC, Fmi.BelowNormal))
-        if self.faults["valve"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_VALVE, Fmi.ConditionExists))
-        if self.faults["operator"]:
-            dtcs.append(dm1.Dtc(dm1.SPN_OPERATOR_INPUT, Fmi.AbnormalUpdateRate))
+        dtcs = self.faults.dtcs()
         if self.foreign_recently(self.now):
             dtcs.append(dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError))
         dtcs += network_dtcs(self)

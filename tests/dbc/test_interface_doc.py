@@ -210,7 +210,8 @@ def raised_dtcs() -> set[tuple[int, int, str]]:
     network = next(f for f in ast.walk(diagnostics) if isinstance(f, ast.FunctionDef) and f.name == "network_dtcs")
     out = set()
     for node, path in (("Valve", ROOT / "firmware_sim" / "valve_node.py"),
-                       ("Controller", ROOT / "gateway" / "controller_node.py")):
+                       ("Controller", ROOT / "gateway" / "controller_node.py"),
+                       ("Controller", ROOT / "gateway" / "supervisor.py")):
         source = path.read_text()
         pairs = dtcs_in(ast.parse(source)) | (dtcs_in(network) if "network_dtcs(self)" in source else set())
         out |= {(spn, fmi, node) for spn, fmi in pairs}

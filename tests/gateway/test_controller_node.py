@@ -10,8 +10,9 @@ import pytest
 
 from cranehil.dbc import dm1
 from cranehil.dbc.vocabulary import JOINT_SENSORS, ControllerMode, Fmi, OperatorMode
-from cranehil.gateway.controller_node import AGREEMENT_S, STARTUP_GRACE_S, ControllerNode
+from cranehil.gateway.controller_node import ControllerNode
 from cranehil.gateway.setpoint import ramp_time_s
+from cranehil.gateway.supervisor import AGREEMENT_S, STARTUP_GRACE_S, Faults
 from cranehil.model.crane import CRANE_DIR, load_crane
 from cranehil.model.structure import estimate_hz
 from cranehil.runtime.can_errors import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
@@ -140,14 +141,14 @@ def test_a_valve_fault_blocks_everything_at_once_and_latches_until_the_operator_
     assert seen == {ControllerMode.Fault}   # cleared, but latched while coordinated is still requested
     assert {m for t, m, *_ in trace if 2.05 < t < 2.3} == {ControllerMode.Off}
     assert first(trace, ControllerMode.Coordinated, after=2.3) < 2.4  # re-engaged
-    assert ctrl.diagnostics is not None and not ctrl.faults["valve"]
+    assert ctrl.diagnostics is not None and not ctrl.faults.valve
 
 
 def test_a_lost_valve_and_an_implausible_sensor_are_faults():
     ctrl, _, trace = run(coordinated_until(NEVER), 1.8, valves=Valves(lost_s=1.2))
     # last status at 1.1 s; stale after 3 x 100 ms
     assert 1.1 + 0.3 < first(trace, ControllerMode.Fault) <= 1.1 + 0.3 + 0.05
-    assert ctrl.faults["valve"]
+    assert ctrl.faults.valve
     ctrl, _, trace = run(coordinated_until(NEVER), 1.5, sensors=Sensors(jump_s=1.0, jump=0.05))
     assert 1.0 < first(trace, ControllerMode.Fault) < 1.1 and ctrl.mode == ControllerMode.Fault  # latched
     assert blocked_after(trace, first(trace, ControllerMode.Fault))
@@ -221,14 +222,14 @@ def test_a_sensor_that_disagrees_with_its_valves_analog_input_for_longer_than_th
     assert first(trace, ControllerMode.Coordinated) < 0.1 + STARTUP_GRACE_S
     assert ControllerMode.Fault not in {m for t, m, *_ in trace if t < 1.0}
     if case != "disagree":
-        assert ControllerMode.Fault not in {m for _, m, *_ in trace} and not any(ctrl.faults.values())
+        assert ControllerMode.Fault not in {m for _, m, *_ in trace} and ctrl.faults == Faults()
         assert ctrl.mode == ControllerMode.Coordinated
         return
     assert ControllerMode.Fault in {m for _, m, *_ in trace}, ctrl.faults
     fault = first(trace, ControllerMode.Fault)
     # the first disagreeing frame at 1.0 s, seen at 1.01 s; the first after the filter time at 1.4 s
     assert 1.0 + AGREEMENT_S < fault <= 1.01 + AGREEMENT_S + ANALOG_PERIOD_S + ctrl.period_s + 1e-9
-    assert ctrl.faults["implausible"] and ctrl.mode == ControllerMode.Fault   # latched
+    assert ctrl.faults.implausible and ctrl.mode == ControllerMode.Fault   # latched
     assert blocked_after(trace, fault)
     assert dm1.dtc_of(op.dm1.values) == dm1.Dtc(dm1.SPN_SENSOR, Fmi.Erratic, 1)   # on the bus
 
@@ -247,7 +248,7 @@ def test_the_controller_takes_each_sensor_only_from_its_address():
     ctrl = ControllerNode(CRANE, CODECS)
     op = Operator(coordinated_until(NEVER))
     LocalRunner([Sensors(), Valves(), ForeignSensor(), op, ctrl], private_ports(), 0.01).run_in_process(1.0)
-    assert ctrl.mode == ControllerMode.Coordinated and not any(ctrl.faults.values())
+    assert ctrl.mode == ControllerMode.Coordinated and ctrl.faults == Faults()
     assert ctrl._sensors["elbow"].values["ElbowAngle"] == pytest.approx(POSE["ElbowAngle"], abs=1e-3)
     assert ctrl._sensors["elbow"].foreign >= 45
     assert dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError) in [dm1.Dtc(d.spn, d.fmi) for d in ctrl.dtcs()]
@@ -280,7 +281,7 @@ def test_a_bus_off_of_its_own_interface_is_a_fault_reported_once_the_driver_has_
     seen = []
 
     def sample():
-        seen.append((ctrl.now, ctrl.mode, [dm1.Dtc(d.spn, d.fmi) for d in ctrl.dtcs()], ctrl.faults["bus_off"]))
+        seen.append((ctrl.now, ctrl.mode, [dm1.Dtc(d.spn, d.fmi) for d in ctrl.dtcs()], ctrl.faults.bus_off))
         return False
 
     nodes = [Sensors(), Valves(), Driver(), Operator(coordinated_until(NEVER)), ctrl]

@@ -170,13 +170,13 @@ def test_j1939acd_winning_a_valves_address_silences_it_and_the_controller_report
             while time.monotonic() < deadline and not elbow.claim.claimed:
                 time.sleep(0.1)
             time.sleep(5.0)   # past the controller's start-up grace, every valve heard
-            before = controller.faults["valve"]
+            before = controller.faults.valve
             acd = subprocess.Popen([j1939acd, "-r", "0x82", "-a", "0x82", f"{winner:016x}", "vcan0"],
                                    stderr=subprocess.DEVNULL)
             deadline = time.monotonic() + 15
-            while time.monotonic() < deadline and not controller.faults["valve"]:
+            while time.monotonic() < deadline and not controller.faults.valve:
                 time.sleep(0.1)
-            after = controller.faults["valve"]
+            after = controller.faults.valve
     finally:
         if acd is not None:
             acd.terminate()
