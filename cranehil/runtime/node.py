@@ -10,8 +10,10 @@ control, counted, never mixed into the rolling-counter check). Malformed frames,
 identifiers and out-of-range values are counted and logged, never raised: a
 node survives any traffic. The same node runs under the lockstep and the
 real-time runner; time is whatever the runner says it is, in seconds. A
-node's `transceiver` (None: a healthy one) stands between it and the buses,
-where a rig injects bus-level faults; its `value_filter` sees the values of
+node's `transceiver` stands between it and the buses: `HEALTHY` passes every
+frame both ways and keeps the node running; a rig puts a faulty one there
+(`rig.faults.frame_gate`), and the node's frames take the same one path
+through either. Its `value_filter` sees the values of
 every cyclic message before they are encoded, where a rig corrupts sensors.
 A frame the interface refuses (a full transmit queue, bus-off) is counted per
 bus (`tx_failed`), never raised out of the cycle; an error frame from the
@@ -23,7 +25,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter, deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -44,22 +46,44 @@ ValueFilter = Callable[[str, str, "dict[str, float]", float], "dict[str, float] 
 
 
 class Transceiver(Protocol):
-    """What stands between a node and its buses (a rig's fault injection; no transceiver: a healthy one)."""
+    """What stands between a node and its buses (`HEALTHY`, or a rig's fault injection)."""
 
-    def outgoing(self, bus: str, msg: AnyFrame, now: float) -> list[AnyFrame]:
+    def outgoing(self, bus: str, msg: AnyFrame, now: float) -> Sequence[AnyFrame]:
         """The frames that reach the bus when the node sends `msg` (none, it, changed, or more)."""
 
-    def held(self, now: float) -> list[tuple[str, AnyFrame]]:
+    def held(self, now: float) -> Sequence[tuple[str, AnyFrame]]:
         """Frames held back earlier that are due on their bus now."""
 
-    def lets_in(self, bus: str, msg: AnyFrame, now: float) -> bool:
-        """Whether a received frame reaches the node."""
+    def admitted(self, bus: str, frames: list[AnyFrame], now: float) -> list[AnyFrame]:
+        """Of frames received from `bus`, those that reach the node."""
 
     def running(self, now: float) -> bool:
         """Whether the node's electronics run (False: powered off or still booting)."""
 
     def restart_due(self, now: float) -> bool:
         """True once when the node powers up again: it starts afresh (`Node.restart`)."""
+
+
+class HealthyTransceiver:
+    """A transceiver without faults: every frame passes both ways, the node always runs."""
+
+    def outgoing(self, bus: str, msg: AnyFrame, now: float) -> tuple[AnyFrame]:
+        return (msg,)
+
+    def held(self, now: float) -> tuple[()]:
+        return ()
+
+    def admitted(self, bus: str, frames: list[AnyFrame], now: float) -> list[AnyFrame]:
+        return frames
+
+    def running(self, now: float) -> bool:
+        return True
+
+    def restart_due(self, now: float) -> bool:
+        return False
+
+
+HEALTHY = HealthyTransceiver()
 
 DEFAULT_STALE_CYCLES = 3.0
 FOREIGN_WINDOW_S = 1.0   # a foreign sender is reported for this long after its last frame
@@ -129,8 +153,7 @@ class Node:
         self._cyclic: list[Cyclic] = []
         self._counters: dict[tuple[str, str], int] = {}
         self._hooks_sent = type(self).on_sent is not Node.on_sent
-        self._own_send_frame = type(self).send_frame is not Node.send_frame   # then every frame goes through it
-        self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int, bool]] = {}
+        self._tx: dict[tuple[str, str, int | None, int | None], tuple[MessageSpec, int]] = {}
         self.sent: dict[str, int] = dict.fromkeys(codecs, 0)   # frames sent per bus
         # of those, the bus's own frames (`Codec.is_own`): what lockstep counts
         self.sent_own: dict[str, int] = dict.fromkeys(codecs, 0)
@@ -140,7 +163,7 @@ class Node:
         self.errors: Counter[tuple[str, str]] = Counter()
         self.now = 0.0
         self._next_step: float | None = None
-        self.transceiver: Transceiver | None = None
+        self.transceiver: Transceiver = HEALTHY
         self.value_filter: ValueFilter | None = None
         self.last_foreign_s: float | None = None   # when a frame from a sender it does not take last arrived
 
@@ -201,7 +224,7 @@ class Node:
         tx = self._tx.get((bus, name, source, destination))
         if tx is None:
             tx = self._transmission(bus, name, source, destination)
-        spec, arb, own = tx
+        spec, arb = tx
         if spec.has_counter and "Counter" not in values:
             key = (bus, name)
             counter = self._counters.get(key, -1) + 1 & 0xF
@@ -212,31 +235,25 @@ class Node:
         except ProtocolError as exc:
             self._count_error(bus, exc, name)
             return False
-        msg = Frame(self.now, arb, spec.is_extended, data)
-        if self.transceiver is not None or self._own_send_frame:
-            return self.send_frame(bus, msg)
-        return self._transmit(bus, msg, own)
+        return self.send_frame(bus, Frame(self.now, arb, spec.is_extended, data))
 
     def _transmission(self, bus: str, name: str, source: int | None,
-                      destination: int | None) -> tuple[MessageSpec, int, bool]:
-        """The message, its identifier (this node's or the given source address) and whether that is one of the
-        bus's own (`Codec.is_own`), worked out once."""
+                      destination: int | None) -> tuple[MessageSpec, int]:
+        """The message and its identifier (this node's or the given source address), worked out once."""
         codec = self.codecs[bus]
         spec = codec.message(name)
         src = source if source is not None else self.source_address
         arb = codec.arbitration_id(spec, src, destination)
-        tx = self._tx[(bus, name, source, destination)] = (spec, arb, codec.is_own(arb, spec.is_extended))
+        tx = self._tx[(bus, name, source, destination)] = (spec, arb)
         return tx
 
     def send_frame(self, bus: str, msg: AnyFrame) -> bool:
-        """Send a frame as it is, through the transceiver if there is one; only the frames that reach the bus
-        are counted (`sent`, and `sent_own` for the bus's own, which lockstep waits for). False when the
-        interface refused one."""
+        """Send a frame as it is, through the transceiver; only the frames that reach the bus are counted
+        (`sent`, and `sent_own` for the bus's own, which lockstep waits for). False when the interface refused
+        one."""
         is_own = self.codecs[bus].is_own
-        if self.transceiver is not None:
-            return all([self._transmit(bus, out, is_own(out.arbitration_id, out.is_extended_id))
-                        for out in self.transceiver.outgoing(bus, msg, self.now)])
-        return self._transmit(bus, msg, is_own(msg.arbitration_id, msg.is_extended_id))
+        return all([self._transmit(bus, out, is_own(out.arbitration_id, out.is_extended_id))
+                    for out in self.transceiver.outgoing(bus, msg, self.now)])
 
     def _transmit(self, bus: str, msg: AnyFrame, own: bool) -> bool:
         if not self.ports[bus].send(msg, self.inboxes[bus]):   # refused: never on the bus, counted
@@ -316,24 +333,28 @@ class Node:
 
     def drain(self, bus: str, limit: int | None = None) -> int:
         """Handle up to `limit` frames waiting in the inbox (all of them when None)."""
+        frames = self._from_inbox(bus, limit)
+        handle = self.handle_frame
+        for msg in frames:
+            handle(bus, msg)
+        return len(frames)
+
+    def _from_inbox(self, bus: str, limit: int | None = None) -> list[AnyFrame]:
+        """Up to `limit` frames taken from the inbox (all when None), those the transceiver lets through (a node
+        that powers up now restarts first)."""
         inbox = self.inboxes.get(bus)
         if not inbox:
-            return 0
+            return []
+        self._power_up_if_due()
         n = len(inbox) if limit is None else min(limit, len(inbox))
-        handle = self.handle_frame if self.transceiver is None else self.receive
-        for _ in range(n):
-            handle(bus, inbox.popleft())
-        return n
+        return self.transceiver.admitted(bus, [inbox.popleft() for _ in range(n)], self.now)
 
     def receive(self, bus: str, msg: AnyFrame) -> None:
-        """Handle one received frame if the transceiver lets it through (a node that powers up now restarts
-        first)."""
-        if self.transceiver is None:
-            self.handle_frame(bus, msg)
-            return
+        """Handle one frame taken from the bus outside the inbox (lockstep's participant, a replay), through the
+        transceiver as `drain` takes them."""
         self._power_up_if_due()
-        if self.transceiver.lets_in(bus, msg, self.now):
-            self.handle_frame(bus, msg)
+        for frame in self.transceiver.admitted(bus, [msg], self.now):
+            self.handle_frame(bus, frame)
 
     def on_bus_error(self, bus: str, error: BusError) -> None:
         """Called with what each error frame of `bus` says (its controller's state, what went wrong)."""
@@ -369,7 +390,8 @@ class Node:
             self.restart()
 
     def _transceiver_tick(self, now: float) -> bool:
-        """Power up if due, send the held-back frames now due; False while the node is not running."""
+        """Power up if due, send the held-back frames now due; False while the node is not running (its
+        electronics off)."""
         self._power_up_if_due()
         for bus, msg in self.transceiver.held(now):
             self._transmit(bus, msg, self.codecs[bus].is_own(msg.arbitration_id, msg.is_extended_id))
@@ -378,7 +400,7 @@ class Node:
     def tick(self, now: float) -> None:
         """Run everything due at `now`: the step, then the cyclic transmissions."""
         self.now = now
-        if self.transceiver is not None and not self._transceiver_tick(now):
+        if not self._transceiver_tick(now):
             return
         if self._next_step is None:
             self._next_step = now

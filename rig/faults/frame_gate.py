@@ -90,12 +90,11 @@ class FrameGate:
             return []
         return [(bus, msg) for bus, msg in due if bus != "machine" or not self._off_machine_bus(now)]
 
-    def lets_in(self, bus: str, msg: AnyFrame, now: float) -> bool:
-        if self._is_clock(bus, msg):
-            return True
-        if self._powered_off(now):
-            return False
-        return bus != "machine" or not any(f.active(now) and f.kind == "bus_off" for f in self.deaf_machine)
+    def admitted(self, bus: str, frames: list[AnyFrame], now: float) -> list[AnyFrame]:
+        """What a node powered off or off the machine bus (bus-off) hears: the lockstep clock's frames only."""
+        deaf = self._powered_off(now) or (
+            bus == "machine" and any(f.active(now) and f.kind == "bus_off" for f in self.deaf_machine))
+        return [msg for msg in frames if self._is_clock(bus, msg)] if deaf else frames
 
     def running(self, now: float) -> bool:
         return not self._powered_off(now)

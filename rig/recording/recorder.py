@@ -79,12 +79,10 @@ class RecorderNode(Node):
     def drain(self, bus: str, limit: int | None = None) -> int:
         """Record up to `limit` frames waiting in the inbox (all when None) in one pass: the recorder hears every
         frame of the run, and a method call per frame costs it more than the recording does."""
-        inbox = self.inboxes.get(bus)
-        if not inbox or self.transceiver is not None:
-            return super().drain(bus, limit)
-        n = len(inbox) if limit is None else min(limit, len(inbox))
-        self._record(bus, [inbox.popleft() for _ in range(n)])
-        return n
+        frames = self._from_inbox(bus, limit)
+        if frames:
+            self._record(bus, frames)
+        return len(frames)
 
     def _record(self, bus: str, frames: Iterable[AnyFrame]) -> None:
         is_own, hears, foreign = self.codecs[bus].is_own, self.hears, foreign_bus(bus)

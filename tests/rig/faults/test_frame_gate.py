@@ -30,6 +30,11 @@ def tick() -> can.Message:
     return can.Message(arbitration_id=CODECS["rig"].message("Tick").frame_id, is_extended_id=False, data=bytes(6))
 
 
+def lets_in(g: FrameGate, bus: str, msg, now: float) -> bool:
+    """Whether the gate lets `msg`, received alone, reach its node."""
+    return g.admitted(bus, [msg], now) == [msg]
+
+
 def gate(kind: str, target: str = "AuxValveCommand_3", at_s: float = 1.0, for_s: float | None = 1.0,
          **params) -> FrameGate:
     defaults = {"frame_drop": {"probability": 1.0}, "frame_duplicate": {"probability": 1.0},
@@ -83,17 +88,17 @@ def test_a_corrupted_command_differs_in_one_bit_and_fails_its_checksum():
 
 def test_bus_off_silences_the_machine_bus_only():
     g = gate("bus_off", target="Controller")
-    assert g.outgoing("machine", status(), 1.5) == [] and not g.lets_in("machine", status(), 1.5)
-    assert g.running(1.5) and g.lets_in("rig", tick(), 1.5)
-    assert len(g.outgoing("machine", status(), 2.5)) == 1 and g.lets_in("machine", status(), 2.5)
+    assert g.outgoing("machine", status(), 1.5) == [] and not lets_in(g, "machine", status(), 1.5)
+    assert g.running(1.5) and lets_in(g, "rig", tick(), 1.5)
+    assert len(g.outgoing("machine", status(), 2.5)) == 1 and lets_in(g, "machine", status(), 2.5)
 
 
 def test_a_reset_valve_is_off_while_it_boots_then_restarts_once():
     g = gate("valve_reset", target="extension", at_s=1.0, for_s=0.2, boot_s=0.2)
     assert g.running(0.9) and not g.restart_due(0.9)
-    assert not g.running(1.1) and g.outgoing("machine", command(), 1.1) == [] and not g.lets_in("rig", command(), 1.1)
+    assert not g.running(1.1) and g.outgoing("machine", command(), 1.1) == [] and not lets_in(g, "rig", command(), 1.1)
     clock = tick()
-    assert g.outgoing("rig", clock, 1.1) == [clock] and g.lets_in("rig", clock, 1.1)   # the simulation's
+    assert g.outgoing("rig", clock, 1.1) == [clock] and lets_in(g, "rig", clock, 1.1)   # the simulation's
     assert g.running(1.2) and g.restart_due(1.2) and not g.restart_due(1.3)
 
 

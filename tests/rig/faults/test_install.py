@@ -10,6 +10,7 @@ from cranehil.rig.faults.spec import KINDS
 from cranehil.rig.operator.bundled import SUITE_DIR
 from cranehil.rig.scenario import load_scenario
 from cranehil.rig.system.assembly import build_nodes
+from cranehil.runtime.node import HEALTHY
 
 OPERATOR_KINDS = ("deadman_release",)   # the operator node reads it from its scenario
 BABBLER_KINDS = ("babbling",)
@@ -29,7 +30,7 @@ def _nodes(name: str, tmp_path):
 def test_a_valve_fault_sits_in_that_valves_transceiver_only(tmp_path):
     nodes = _nodes("valve-silent", tmp_path)   # the extension valve: Valve3
     assert isinstance(nodes["Valve3"].transceiver, FrameGate)
-    assert all(n.transceiver is None for name, n in nodes.items() if name != "Valve3")
+    assert all(n.transceiver is HEALTHY for name, n in nodes.items() if name != "Valve3")
 
 
 def test_sensor_and_plant_faults_go_to_the_plant_and_a_babbler_joins(tmp_path):
@@ -37,4 +38,4 @@ def test_sensor_and_plant_faults_go_to_the_plant_and_a_babbler_joins(tmp_path):
     assert _nodes("hose-burst", tmp_path)["Plant"].faults is not None
     nodes = _nodes("babbling", tmp_path)
     assert isinstance(nodes["Babbler"], BabblerNode) and "Observer" in nodes
-    assert all(n.transceiver is None for n in nodes.values())   # the others' traffic is untouched
+    assert all(n.transceiver is HEALTHY for n in nodes.values())   # the others' traffic is untouched
