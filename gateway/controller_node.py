@@ -23,10 +23,6 @@ damping gains) and leaves them to the calibration tool.
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from cranehil.dbc import dm1
 from cranehil.dbc.codec import Codec
 from cranehil.dbc.vocabulary import (
@@ -46,27 +42,22 @@ from cranehil.dbc.vocabulary import (
     signal_range,
 )
 from cranehil.model.crane import JOINTS, CraneSpec
-from cranehil.model.kinematics import forward
 from cranehil.model.structure import chamber_volumes, estimate_hz
 from cranehil.runtime.diagnostics import Dm1Reporter, network_dtcs
 from cranehil.runtime.node import Node, Subscription
 
-from . import modes, redundancy
-from .deflection import DeflectionEstimator
-from .flow_sharing import sharing_factor
+from . import modes
+from .coordinated import CoordinatedInputs, CoordinatedLaw
 from .gain_schedule import DampingSchedule, FrequencyFilter, pressure_loop_cap
 from .joint_loop import KI_PER_S2, KP_PER_S, KP_PER_S_PER_HZ, JointLoop, position_gains
 from .manual import LeverRamp, lever_rate
-from .setpoint import MAX_ACCEL_M_S2, VelocityRamp, ramp_time_s
+from .setpoint import MAX_ACCEL_M_S2, ramp_time_s
 from .supervisor import Faults, Supervisor
 
 HOLDING_MODES = (ControllerMode.Off, ControllerMode.Fault, ControllerMode.Calibration)   # every valve blocked
 ZERO_GAIN_TAU_S = 0.1   # the damping filter's time constant sent with a zero gain (any would do)
 MAX_SHOULDER_RATE = 0.05  # rad/s at full thumbwheel (manual-shoulder strategy)
-MAX_SLEW_ACCEL = 0.2  # rad/s², the slew rate's ramp in coordinated mode
 ESTIMATE_EVERY = 5  # cycles between natural-frequency estimates (100 ms; the schedule's filter is ≥ 5 periods)
-FORCE_SCALE_N = 2.0e5  # F_max of the minimum-force objective
-LIMIT_MARGINS = {"shoulder": math.radians(5.0), "elbow": math.radians(8.0), "extension": 0.2}
 
 
 class ControllerNode(Node):
@@ -81,26 +72,15 @@ class ControllerNode(Node):
         super().__init__("Controller", codecs, codecs["machine"].node_addresses["Controller"])
         self.crane = crane
         self.modes = modes.ModeMachine()
-        self.max_accel_m_s2 = max_accel_m_s2  # the cap; the ramp rule usually asks for less
-        self.flow_sharing = flow_sharing
         self.frequency_scale = frequency_scale
-        self.ramp = VelocityRamp(self.period_s)
         self.levers = LeverRamp(JOINTS)
-        self.slew_rate = 0.0
-        self.motion_speed = 0.0  # m/s
         self.ramp_time_s = 0.0
         self._cycle = 0
         self.loops = {j: JointLoop(crane.joint(j), kp_per_s, ki_per_s2) for j in JOINTS}
         self.position_gains = (kp_per_s, ki_per_s2, kp_per_s_per_hz)   # scheduled on the natural frequency
+        self.law = CoordinatedLaw(crane, self.period_s, self.loops, max_accel_m_s2=max_accel_m_s2,
+                                  flow_sharing=flow_sharing)
         self.commands = {j: (0.0, ValveState.Blocked) for j in JOINTS}
-        self.tool_ref: tuple[float, float] | None = None
-        self.strategy = Strategy.ElbowExtension
-        inplane = ("shoulder", "elbow", "extension")
-        self.limits = redundancy.Limits(np.array([crane.joint(j).minimum for j in inplane]),
-                                        np.array([crane.joint(j).maximum for j in inplane]),
-                                        np.array([LIMIT_MARGINS[j] for j in inplane]))
-        self.sharing = 1.0
-        self._rated = {j: crane.joint(j).rated_flow_m3s for j in JOINTS}
         self.faults = Faults()   # what the supervisor found at the last cycle
         structure = crane.structure
         self.structure = structure
@@ -117,8 +97,6 @@ class ControllerNode(Node):
         machine = codecs["machine"]
         self._deflection_range = signal_range(machine, "ControllerStatus", "DeflectionEstimate")   # rad
         self._frequency_max_hz = signal_range(machine, "ControllerStatus", "NaturalFrequency").maximum
-        self.deflection = DeflectionEstimator(structure.strain_per_torque_um_m_per_n_m, structure.extension_ei_n_m2)
-        self.theta_d = 0.0
         self._op = self._from_sender("OperatorCommand", check_sequence=True)
         self._levers = self._from_sender("OperatorLevers", check_sequence=True)
         self._settings = self._from_sender("OperatorSettings", check_sequence=True)
@@ -187,11 +165,8 @@ class ControllerNode(Node):
         self.rates = {}
         for loop in self.loops.values():
             loop.reference = None
-        self.ramp.reset()
+        self.law.reset()
         self.levers.reset()
-        self.slew_rate = 0.0
-        self.motion_speed = 0.0
-        self.tool_ref = None
 
     def step(self, now: float) -> None:
         self._control(now)
@@ -209,7 +184,7 @@ class ControllerNode(Node):
                                              moving=self.modes.moving, bus_error=self.bus_errors.get("machine"))
         op = self._op.values
         operator_ok = self.supervisor.operator_ok(now)
-        at_rest = self.ramp.stopped and self.levers.at_rest and self.slew_rate == 0.0
+        at_rest = self.law.at_rest and self.levers.at_rest
         mode = self.modes.update(modes.ModeInputs(
             requested=int(op["Mode"]) if operator_ok else None,
             deadman=operator_ok and op["DeadMan"] == DeadMan.Pressed, fault=self.faults.blocking,
@@ -239,7 +214,7 @@ class ControllerNode(Node):
         levers = self._levers.values if engaged and self._levers.values is not None else {}
         targets = {j: levers[JOINT_LEVERS[j]] / 100.0 for j in JOINTS} if levers else {}
         fractions = self.levers.update(targets, self.period_s, self.ramp_time_s)
-        self.sharing = 1.0
+        self.law.sharing = 1.0
         self.rates = {j: lever_rate(self.crane.joint(j), f, q[j]) for j, f in fractions.items()}
         self.commands = {j: (abs(f) * 100.0, ValveState.Extend if f > 0 else ValveState.Retract) if f
                          else (0.0, ValveState.Blocked) for j, f in fractions.items()}
@@ -249,68 +224,27 @@ class ControllerNode(Node):
     def _coordinated(self, q: dict[str, float], op: dict[str, float] | None, settings: dict[str, float] | None,
                      load: float, now: float) -> None:
         """`op` is the operator's command while coordinated motion is engaged, None while ramping it down."""
-        target = (op["ToolVelocityX"], op["ToolVelocityY"]) if op is not None else (0.0, 0.0)
-        if self._compensating and not self._strain.is_stale(now):
-            # control the virtual elbow angle: where the bent beam really points
-            self.theta_d = self.deflection.update(self._strain.values["BeamStrain"], q["extension"], self.period_s)
-            q["elbow"] += self.theta_d
-        # the motion's speed: the fastest asked for since the crane was last at rest, so starting and stopping
-        # each take one ramp time
-        speed = math.hypot(*target)
-        self.motion_speed = max(self.motion_speed, speed) if not self.ramp.stopped or speed > 0 else 0.0
-        vx, vy = self.ramp.update(*target, max(self.ramp_time_s, self.motion_speed / self.max_accel_m_s2))
-        slew_target = op["SlewRate"] if op is not None else 0.0
-        step = MAX_SLEW_ACCEL * self.period_s
-        self.slew_rate += min(max(slew_target - self.slew_rate, -step), step)
         try:
-            self.strategy = Strategy(int(settings["Strategy"])) if settings is not None else Strategy.ElbowExtension
+            strategy = Strategy(int(settings["Strategy"])) if settings is not None else Strategy.ElbowExtension
         except ValueError:   # a strategy the DBC does not name
-            self.strategy = Strategy.ElbowExtension
-        qv = np.array([q["shoulder"], q["elbow"], q["extension"]])
-        if self.crane.joint("extension").locked:
-            solved = redundancy.two_link(self.crane.l1_m, qv, np.array([vx, vy]))
-        else:
-            thumb = op["ShoulderThumbwheel"] / 100.0 * MAX_SHOULDER_RATE if op is not None else 0.0
-            gains = self._gains(qv) if self.strategy in redundancy.USES_CYLINDER_GAINS else None
-            solved = redundancy.resolve(self.strategy, self.crane.l1_m, qv, np.array([vx, vy]), self.limits,
-                                        shoulder_rate=thumb, gains=gains,
-                                        forces=lambda x: self._static_forces(x, load), force_max=FORCE_SCALE_N)
-        rates = {"shoulder": float(solved[0]), "elbow": float(solved[1]), "extension": float(solved[2]),
-                 "slew": self.slew_rate}
-        demands = {j: self.loops[j].flow_demand(rates[j], q[j]) for j in JOINTS}
-        feedback = {j: self.loops[j].feedback_flow(q[j], self.period_s) for j in JOINTS}
-        self.sharing = sharing_factor(demands, self._rated, self.crane.pump_flow_m3s, feedback) \
-            if self.flow_sharing else 1.0
-        if self.sharing < 1.0:
-            rates = {j: r * self.sharing for j, r in rates.items()}
-            vx, vy = vx * self.sharing, vy * self.sharing
-        if self.tool_ref is None:
-            self.tool_ref = forward(self.crane.l1_m, q["shoulder"], q["elbow"], q["extension"])
-        self.tool_ref = (self.tool_ref[0] + vx * self.period_s, self.tool_ref[1] + vy * self.period_s)
-        self.rates = rates
-        self.commands = {j: self.loops[j].update(rates[j], q[j], self.period_s) for j in JOINTS}
+            strategy = Strategy.ElbowExtension
+        fresh_strain = self._compensating and not self._strain.is_stale(now)
+        self.rates, self.commands = self.law.step(CoordinatedInputs(
+            q, (op["ToolVelocityX"], op["ToolVelocityY"]) if op is not None else (0.0, 0.0),
+            op["SlewRate"] if op is not None else 0.0,
+            op["ShoulderThumbwheel"] / 100.0 * MAX_SHOULDER_RATE if op is not None else 0.0, strategy,
+            self._strain.values["BeamStrain"] if fresh_strain else None, load, self.ramp_time_s))
 
     def _status(self, now: float) -> dict[str, float]:
-        return {"Mode": self.mode, "ActiveStrategy": self.strategy, "FlowSharingFactor": self.sharing,
+        law = self.law
+        return {"Mode": self.mode, "ActiveStrategy": law.strategy, "FlowSharingFactor": law.sharing,
                 "DeflectionEstimate": max(self._deflection_range.minimum,
-                                          min(self._deflection_range.maximum, self.theta_d)),
+                                          min(self._deflection_range.maximum, law.theta_d)),
                 "NaturalFrequency": min(self.natural_frequency_hz, self._frequency_max_hz),
                 "FaultSensorStale": int(self.faults.stale), "FaultSensorImplausible": int(self.faults.implausible),
                 "FaultValve": int(self.faults.valve), "FaultOperatorLost": int(self.faults.operator),
                 "FaultHydraulic": int(self.faults.hydraulic),
-                "FlowLimited": int(self.sharing < 1.0)}
-
-    def _gains(self, q: np.ndarray) -> np.ndarray:
-        return np.array([self.crane.joint(j).geometry.gain(x) for j, x in zip(("shoulder", "elbow", "extension"), q,
-                                                                              strict=True)])
-
-    def _static_forces(self, q: np.ndarray, load_kg: float) -> np.ndarray:
-        """Cylinder forces (N) that hold the crane at q: the minimum-force strategy's model."""
-        s = self.structure
-        t_a, t_b = s.gravity_torques(self.crane.l1_m, q[2], q[0], q[1], load_kg)
-        k = self._gains(q)
-        axial = (s.extension_moving_mass_kg + s.tool_mass_kg + load_kg) * 9.81 * math.sin(q[0] + q[1])
-        return np.array([t_a / k[0], t_b / k[1], axial])
+                "FlowLimited": int(law.sharing < 1.0)}
 
     def _damping_producer(self, joint: str):
         """Scheduled damping for one valve, the two directions in turn; nothing unless scheduling is on."""
@@ -335,8 +269,8 @@ class ControllerNode(Node):
         return produce
 
     def _reference(self, now: float) -> dict[str, float]:
-        x, y = self.tool_ref or (0.0, 0.0)
-        return {"ToolRefX": x, "ToolRefY": y, "ToolVelRefX": self.ramp.vx, "ToolVelRefY": self.ramp.vy}
+        x, y = self.law.tool_ref or (0.0, 0.0)
+        return {"ToolRefX": x, "ToolRefY": y, "ToolVelRefX": self.law.ramp.vx, "ToolVelRefY": self.law.ramp.vy}
 
     def dtcs(self) -> list[dm1.Dtc]:
         dtcs = self.faults.dtcs()

@@ -175,7 +175,7 @@ def test_the_controller_clamps_what_it_sends_to_the_dbc_ranges(sign):
     ctrl = ControllerNode(CRANE, CODECS)
     ctrl._settings.values = {"ValveProgram": ProgramChoice.JointVelocity}
     ctrl.rates = dict.fromkeys(JOINTS, sign * 50.0)
-    ctrl.theta_d, ctrl.natural_frequency_hz = sign * 7.0, 99.0
+    ctrl.law.theta_d, ctrl.natural_frequency_hz = sign * 7.0, 99.0
     for joint in JOINTS:
         message = f"JointVelocityReference_{CRANE.joint(joint).valve_number}"
         assert produce(ctrl, message)["JointVelocityRef"] == dbc_range(MACHINE, message, "JointVelocityRef")[sign > 0]

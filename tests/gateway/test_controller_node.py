@@ -83,7 +83,7 @@ def run(script, duration_s, sensors=None, valves=None, others=()):
     trace = []
 
     def sample():
-        trace.append((ctrl.now, ctrl.mode, ctrl.ramp.vx, {n: s.values and s.values["ValveState"]
+        trace.append((ctrl.now, ctrl.mode, ctrl.law.ramp.vx, {n: s.values and s.values["ValveState"]
                                                           for n, s in op.avc.items()},
                       {n: s.values and s.values["PortFlowCommandExt"] for n, s in op.avc.items()},
                       {n: s.rx_time for n, s in op.avc.items()}))
