@@ -47,7 +47,6 @@ from .factory_program import FactoryProgram
 from .joint_velocity_program import JointVelocityProgram
 from .param_store import ParamStore
 from .parameters import ValveParameters, factory_defaults, parameter_defs
-from .service_access import ServiceAccess
 from .spool_monitor import SpoolMonitor
 from .valve_service import ValveService
 
@@ -69,7 +68,7 @@ class ValveSettings:
     controller_address: int | None = None  # the only sender of its commands (None: the DBC's Controller)
 
 
-class ValveNode(ValveService, Node):
+class ValveNode(Node):
     period_s = 0.01
 
     def __init__(self, joint: JointSpec, settings: ValveSettings, codecs: dict[str, Codec]):
@@ -79,7 +78,10 @@ class ValveNode(ValveService, Node):
         self.settings = settings
         self.rng = np.random.default_rng([settings.seed, n])
         self._defs = parameter_defs(codecs["machine"], n)
-        self.store = ParamStore(settings.store_path) if settings.store_path else None
+        self._store = ParamStore(settings.store_path) if settings.store_path else None
+        machine = codecs["machine"]
+        self._controller = settings.controller_address if settings.controller_address is not None \
+            else machine.node_addresses["Controller"]
         self._power_up()
         machine = codecs["machine"]
         self._estimated_max_pct = tuple(signal_range(machine, f"AuxValveEstimatedFlow_{n}", f"{d}EstimatedFlow").maximum
@@ -93,10 +95,7 @@ class ValveNode(ValveService, Node):
         inputs = machine.message(f"ValveAnalogInputs_{n}").by_name
         self.position_scale = analog.LENGTH if inputs["Input1Converted"].unit == "m" else analog.ANGLE
         self.force_scale = analog.STRAIN if inputs["Input2Converted"].unit == "um/m" else analog.PRESSURE
-        self._controller = settings.controller_address if settings.controller_address is not None \
-            else machine.node_addresses["Controller"]
-        self._service_tool: int | None = None   # the source address of the unlocked service session, if any
-        controller = {self._controller}   # commands from anyone else are foreign (but see `_on_unlock`)
+        controller = {self._controller}   # commands from anyone else are foreign (but see `_take_commands_from`)
         self._avc = self.subscribe("machine", f"AuxValveCommand_{n}", check_sequence=True, handler=self._on_command,
                                    sources=controller)
         self._jvr = self.subscribe("machine", f"JointVelocityReference_{n}", check_sequence=True,
@@ -104,8 +103,10 @@ class ValveNode(ValveService, Node):
         self._commands = (self._avc, self._jvr)
         self.subscribe("machine", f"ValveDamping_{n}", check_sequence=True, handler=self._on_damping,
                        sources=controller)
-        self._param = self.subscribe("machine", f"ParamRequest_{n}", handler=self._on_param)
-        self.subscribe("machine", f"ServiceUnlockRequest_{n}", handler=self._on_unlock)
+        self._param = self.subscribe("machine", f"ParamRequest_{n}",
+                                     handler=lambda decoded, now: self.service.on_param(decoded, now))
+        self.subscribe("machine", f"ServiceUnlockRequest_{n}",
+                       handler=lambda decoded, now: self.service.on_unlock(decoded, now))
         self.subscribe("machine", "AddressClaimed", handler=self._on_claim)
         self.subscribe("machine", "Request", handler=self._on_request)
         self._io = self.subscribe("rig", f"ValveInputs_{n}", handler=self._on_inputs)
@@ -123,8 +124,9 @@ class ValveNode(ValveService, Node):
         self.params = ValveParameters(self._defs, factory_defaults(self.joint))
         if settings.program is not None:
             self.params.defaults["ActiveProgram"] = self.params.values["ActiveProgram"] = settings.program
-        self.param_fault = self._load_parameters()
-        self.access = ServiceAccess(self.rng)
+        self.service = ValveService(n, self.params, self._store, self.rng,
+                                    respond=lambda name, values: self.send("machine", name, values),
+                                    on_applied=self._apply_parameters, on_session=self._take_commands_from)
         self.claim = AddressClaim(settings.source_address, {
             "IdentityNumber": settings.identity, "ManufacturerCode": NAME_MANUFACTURER, "EcuInstance": 0,
             "FunctionInstance": n, "Function": NAME_FUNCTION, "Reserved": 0, "VehicleSystem": 0,
@@ -149,12 +151,15 @@ class ValveNode(ValveService, Node):
         """A power cycle: what was in RAM (uncommitted parameters, damping gains, the last commands and their
         counters) is gone; the valve boots with its committed set and claims its address again."""
         super().restart()
-        self._power_up()
-        self._service_tool = None   # the service session is gone
-        self._avc.sources = self._jvr.sources = frozenset({self._controller})
+        self._power_up()   # the service session is gone with the old service
+        self._take_commands_from(None)
         for sub in self.subscriptions():
             sub.values, sub.rx_time, sub.source = None, None, None
             sub.sequences.clear()
+
+    def _take_commands_from(self, tool: int | None) -> None:
+        """Commands count from the controller, and from the service `tool` while its session lasts."""
+        self._avc.sources = self._jvr.sources = frozenset({self._controller, *(() if tool is None else (tool,))})
 
     # -- parameters -------------------------------------------------------------
 
@@ -185,7 +190,7 @@ class ValveNode(ValveService, Node):
             self.watchdog.invalid()
             self.sequence_fault = True
         elif sub is self._param:
-            self._param_rejected(exc, msg)
+            self.service.on_rejected(exc, msg)
 
     def _on_damping(self, decoded: Decoded, now: float) -> None:
         v = decoded.values
@@ -320,7 +325,7 @@ class ValveNode(ValveService, Node):
             out.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.AbnormalUpdateRate if self._io.is_stale(self.now) else Fmi.Erratic))
         elif self._io.rx_time is None and self.now - self._started_s > self._io.stale_after_s:
             out.append(dm1.Dtc(dm1.SPN_SENSOR, Fmi.VoltageBelowNormal))   # never connected: at their pull-down
-        if self.param_fault:
+        if self.service.param_fault:
             out.append(dm1.Dtc(dm1.SPN_PARAMETERS, Fmi.OutOfCalibration))
         if self.foreign_recently(self.now):
             out.append(dm1.Dtc(dm1.SPN_FOREIGN_SENDER, Fmi.NetworkDataError))
@@ -357,8 +362,8 @@ class ValveNode(ValveService, Node):
             "SpoolPosition": max(self._spool_range.minimum, min(self._spool_range.maximum, self.spool_position)),
             "Program": self.program, "Mode": self.mode, "FaultCommandTimeout": int(self.watchdog.tripped),
             "FaultSpoolMonitor": int(self.monitor.faulted), "FaultSequence": int(self.sequence_fault),
-            "FaultSensor": int(self.sensor_fault), "FaultParameters": int(self.param_fault),
-            "ServiceUnlocked": int(self.access.unlocked), "ParamSetVersion": self.params.version % 256,
+            "FaultSensor": int(self.sensor_fault), "FaultParameters": int(self.service.param_fault),
+            "ServiceUnlocked": int(self.service.access.unlocked), "ParamSetVersion": self.params.version % 256,
         }
 
     def _analog_inputs(self, now: float) -> dict[str, float] | None:

@@ -1,25 +1,50 @@
 """The valve's service side: its parameter set loaded at power-up, the parameter service (get, set, commit,
 restore defaults over ParamRequest / ParamResponse) and the seed-and-key unlock (ServiceUnlockRequest /
 Response), which also lets the unlocked service tool command the valve (the calibration drives the spool) until
-its session ends. A mixin of `ValveNode`, whose state (parameters, access, store, subscriptions) it works on."""
+its session ends.
+
+One `ValveService` lives from one power-up to the next (what it holds is the valve's RAM: the staged
+parameters, the unlock state, the session). It owns the parameter set, the access control and the store; it
+answers through the `respond` it is given, tells the valve to apply a new consistent set (`on_applied`), and
+whom to take commands from besides the controller (`on_session`). No I/O of its own but the store's file.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
 
 from cranehil.dbc.codec import Decoded
 from cranehil.dbc.errors import ProtocolError, SignalRangeError
 from cranehil.dbc.vocabulary import ParamCommand, ParamStatus, UnlockResult, UnlockStep
 from cranehil.runtime.frame import AnyFrame
 
-from .param_store import ParamStoreError
+from .param_store import ParamStore, ParamStoreError
+from .parameters import ValveParameters
+from .service_access import ServiceAccess
+
+Respond = Callable[[str, dict[str, float]], object]   # respond(message name, values): sent on the machine bus
 
 
 class ValveService:
-    """The parameter service and the unlock exchange of a `ValveNode`."""
+    def __init__(self, number: int, params: ValveParameters, store: ParamStore | None, rng: np.random.Generator, *,
+                 respond: Respond, on_applied: Callable[[], None], on_session: Callable[[int | None], None]):
+        """Loads the committed set from `store` into `params` (a parameter fault when it is unusable)."""
+        self.number = number
+        self.params = params
+        self.store = store
+        self.access = ServiceAccess(rng)
+        self._respond_with = respond
+        self._on_applied = on_applied
+        self._on_session = on_session
+        self.tool: int | None = None   # the source address of the unlocked service session, if any
+        self.param_fault_reason = ""
+        self.param_fault = self._load()
 
-    def _load_parameters(self) -> bool:
+    def _load(self) -> bool:
         """Load the committed set; True (parameter fault, defaults in use; `param_fault_reason` says why) if it
         is unusable."""
-        self.param_fault_reason = ""
         if self.store is None:
             return False
         try:
@@ -40,11 +65,12 @@ class ValveService:
 
     def _respond(self, request: dict[str, float], status: int, pid: int, value: float) -> None:
         name = self.params.defs[pid].name
-        self.send("machine", f"ParamResponse_{self.settings.number}", {
+        self._respond_with(f"ParamResponse_{self.number}", {
             "Status": status, "Counter": int(request["Counter"]), "ParamId": pid, name: value,
             "ParamSetVersion": self.params.version % 256})
 
-    def _on_param(self, decoded: Decoded, now: float) -> None:
+    def on_param(self, decoded: Decoded, now: float) -> None:
+        """A ParamRequest: answered, anything but a get only while unlocked."""
         req = decoded.values
         cmd, pid = int(req["Command"]), int(req["ParamId"])
         status, value = self.params.get(pid)
@@ -54,13 +80,13 @@ class ValveService:
             elif cmd == ParamCommand.Set:
                 status = self.params.set(pid, req[self.params.defs[pid].name])
                 if status == ParamStatus.Ok and self.params.validate() is None:
-                    self._apply_parameters()  # live at once; an inconsistent set (a flow curve half
+                    self._on_applied()  # live at once; an inconsistent set (a flow curve half
                     # written) stays staged and the last consistent one keeps running
             elif cmd == ParamCommand.Commit:
                 status = self._commit()
             elif cmd == ParamCommand.RestoreDefaults:
                 self.params.restore_defaults()
-                self._apply_parameters()
+                self._on_applied()
             else:
                 status = ParamStatus.BadRequest
             value = self.params.values[self.params.defs[pid].name]
@@ -80,7 +106,7 @@ class ValveService:
         self.param_fault = False
         return ParamStatus.Ok
 
-    def _param_rejected(self, exc: ProtocolError, msg: AnyFrame) -> None:
+    def on_rejected(self, exc: ProtocolError, msg: AnyFrame) -> None:
         """A parameter request the codec refused: a set with a value outside the parameter's range is answered,
         the value left as it was."""
         if isinstance(exc, SignalRangeError) and exc.signal != "ParamId":
@@ -89,7 +115,10 @@ class ValveService:
             if pid in self.params.defs:
                 self._respond({"Counter": data[0] >> 4}, ParamStatus.OutOfRange, pid, self.params.get(pid)[1])
 
-    def _on_unlock(self, decoded: Decoded, now: float) -> None:
+    def on_unlock(self, decoded: Decoded, now: float) -> None:
+        """A ServiceUnlockRequest: seed, key or lock; the tool that unlocked the valve may command it too (the
+        calibration drives the spool) until the session ends: its own lock, or a request that locks the valve
+        again."""
         req = decoded.values
         step, seed = int(req["Step"]), 0
         if step == UnlockStep.RequestSeed:
@@ -98,13 +127,10 @@ class ValveService:
             result = self.access.send_key(int(req["Key"]), now)
         else:
             result = self.access.lock()
-        # the service tool that unlocked the valve may command it too (the calibration drives the spool), until
-        # the session ends: its own lock, or a request that locks the valve again
         if result == UnlockResult.Granted:
-            self._service_tool = decoded.source
+            self.tool = decoded.source
         elif not self.access.unlocked:
-            self._service_tool = None
-        tool = (self._service_tool,) if self._service_tool is not None else ()
-        self._avc.sources = self._jvr.sources = frozenset({self._controller, *tool})
-        self.send("machine", f"ServiceUnlockResponse_{self.settings.number}", {
+            self.tool = None
+        self._on_session(self.tool)
+        self._respond_with(f"ServiceUnlockResponse_{self.number}", {
             "Result": result, "Counter": int(req["Counter"]), "Seed": seed, "AttemptsLeft": self.access.attempts_left})

@@ -62,8 +62,8 @@ def main(args: argparse.Namespace) -> int:
     settings = ValveSettings(number, VALVE_BASE_ADDRESS + number if args.address is None else args.address,
                              args.store or Path(f"valve-{args.name}.json"), args.seed)
     valve = ValveNode(joint, settings, codecs)
-    if valve.param_fault:   # as DM1 says on the bus: the stored set is unusable, the defaults are in use
-        print(f"valve {number}: {settings.store_path} is unusable ({valve.param_fault_reason}); running on the "
+    if valve.service.param_fault:   # as DM1 says on the bus: the stored set is unusable, the defaults are in use
+        print(f"valve {number}: {settings.store_path} is unusable ({valve.service.param_fault_reason}); running on the "
               f"factory defaults (DM1 SPN {dm1.SPN_PARAMETERS})", file=sys.stderr, flush=True)
     with bus_ports(args.bus, args.rig_bus) as ports:
         print(f"valve {number} ({args.name}) at address 0x{settings.source_address:02X} on {args.bus} / "

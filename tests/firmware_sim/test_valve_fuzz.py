@@ -110,7 +110,7 @@ def test_fuzzed_frames_are_survived_and_write_nothing():
     assert rejected["FrameLengthError"] > 0.4 * PER_ID * len(LISTENED) / 2
     assert rejected["ChecksumError"] > 0
     assert valve.params.values == before and valve.params.version == 0
-    assert not valve.access.unlocked
+    assert not valve.service.access.unlocked
 
     # still a working valve: a fresh valid command sequence drives the spool
     codec = CODECS["machine"]

@@ -50,7 +50,7 @@ def test_three_wrong_keys_lock_out_even_the_right_one():
     valve = make_valve()
     results = run_service(valve, lambda c: [c.send_key(1), c.send_key(2), c.send_key(3), c.unlock()])
     assert [r.status for r in results] == ["Denied", "Denied", "LockedOut", "LockedOut"]
-    assert not valve.access.unlocked
+    assert not valve.service.access.unlocked
 
 
 def test_unlock_set_commit_get_and_version(tmp_path):
@@ -83,12 +83,12 @@ def test_unlock_set_commit_get_and_version(tmp_path):
     assert restarted.params.version == 1
     assert restarted.params.values["DeadbandExtend"] == pytest.approx(0.2)
     assert restarted.compensator.flow.extend.deadband == pytest.approx(0.2)
-    assert not restarted.param_fault and restarted.mode == ValveMode.Init
+    assert not restarted.service.param_fault and restarted.mode == ValveMode.Init
 
 
 def test_a_set_outside_the_range_from_a_foreign_tool_is_answered_out_of_range():
     valve = make_valve()
-    valve.access.unlocked = True
+    valve.service.access.unlocked = True
     codec = CODECS["machine"]
     spec = codec.message("ParamRequest_1")
     data = bytearray(codec.encode(spec.name, {"Command": 1, "Counter": 5, "ParamId": 14, "JointKp": 1.0}))
@@ -131,7 +131,7 @@ def test_damaged_file_gives_defaults_and_a_parameter_fault(tmp_path):
     with pytest.raises(ParamStoreError, match="CRC mismatch"):
         ParamStore(store).load()
     valve = make_valve(store)
-    assert valve.param_fault and valve.params.version == 0
+    assert valve.service.param_fault and valve.params.version == 0
     assert valve.params.values["JointKp"] == pytest.approx(1.0)
 
 
@@ -242,7 +242,8 @@ def test_only_the_tool_that_unlocked_the_valve_may_command_it_besides_the_contro
     commanders = valve.subscription("machine", "AuxValveCommand_1").sources
     assert commanders == {0x20, 0xF9}
     for step in (UnlockStep.RequestSeed, UnlockStep.SendKey):
-        valve._on_unlock(Decoded("ServiceUnlockRequest_1", {"Step": step, "Key": 1, "Counter": 3}, 0x99, 0x81), 9.0)
+        request = Decoded("ServiceUnlockRequest_1", {"Step": step, "Key": 1, "Counter": 3}, 0x99, 0x81)
+        valve.service.on_unlock(request, 9.0)
     assert valve.subscription("machine", "AuxValveCommand_1").sources == {0x20, 0xF9}
     run_service(valve, lambda c: [c.lock()])
     assert valve.subscription("machine", "AuxValveCommand_1").sources == {0x20}

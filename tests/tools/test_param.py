@@ -51,7 +51,7 @@ def test_get_set_commit_and_the_set_survives_in_the_store(valve, capsys):
     assert [line.split()[:3] for line in lines] == [["get", "JointKp", "Ok"], ["get", "CommandTimeout", "Ok"]]
     assert float(lines[1].split()[3]) == pytest.approx(0.1)
     assert param(bus, "set", "JointKp=2.5", "CommandTimeout=0.2") == 0
-    assert node.params.values["JointKp"] == pytest.approx(2.5) and not node.access.unlocked   # locked after
+    assert node.params.values["JointKp"] == pytest.approx(2.5) and not node.service.access.unlocked   # locked after
     assert param(bus, "commit") == 0
     values, version = ParamStore(store).load()
     assert values["JointKp"] == pytest.approx(2.5) and version == 1
