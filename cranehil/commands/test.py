@@ -22,7 +22,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scenario files or folders of them (default: the bundled fault suite)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key in every run (repeatable)")
-    p.add_argument("--junit", type=Path, metavar="FILE", help="write JUnit XML (one testcase per scenario)")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write JUnit XML (a testsuite per scenario, a testcase per check with its measured value "
+                        "and limit)")
+    p.add_argument("--keep-mcap", type=Path, metavar="DIR",
+                   help="record every run into DIR and keep the recordings of the cases that fail "
+                        "(NAME.mcap, and NAME-without-faults.mcap of the vacuity check's run)")
     p.add_argument("--no-vacuity-check", dest="vacuity_check", action="store_false",
                    help="do not also run each case with its [[faults]] removed (by default a case whose checks "
                         "all still hold without its faults is vacuous, and fails)")
@@ -33,6 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rig-bus", default="virtual", help="rig bus, with --join (e.g. socketcan:vcan1)")
     cluster_options(p)
     p.add_argument("--json", action="store_true", help='print {"results": [...], "passed": N, "failed": N}')
+    p.add_argument("--kinds", action="store_true",
+                   help="print every fault kind with its target and keys (unit, default, meaning) and every check "
+                        "with what it is timed from and what it measures, and run nothing")
     p.set_defaults(func=main)
 
 
@@ -55,9 +63,17 @@ def _joined(args: argparse.Namespace) -> tuple[str, ...]:
 def main(args: argparse.Namespace) -> int:
     from cranehil.tools.batch import BatchInterrupted, batch
     from cranehil.tools.suite import junit_xml, plan_cases, results_of, run_case, table
+    if args.kinds:
+        from cranehil.rig.faults import reference
+        print(reference.text())
+        return 0
     check_output("--junit", args.junit)   # before any run
+    check_output("--keep-mcap", args.keep_mcap, folder=True)
     join = _joined(args)
-    cases = plan_cases(args.paths, args.sets, args.vacuity_check, (args.bus, args.rig_bus), join)   # checked first
+    cases = plan_cases(args.paths, args.sets, args.vacuity_check, (args.bus, args.rig_bus), join,
+                       args.keep_mcap)   # checked first
+    if args.keep_mcap is not None:
+        args.keep_mcap.mkdir(parents=True, exist_ok=True)
     try:   # with a joined node, one run at a time: the other program is one
         outcomes = batch(run_case, cases, workers=1 if join else args.workers, scheduler=args.scheduler)
         interrupted = False
@@ -71,6 +87,9 @@ def main(args: argparse.Namespace) -> int:
         print(table(results))
         print(f"{len(results)} scenarios: {passed} passed, {len(results) - passed} failed"
               + (f"; JUnit: {args.junit}" if args.junit else ""))
+        kept = [path for r in results for path in r.get("recordings", [])]
+        if kept:
+            print("recordings of the failed cases: " + ", ".join(kept))
     if args.junit is not None:
         with replacing(args.junit) as part:
             part.write_bytes(junit_xml(results))

@@ -41,6 +41,8 @@ class Param:
     maximum: float | None = None
     choices: tuple[str, ...] = ()  # a string parameter's allowed values
     integer: bool = False
+    unit: str = ""        # "1": a plain number; SIGNAL_UNIT: the target signal's own (rad, m, µm/m, Pa)
+    meaning: str = ""
 
 
 @dataclass(frozen=True)
@@ -50,37 +52,80 @@ class Kind:
     target: str
     params: dict[str, Param] = field(default_factory=dict)
     lasting: bool = True   # False: happens at at_s (a restart, a load falling off), `for_s` means nothing
+    meaning: str = ""
 
+
+SIGNAL_UNIT = "the signal's unit"   # a sensor fault's value is in its target signal's DBC unit (SI)
+TARGETS = {   # what `target` names, by Kind.target
+    "signal": "a sensor's signal, `Message.Signal` (or the message of a one-signal sensor): e.g. `ElbowAngle`",
+    "analog": "a valve's analog input on the rig bus: `ValveInputs_N.AnalogInput1` or `AnalogInput2`",
+    "sensor_message": "a CAN sensor's message: e.g. `SlewAngle`, `BeamStrain`",
+    "valve": "a joint (`slew`, `shoulder`, `elbow`, `extension`) or its valve (`Valve0`..`Valve3`)",
+    "joint": "a joint with a cylinder: `shoulder`, `elbow`, `extension`",
+    "message": "a machine-bus message of the DBC (its identifier is what the babbler floods with)",
+    "message_or_node": "a machine-bus message (its frames, whoever sends them) or a node (every frame it sends)",
+    "node": "a node on the machine bus: " + ", ".join(f"`{n}`" for n in RIG_NODES),
+    "none": "none (leave `target` out)",
+}
+PROBABILITY = Param(1.0, 0.0, 1.0, unit="1", meaning="the chance that each frame is hit, 0 to 1")
 
 KINDS: dict[str, Kind] = {
     # sensors and the analog path (the plant's side of the wire)
-    "sensor_stuck": Kind("signal", {"value": Param(math.nan)}),   # NaN: the value at the fault's start
-    "sensor_offset": Kind("signal", {"value": Param(None)}),
-    "sensor_drift": Kind("signal", {"rate_per_s": Param(None)}),
-    "sensor_noise": Kind("signal", {"std": Param(None, 0.0)}),
-    "wire_break": Kind("analog", {"volts": Param(0.0, 0.0, 5.0)}),   # open circuit: the input's pull-down
-    "sensor_silent": Kind("sensor_message"),
+    "sensor_stuck": Kind("signal", {"value": Param(math.nan, unit=SIGNAL_UNIT, meaning=(
+        "the value it sticks at; left out: the value at the fault's start"))},
+        meaning="the sensor sends one value, its counter and status still fine"),
+    "sensor_offset": Kind("signal", {"value": Param(None, unit=SIGNAL_UNIT, meaning="added to every reading")},
+                          meaning="a sensor mounted or zeroed wrong: a constant error"),
+    "sensor_drift": Kind("signal", {"rate_per_s": Param(None, unit=f"{SIGNAL_UNIT} per s", meaning=(
+        "how fast the error grows (rad/s for an angle, m/s for a length)"))},
+        meaning="an error growing linearly from the fault's start"),
+    "sensor_noise": Kind("signal", {"std": Param(None, 0.0, unit=SIGNAL_UNIT, meaning=(
+        "standard deviation of the Gaussian noise added to each reading (seeded by the run)"))},
+        meaning="a noisy sensor"),
+    "wire_break": Kind("analog", {"volts": Param(0.0, 0.0, 5.0, unit="V", meaning=(
+        "what the input reads with its wire open: the pull-down's voltage"))},
+        meaning="a valve's analog input wire is cut"),   # open circuit: the input's pull-down
+    "sensor_silent": Kind("sensor_message", meaning="the sensor sends nothing"),
     # the valves
-    "valve_silent": Kind("valve"),
-    "spool_stuck": Kind("valve"),
-    "spool_slow": Kind("valve", {"tau_s": Param(0.5, 0.01, 60.0)}),
-    "valve_reset": Kind("valve", {"boot_s": Param(0.2, 0.0, 10.0)}, lasting=False),
+    "valve_silent": Kind("valve", meaning="the valve is dead: no power, nothing sent or heard on either bus, its "
+                                          "spool centred by its spring; it boots when the fault ends"),
+    "spool_stuck": Kind("valve", meaning="the spool sticks where it is, whatever the valve commands"),
+    "spool_slow": Kind("valve", {"tau_s": Param(0.5, 0.01, 60.0, unit="s", meaning=(
+        "the spool's time constant while the fault lasts"))}, meaning="a sluggish spool (dirt, cold oil)"),
+    "valve_reset": Kind("valve", {"boot_s": Param(0.2, 0.0, 10.0, unit="s", meaning=(
+        "how long it is silent while it boots"))}, lasting=False,
+        meaning="the valve restarts at at_s and comes back with an address claim and its committed parameters"),
     # the machine bus
-    "frame_drop": Kind("message_or_node", {"probability": Param(1.0, 0.0, 1.0)}),
-    "frame_delay": Kind("message_or_node", {"delay_ms": Param(None, 0.0, 10000.0)}),
-    "frame_duplicate": Kind("message_or_node", {"probability": Param(1.0, 0.0, 1.0)}),
-    "frame_corrupt": Kind("message_or_node", {"probability": Param(1.0, 0.0, 1.0),
-                                              "bits": Param(1.0, 1.0, 64.0, integer=True),
-                                              "dlc": Param(-1.0, -1.0, 8.0, integer=True)}),   # ≥ 0: a wrong length
-    "babbling": Kind("message", {"frames_per_s": Param(2000.0, 1.0, 20000.0)}),
-    "bus_off": Kind("node"),
+    "frame_drop": Kind("message_or_node", {"probability": PROBABILITY},
+                       meaning="the sender's frames are lost"),
+    "frame_delay": Kind("message_or_node", {"delay_ms": Param(None, 0.0, 10000.0, unit="ms", meaning=(
+        "how long each frame is held back, then sent in order"))}, meaning="the sender's frames arrive late"),
+    "frame_duplicate": Kind("message_or_node", {"probability": PROBABILITY},
+                            meaning="the sender's frames arrive twice (the same counter)"),
+    "frame_corrupt": Kind("message_or_node", {"probability": PROBABILITY,
+                                              "bits": Param(1.0, 1.0, 64.0, integer=True, unit="bits", meaning=(
+                                                  "how many random bits are flipped (the checksum then fails)")),
+                                              "dlc": Param(-1.0, -1.0, 8.0, integer=True, unit="bytes", meaning=(
+                                                  "0 to 8: the frame cut or padded to this length instead; "
+                                                  "-1: flip bits"))},
+                          meaning="the sender's frames are garbled"),   # ≥ 0: a wrong length
+    "babbling": Kind("message", {"frames_per_s": Param(2000.0, 1.0, 20000.0, unit="1/s", meaning=(
+        "how many frames a second the babbler sends"))},
+        meaning="a node outside the rig floods the bus with the target's identifier and garbage data"),
+    "bus_off": Kind("node", meaning="the node's CAN controller leaves the machine bus (its application runs on) "
+                                    "and returns when the fault ends"),
     # hydraulics and load
-    "pump_loss": Kind("none", {"flow_scale": Param(0.0, 0.0, 1.0)}),
-    "hose_burst": Kind("joint", {"chamber": Param("A", choices=("A", "B")), "bore_mm": Param(6.0, 0.5, 30.0)}),
-    "load_drop": Kind("none", lasting=False),
+    "pump_loss": Kind("none", {"flow_scale": Param(0.0, 0.0, 1.0, unit="1", meaning=(
+        "the fraction of the pump's flow left"))}, meaning="the pump delivers less (0: nothing)"),
+    "hose_burst": Kind("joint", {"chamber": Param("A", choices=("A", "B"), unit="A or B", meaning=(
+        "the cylinder chamber whose hose bursts: A the piston side, B the rod side")),
+        "bore_mm": Param(6.0, 0.5, 30.0, unit="mm", meaning="the leak's equivalent orifice diameter")},
+        meaning="a hose between valve and cylinder bursts: its side's pressure is lost at the valve, the holding "
+                "valve keeps the cylinder's"),
+    "load_drop": Kind("none", lasting=False, meaning="the payload falls off at at_s"),
     # the operator
-    "operator_silent": Kind("none"),
-    "deadman_release": Kind("none"),
+    "operator_silent": Kind("none", meaning="the operator's unit sends nothing"),
+    "deadman_release": Kind("none", meaning="the operator lets go of the dead-man switch"),
 }
 
 
@@ -107,6 +152,28 @@ class Fault:
 
 DISTANCES = ("tool_excursion_max_m", "tool_excursion_min_m", "path_deviation_max_m")   # checks of a distance (m)
 CHECKS = ("controller_mode", "valve_state", "dm1_spn", "motion_stops", *DISTANCES, "recovers")
+FROM_START = "the fault's start (`after`), or the run's start"
+#: check: (its value, what it is timed from, what it measures and when it passes)
+CHECK_REFERENCE = {
+    "controller_mode": ("a `ControllerMode` name", FROM_START,
+                        "the latency (s) until the controller's status first shows the mode; at most `within_s`"),
+    "valve_state": ("a `ValveMode` name, with `target` the joint or valve", FROM_START,
+                    "the latency (s) until that valve's status first shows the mode; at most `within_s`"),
+    "dm1_spn": ("an SPN (integer)", FROM_START,
+                "the latency (s) until a DM1 first carries the SPN; at most `within_s` (never: the SPNs that were "
+                "seen are listed)"),
+    "motion_stops": ("true", FROM_START, "when (s) the true tool centre's speed, averaged over 0.5 s, stays below "
+                                         "0.01 m/s to the fault's end (or the run's); at most `within_s`"),
+    "tool_excursion_max_m": ("m", FROM_START, "the farthest (m) the true tool centre gets from where it was at the "
+                                              "start, up to `within_s`; at most the value (a fault at rest)"),
+    "tool_excursion_min_m": ("m, above 0", FROM_START, "the same distance (m); at least the value (proof the fault "
+                                                       "moved the crane)"),
+    "path_deviation_max_m": ("m", FROM_START, "the farthest (m) the true tool centre gets from the planned path, up "
+                                              "to `within_s`; at most the value (a fault in motion)"),
+    "recovers": ("true", "the fault's end (it needs `after` a fault with `for_s`)",
+                 "how long (s) until the controller is heard with its fault flags clear and no valve in fail-safe "
+                 "or fault, and so to the run's end; at most `within_s`"),
+}
 
 
 @dataclass(frozen=True)

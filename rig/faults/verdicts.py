@@ -30,7 +30,7 @@ tool centre (`NEEDS_TRUTH`) not judged: not passed, never failed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -56,11 +56,12 @@ class Verdict:
     unit: str
     passed: bool
     judged: bool = True   # False: the check needs what was not observed (the truth of a real crane's log)
+    note: str = ""        # what was seen instead, when the check never happened (the SPNs a DM1 carried)
 
     def as_dict(self) -> dict:
         return {"index": self.index, "check": self.check, "expectation": self.expectation,
                 "measured": self.measured, "limit": self.limit, "unit": self.unit, "passed": self.passed,
-                "judged": self.judged}
+                "judged": self.judged, "note": self.note}
 
 
 def bound_verdicts(bounds: dict[str, float], metrics: dict[str, float]) -> dict[str, bool]:
@@ -96,7 +97,8 @@ def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations, path: 
     if e.check == "recovers":
         return _recovers(e, t, fault, limit, seen)
     if e.check == "dm1_spn":
-        return _first(e, [d[0] for d in seen.dm1 if d[2] == e.value and d[0] >= t0 - EPS], t0, limit)
+        verdict = _first(e, [d[0] for d in seen.dm1 if d[2] == e.value and d[0] >= t0 - EPS], t0, limit)
+        return verdict if not math.isnan(verdict.measured) else replace(verdict, note=_dm1_seen(seen, t0))
     if e.check == "controller_mode":
         hits = [m == ControllerMode[e.value] for m in seen.controller_mode]
     elif e.check == "valve_state":
@@ -104,6 +106,16 @@ def _judge(e: Expectation, faults: tuple[Fault, ...], seen: Observations, path: 
     else:
         raise ValueError(f"no verdict for the check {e.check!r}")
     return _first(e, [float(x) for x, hit in zip(t, hits, strict=True) if hit and x >= t0 - EPS], t0, limit)
+
+
+def _dm1_seen(seen: Observations, t0: float) -> str:
+    """The SPN/FMI pairs DM1 carried from `t0` on, and from which source addresses."""
+    pairs = sorted({(spn, fmi, source) for t, source, spn, fmi in seen.dm1 if t >= t0 - EPS},
+                   key=lambda p: (p[0], p[1], -1 if p[2] is None else p[2]))
+    if not pairs:
+        return "no DM1 carried a DTC from then on"
+    return "DM1 carried instead: " + ", ".join(
+        f"SPN {spn} FMI {fmi}" + ("" if source is None else f" from 0x{source:02X}") for spn, fmi, source in pairs)
 
 
 def _first(e: Expectation, times: list[float], t0: float, limit: float) -> Verdict:

@@ -5,6 +5,7 @@ import json
 import xml.etree.ElementTree as ET
 
 import pytest
+from mcap.reader import make_reader
 
 from cranehil.cli import main
 from cranehil.rig.operator.bundled import SUITE_DIR
@@ -64,13 +65,23 @@ def test_a_failed_check_is_exit_1_with_its_measured_value_in_the_table_and_the_j
     assert len(failed) == 1 and "command-drop-tight" in failed[0] and "valve_state = FailSafe" in failed[0]
     assert "2 scenarios: 1 passed, 1 failed" in out
     root = ET.parse(junit).getroot()
-    assert root.get("tests") == "2" and root.get("failures") == "1" and root.get("errors") == "0"
-    cases = {c.get("name"): c for c in root.iter("testcase")}
-    assert set(cases) == {"command-drop", "command-drop-tight"}
-    assert cases["command-drop"].find("failure") is None
-    message = cases["command-drop-tight"].find("failure").get("message")
-    assert "valve_state = FailSafe (extension)" in message and "limit 0.05 s" in message
+    suites = {s.get("name"): s for s in root.iter("testsuite")}
+    assert set(suites) == {"cranehil.command-drop", "cranehil.command-drop-tight"}
+    assert root.get("failures") == "1" and root.get("errors") == "0"
+    for ts in suites.values():   # a testcase per check (six) and the vacuity check's, passed ones too
+        cases = ts.findall("testcase")
+        assert ts.get("tests") == str(len(cases)) == "7" and cases[-1].get("name") == "without its faults"
+        assert all({p.get("name") for p in c.iter("property")} >= {"measured", "limit", "unit"} for c in cases[:-1])
+    assert root.get("tests") == "14"
+    (failed,) = [c for c in root.iter("testcase") if c.find("failure") is not None]
+    assert failed.get("classname") == "cranehil.command-drop-tight"
+    assert failed.get("name").startswith("valve_state = FailSafe (extension)")
+    message = failed.find("failure").get("message")
+    assert "limit 0.05 s" in message
+    props = {p.get("name"): p.get("value") for p in failed.iter("property")}
     measured = float(message.split("measured ")[1].split(" s")[0])
+    assert float(props["limit"]) == 0.05 and props["unit"] == "s" and float(props["measured"]) == pytest.approx(
+        measured, abs=5e-4)
     assert 0.1 <= measured <= 0.22   # the command time-out (0.1 s) plus up to a status cycle
 
 
@@ -127,3 +138,30 @@ def test_bad_input_is_exit_2_before_anything_runs_and_keeps_the_old_junit(tmp_pa
 def test_a_junit_path_that_is_a_folder_is_refused(tmp_path, capsys):
     assert main(["test", str(SUITE_DIR / "command-drop.toml"), "--junit", str(tmp_path)]) == 2
     assert "is a folder" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_failing_cases_recordings_are_kept_and_a_dm1_never_seen_names_what_was(suite, tmp_path, capsys,
+                                                                                  dask_cluster):
+    wrong = (suite / "b-tight.toml").read_text().replace("dm1_spn = 520192", "dm1_spn = 520001")
+    assert "dm1_spn = 520001" in wrong
+    (suite / "b-tight.toml").write_text(wrong)
+    kept = tmp_path / "kept"
+    assert main(["test", str(suite), "--keep-mcap", str(kept), "--json",
+                 "--scheduler", dask_cluster.scheduler.address]) == 1
+    results = {r["scenario"]: r for r in json.loads(capsys.readouterr().out)["results"]}
+    assert "recordings" not in results["command-drop"]   # a passing case's files are gone
+    assert sorted(p.name for p in kept.iterdir()) == ["command-drop-tight-without-faults.mcap",
+                                                      "command-drop-tight.mcap"]
+    assert results["command-drop-tight"]["recordings"] == [str(kept / "command-drop-tight.mcap"),
+                                                           str(kept / "command-drop-tight-without-faults.mcap")]
+    with open(kept / "command-drop-tight.mcap", "rb") as f:   # whole, with its fault, read by the official reader
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert {"/faults", "/machine/frames", "/machine/signals"} <= topics
+    (never,) = [c for c in results["command-drop-tight"]["checks"] if c["check"].startswith("dm1_spn")]
+    assert not never["passed"] and never["measured"] is None   # never happened (NaN, null in JSON)
+    assert never["note"].startswith("DM1 carried instead: ") and "SPN 520192 FMI" in never["note"]   # the drop's
+    assert main(["test", str(suite / "b-tight.toml"), "--no-vacuity-check",
+                 "--scheduler", dask_cluster.scheduler.address]) == 1
+    out = capsys.readouterr().out
+    assert "(DM1 carried instead: SPN 520192" in out and "timed from that fault's start" in out
