@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import inspect
 import itertools
+import json
 import math
+import tempfile
 from collections import defaultdict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -41,12 +43,15 @@ from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import load_crane
 from cranehil.model.identified import check_frequency_scale
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
+from cranehil.rig.recording.recorder import RecorderNode
+from cranehil.rig.recording.run_file import settle_recording
 from cranehil.rig.scenario import CONTROLLER_KEYS, Scenario, controller_table
 from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
 
+from .judge import Judgement, judge_recording
 from .recorded_run import recorded_scenario
 
 OPERATOR_NODES = ("Operator", "ServiceTool")
@@ -152,6 +157,10 @@ class ResimResult:
     duration_s: float
     signals: list[SignalDiff] = field(default_factory=list)
     counts: list[FrameCount] = field(default_factory=list)   # only the messages whose counts differ
+    changed: dict[str, tuple[float | bool, float | bool]] = field(default_factory=dict)   # option: (old, new)
+    recorded: Judgement | None = None      # the scenario's metrics and verdicts, of the recording ...
+    resimulated: Judgement | None = None   # ... and of the re-simulation (plant mode only: it has the truth)
+    bounds: dict[str, float] = field(default_factory=dict)   # the scenario's, that both are judged by
 
     @property
     def passed(self) -> bool:
@@ -208,8 +217,10 @@ def diff_frames(recorded: list[Stamped], resimulated: list[Stamped], codec: Code
 
 def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float | bool] | None = None,
                tolerances: dict[str, float] | None = None, steps: float = 1.0, crane: str | None = None,
-               progress: Callable[[int], object] | None = None) -> ResimResult:
-    """Re-run the recording at `path` with the current code; `mode` is "plant" or "sensors"."""
+               progress: Callable[[int], object] | None = None, out: Path | None = None) -> ResimResult:
+    """Re-run the recording at `path` with the current code; `mode` is "plant" or "sensors". In plant mode the
+    re-simulated run is recorded (to `out`, else to a file removed afterwards) and both it and the recording
+    are judged by the scenario (`judge_recording`): its metrics and verdicts side by side."""
     if mode not in MODES:
         raise ResimError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
     log = LogFrames(path, foreign=False)   # the rig's frames: foreign ones are no node's to reproduce
@@ -220,10 +231,36 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float |
     # a log from the rig carries wall-clock time stamps: the re-simulation starts them at its first tick
     offset_s = log.start_ns / 1e9 - TICK_S if log.start_ns > 86400e9 else 0.0
     codecs = bus_codecs()
-    machine = codecs["machine"]
     scenario = recorded_scenario(path)
-    result = ResimResult(mode, (log.end_ns - log.start_ns) / 1e9)
-    nodes, played, compared = _nodes(mode, path, scenario, codecs, options or {}, crane)
+    result = ResimResult(mode, (log.end_ns - log.start_ns) / 1e9, changed=_changed(scenario, options or {}))
+    with tempfile.TemporaryDirectory(prefix="cranehil-resim-") as scratch:
+        target = out or Path(scratch) / "resimulated.mcap"
+        nodes, played, compared = _nodes(mode, path, scenario, codecs, options or {}, crane, target)
+        _run(log, nodes, result, played, compared, offset_s, tolerances, steps, progress)
+        recorder = next((n for n in nodes if isinstance(n, RecorderNode)), None)
+        if recorder is not None:
+            settle_recording(target, recorder, finished=True)
+            if recorder.error is not None:
+                raise recorder.error
+            result.bounds = dict(scenario.bounds)
+            result.recorded = judge_recording(Path(path), scenario)
+            result.resimulated = judge_recording(target, scenario)
+    return result
+
+
+def _changed(scenario: Scenario | None, options: dict[str, float | bool]) -> dict[str, tuple]:
+    """Each controller option tried: (the value the recorded run had, the new one)."""
+    defaults = {p.name: p.default for p in inspect.signature(ControllerNode.__init__).parameters.values()
+                if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    recorded = scenario.controller if scenario is not None else {}
+    return {key: (recorded.get(key, defaults[key]), value) for key, value in options.items()}
+
+
+def _run(log: LogFrames, nodes: list[Node], result: ResimResult, played: set[int] | None,
+         compared: Callable[[int | None], bool], offset_s: float, tolerances: dict[str, float] | None,
+         steps: float, progress: Callable[[int], object] | None) -> None:
+    """Play the recording into `nodes` and diff what they send against it, into `result`."""
+    machine = bus_codecs()["machine"]
     recorded: list[Stamped] = []
 
     def playback() -> Iterator[can.Message]:
@@ -235,7 +272,7 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float |
             elif played is None or sa in played:
                 yield msg
 
-    player = FramePlayer(codecs, playback())
+    player = FramePlayer(bus_codecs(), playback())
     nodes.append(player)
     counter = itertools.count(1)
 
@@ -252,8 +289,6 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float |
     end = log.end_ns / 1e9 - offset_s - TICK_S / 2
     result.signals, result.counts = diff_frames([f for f in recorded if f[0] < end], [f for f in resim if f[0] < end],
                                                 machine, tolerances, steps)
-    return result
-
 
 
 def _source(msg: AnyFrame) -> int | None:
@@ -261,16 +296,18 @@ def _source(msg: AnyFrame) -> int | None:
 
 
 def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[str, Codec],
-           options: dict[str, float | bool], crane: str | None,
+           options: dict[str, float | bool], crane: str | None, out: Path,
            ) -> tuple[list[Node], set[int] | None, Callable[[int | None], bool]]:
-    """The nodes a mode runs, the senders whose frames are played (None: all not compared), and which are
-    compared."""
+    """The nodes a mode runs (plant mode: with a recorder writing `out`), the senders whose frames are played
+    (None: all not compared), and which are compared."""
     addresses = codecs["machine"].node_addresses
     if mode == "plant":
         if scenario is None:
             raise ResimError(f"{path}: no scenario attached, so no plant to rebuild; use the sensors mode")
         played = {addresses[n] for n in OPERATOR_NODES}
-        nodes, _, _ = build_nodes(scenario, codecs, Path("unused.mcap"), record=False, controller_options=options)
+        metadata = {"resimulated_from": Path(path).name, "resim_controller": json.dumps(options)}
+        nodes, _, _ = build_nodes(scenario, codecs, out, controller_options=options, writer_process=False,
+                                  metadata=metadata)
         return [n for n in nodes if n.name != "Operator"], played, lambda sa: sa not in played
     spec = scenario.crane if scenario is not None else load_crane(crane or "hmf680")
     controller = addresses["Controller"]

@@ -1,8 +1,12 @@
 """`cranehil resim LOG.mcap`: re-run a recording with the current controller (and plant) and diff the outputs.
 
-Prints the signals whose difference exceeds their tolerance (worst first,
-relative to the tolerance), the messages whose frame counts differ, and a
-summary; `--all` lists every compared signal. Exit status 0 when the
+Prints the controller options changed (recorded value, new value), the
+scenario's metrics and bound verdicts for the recording and for the
+re-simulation side by side (plant mode: both judged by the same code from
+their recordings), the signals whose difference exceeds their tolerance
+(worst first, relative to the tolerance; `--all`: every compared signal), the
+messages whose frame counts differ, and a summary. `--out FILE` keeps the
+re-simulated run as a recording of its own. Exit status 0 when the
 re-simulation reproduces the recording within the tolerances, 1 when it does
 not: the check a regression test runs on stored logs.
 """
@@ -11,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
@@ -20,6 +26,12 @@ from cranehil.config import ConfigError
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.strict_json import emit_json
+
+if TYPE_CHECKING:
+    from cranehil.tools.resim import ResimResult
+
+
+SHOWN = 10   # the signals beyond tolerance listed, worst first, without --all
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,6 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="default tolerance in steps of each signal's DBC scaling (default 1)")
     p.add_argument("--crane", help="crane set for a log without a recorded scenario (sensors mode)")
     p.add_argument("--all", action="store_true", help="list every compared signal")
+    p.add_argument("--out", type=Path, metavar="FILE",
+                   help="save the re-simulated run (plant mode) as an MCAP of the same layout, its metadata naming "
+                        "the recording it came from and the controller options changed")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=main)
 
@@ -73,6 +88,42 @@ def _check_crane(name: str | None) -> None:
             raise ConfigError(f"--crane {name}: {exc}") from None
 
 
+def _check_out(args: argparse.Namespace) -> None:
+    """`--out`: plant mode only (the sensors mode has no plant to record), a file that can be written, not the
+    recording itself."""
+    from cranehil.commands import check_output
+    if args.out is None:
+        return
+    if args.mode != "plant":
+        raise ConfigError("--out: only the plant mode runs a whole rig to record")
+    check_output("--out", args.out)
+    if args.out.exists() and args.out.resolve() == args.log.resolve():
+        raise ConfigError(f"--out {args.out}: that is the recording being re-simulated")
+
+
+def _comparison(result: ResimResult) -> list[str]:
+    """The changed options, and the metrics and bounds of the recording and the re-simulation side by side."""
+    lines = [f"changed: {key} {old:g} -> {new:g}" if not isinstance(old, bool) else f"changed: {key} {old} -> {new}"
+             for key, (old, new) in result.changed.items()]
+    if result.recorded is None:
+        return [*lines, "no metrics: the sensors mode closes no loop (the plant mode does)"]
+    before, after = result.recorded, result.resimulated
+    lines.append(f"{'metric':34s} {'recorded':>12s} {'re-simulated':>12s} {'bound':>10s}  verdict")
+    for key in sorted(before.metrics.keys() | after.metrics.keys()):
+        bound = "" if key not in before.bounds else f"{result.bounds[key]:10.4g}"
+        verdict = "" if key not in before.bounds else f"{_word(before.bounds[key])} -> {_word(after.bounds[key])}"
+        lines.append(f"{key:34s} {before.metrics.get(key, math.nan):12.4g} {after.metrics.get(key, math.nan):12.4g} "
+                     f"{bound:>10s}  {verdict}".rstrip())
+    for old, new in zip(before.verdicts, after.verdicts, strict=True):
+        lines.append(f"{old.expectation}: {old.measured:.4g} -> {new.measured:.4g} {new.unit}  "
+                     f"{_word(old.passed)} -> {_word(new.passed)}")
+    return lines
+
+
+def _word(passed: bool | None) -> str:
+    return "not judged" if passed is None else "pass" if passed else "FAIL"
+
+
 def main(args: argparse.Namespace) -> int:
     """Bad input (a missing or unreadable log, a bad --mode, --controller or --tolerance) raises a ValueError:
     exit 2. The re-simulation's modules (numba's among them) are imported here, so that `--help` stays fast."""
@@ -80,18 +131,26 @@ def main(args: argparse.Namespace) -> int:
     options = controller_options(args.controller)
     tolerances = _tolerances(args.tolerance)
     _check_crane(args.crane)
+    _check_out(args)
     log = LogFrames(args.log)
-    with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick", disable=args.json,
-              leave=False) as bar:
-        result = resimulate(args.log, args.mode, options, tolerances, args.steps, args.crane, progress=bar.update)
+    with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick",
+              disable=args.json or not sys.stderr.isatty(), leave=False) as bar:
+        result = resimulate(args.log, args.mode, options, tolerances, args.steps, args.crane, progress=bar.update,
+                            out=args.out)
     exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))
     if args.json:
         emit_json({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,
-                   "counts": [c.__dict__ for c in result.counts],
+                   "changed": {k: {"recorded": old, "new": new} for k, (old, new) in result.changed.items()},
+                   "bounds": result.bounds,
+                   "recorded": result.recorded and result.recorded.as_dict(),
+                   "resimulated": result.resimulated and result.resimulated.as_dict(),
+                   "out": args.out and str(args.out), "counts": [c.__dict__ for c in result.counts],
                    "signals": [{**d.__dict__, "exceeded": d.exceeded} for d in
                                (result.signals if args.all else exceeded)]})
         return 0 if result.passed else 1
-    shown = result.signals if args.all else exceeded
+    for line in _comparison(result):
+        print(line)
+    shown = result.signals if args.all else exceeded[:SHOWN]
     if shown:
         print(f"{'message':28s} {'sender':>6s} {'signal':24s} {'frames':>6s} {'max |Δ|':>10s} {'tolerance':>10s} "
               f"{'at s':>7s}")
@@ -99,6 +158,8 @@ def main(args: argparse.Namespace) -> int:
             sender = "-" if d.source is None else f"0x{d.source:02X}"
             print(f"{d.message:28s} {sender:>6s} {d.signal:24s} {d.compared:6d} {d.max_abs:10.4g} {d.tolerance:10.4g} "
                   f"{d.at_s:7.2f}{'  !' if d.exceeded else ''}")
+    if len(shown) < len(exceeded):
+        print(f"... and {len(exceeded) - len(shown)} more beyond tolerance (--all lists every compared signal)")
     for c in result.counts:
         sender = "-" if c.source is None else f"0x{c.source:02X}"
         print(f"frame count differs: {c.message} from {sender}: {c.recorded} recorded, {c.resimulated} now")

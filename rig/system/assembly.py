@@ -73,14 +73,14 @@ def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str
 
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
                 record: bool = True, controller_options: dict[str, float] | None = None,
-                writer_process: bool = True,
-                leave_out: tuple[str, ...] = ()) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+                writer_process: bool = True, leave_out: tuple[str, ...] = (),
+                metadata: dict[str, str] | None = None) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
     `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
     `writer_process` the recorder writes in this process. The controller is cranehil's or the scenario's
     `controller_node` class; the nodes named in `leave_out` are not built (another process or device is
     them). The recorder writes `partial_path(out)`: `settle_recording` puts it in place once the run has
-    finished."""
+    finished; `metadata` adds to the run's (a re-simulation names the recording it came from)."""
     crane = scenario.crane
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -107,7 +107,8 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
     out.parent.mkdir(parents=True, exist_ok=True)
     refuse_over_partial(out)
     recorder = RecorderNode(codecs, partial_path(out), attachments=attachments(scenario),
-                            metadata=run_metadata(scenario), sim_time=not realtime, background=writer_process,
+                            metadata={**run_metadata(scenario), **(metadata or {})}, sim_time=not realtime,
+                            background=writer_process,
                             faults=[f.as_dict() for f in scenario.faults])
     return [*nodes, recorder], operator, recorder
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import can
 import pytest
+from mcap.reader import make_reader
 
 from cranehil import cli
 from cranehil.dbc.codec import machine_codec
@@ -172,3 +173,32 @@ def test_controller_options_follow_a_scenarios_controller_table():
         "kp_per_s_per_hz": float("inf"), "flow_sharing": False, "frequency_scale": 0.9}
     with pytest.raises(ResimError, match="flow_sharing is true or false"):
         controller_options(["flow_sharing=0.5"])
+
+
+def test_a_changed_gain_is_judged_beside_the_recording_and_saved_as_a_run_of_its_own(recording, tmp_path, capsys):
+    """The line's metrics for the recording and for kp 1.5 -> 4 side by side (both from recordings, by the same
+    judge); the saved re-simulation names its source and change, and re-simulates itself exactly."""
+    out = tmp_path / "kp4.mcap"
+    assert cli.main(["resim", str(recording), "--controller", "kp_per_s=4", "--out", str(out), "--json"]) == 1
+    result = json.loads(capsys.readouterr().out)
+    assert result["changed"] == {"kp_per_s": {"recorded": 1.5, "new": 4.0}}
+    before, after = result["recorded"], result["resimulated"]
+    assert before["truth"] and after["truth"] and set(result["bounds"]) <= set(before["passed"])
+    assert before["path_error_rms_m"] != after["path_error_rms_m"]   # the gain changed how the crane moved
+    assert 0.0 < after["path_error_rms_m"] < 0.05 and after["ticks"] == before["ticks"]
+    unchanged = resimulate(recording, "plant")
+    assert unchanged.recorded.metrics == unchanged.resimulated.metrics   # reproduced: the same metrics
+    with open(out, "rb") as f:
+        run = {m.name: m.metadata for m in make_reader(f).iter_metadata()}["run"]
+    assert run["resimulated_from"] == recording.name and json.loads(run["resim_controller"]) == {"kp_per_s": 4.0}
+    assert resimulate(out, "plant", {"kp_per_s": 4.0}).passed   # the saved run is the re-simulated run
+    assert cli.main(["resim", str(recording), "--controller", "kp_per_s=4"]) == 1
+    text = capsys.readouterr().out
+    assert "changed: kp_per_s 1.5 -> 4" in text and "re-simulated" in text and "path_error_rms_m" in text
+
+
+def test_out_is_refused_in_the_sensors_mode_and_over_the_recording(recording, capsys):
+    assert "--out: only the plant mode" in refused(["resim", str(recording), "--mode", "sensors", "--out",
+                                                    str(recording.with_name("x.mcap"))], capsys)
+    assert "that is the recording being re-simulated" in refused(["resim", str(recording), "--out", str(recording)],
+                                                                 capsys)
