@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from tqdm import tqdm
-
 from cranehil.commands import non_negative, summary
 from cranehil.config import ConfigError
+from cranehil.progress import progress as progress_bar
 from cranehil.rig.recording.log_reader import LogFrames
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.strict_json import emit_json
@@ -133,8 +131,7 @@ def main(args: argparse.Namespace) -> int:
     _check_crane(args.crane)
     _check_out(args)
     log = LogFrames(args.log)
-    with tqdm(total=round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), unit="tick",
-              disable=args.json or not sys.stderr.isatty(), leave=False) as bar:
+    with progress_bar(round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), "tick", "resim", disable=args.json) as bar:
         result = resimulate(args.log, args.mode, options, tolerances, args.steps, args.crane, progress=bar.update,
                             out=args.out)
     exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))

@@ -62,15 +62,14 @@ def _plan(args: argparse.Namespace) -> tuple[SweepPlan, list[str]]:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
+    from cranehil.progress import progress as progress_bar
     from cranehil.tools.batch import BatchInterrupted, batch
     from cranehil.tools.sweep import plan_runs, row, run_point
     plan, keys = _plan(args)
     out = args.out or Path("out") / f"sweep-{Path(args.scenario).stem}"
     runs = plan_runs(plan, out / "runs" if args.keep_mcap else None)   # every run checked before any starts
     failed = 0
-    with tqdm(total=len(runs), unit="run", disable=args.json, file=sys.stderr) as bar:
+    with progress_bar(len(runs), "run", "sweep", disable=args.json) as bar:
         def progress(outcome) -> None:
             nonlocal failed
             failed += outcome.error is not None or not outcome.value["ok"]
