@@ -73,6 +73,7 @@ class FlowCalibration(ServiceClient):
         self._script: Iterator[float | None] = self._run()
         self._wake = 0.0
         self._measured = 0.0
+        self._session = False   # the valve has granted this tool's unlock: it takes the tool's commands
         self.subscribe("machine", JOINT_SENSORS[joint.name], handler=self._on_sensor)
         self.every("machine", f"AuxValveCommand_{joint.valve_number}", self._avc)
 
@@ -83,7 +84,13 @@ class FlowCalibration(ServiceClient):
         if self._samples is not None:
             self._samples.append((now, self._position))
 
-    def _avc(self, now: float) -> dict[str, float]:
+    def _avc(self, now: float) -> dict[str, float] | None:
+        """The valve command; none before the valve has unlocked this tool's session (it would be a foreign
+        sender's command to the valve, and ignored as one)."""
+        if not self._session:
+            self._session = any(r.op == "unlock" and r.status == UnlockResult.Granted.name for r in self.results)
+            if not self._session:
+                return None
         pct, state = self._command   # the coarse and the fine port flow: the codec rounds each
         return {"PortFlowCommand": pct, "ValveState": state, "FailSafeMode": FailSafeMode.Block,
                 "PortFlowCommandExt": pct}

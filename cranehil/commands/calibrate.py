@@ -4,7 +4,9 @@ Without `--bus` the valve is an emulated one on an emulated crane (lockstep,
 in this process): the data sheet's crane, or with `--scenario` (and `--set`)
 that scenario's crane as built for its seed, the crane its runs drive; with
 `--store DIR` the emulated valves keep their committed sets in DIR, where a
-scenario's `valve_store = "DIR"` has its valves load them. With `--bus` the
+scenario's `valve_store = "DIR"` has its valves load them, and each set
+committed gets a record beside it of the crane file, valve and crane as built
+it was made on (`rig/valve_store.py`: a run on another crane is refused). With `--bus` the
 tool runs on the wall clock against the valve on that bus (real or emulated
 by `cranehil up`), the crane standing still otherwise and the controller in
 calibration mode (it then leaves the valves alone).
@@ -48,18 +50,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     flow.set_defaults(func=main)
 
 
-def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int, Path | None]:
-    """The crane to calibrate on (the data sheet's exactly, or a scenario's as built), the noise seed and the
-    valves' store."""
+def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int, Path | None, str | None]:
+    """The crane to calibrate on (the data sheet's exactly, or a scenario's as built), the noise seed, the
+    valves' store and the scenario's name."""
     if args.scenario is None:
         if args.overrides:
             raise ConfigError("--set needs --scenario: it overrides the scenario's keys")
-        return load_crane(args.crane or "hmf680"), None, 1 if args.seed is None else args.seed, args.store
+        return load_crane(args.crane or "hmf680"), None, 1 if args.seed is None else args.seed, args.store, None
     if args.crane is not None or args.seed is not None:
         raise ConfigError("--crane and --seed come from --scenario (use --set crane=... or --set seed=...)")
     from cranehil.rig.scenario import load_scenario
     scenario = load_scenario(args.scenario, args.overrides)
-    return scenario.crane, scenario.plant, scenario.seed, args.store or scenario.valve_store
+    return scenario.crane, scenario.plant, scenario.seed, args.store or scenario.valve_store, scenario.name
 
 
 def main(args: argparse.Namespace) -> int:
@@ -74,7 +76,7 @@ def main(args: argparse.Namespace) -> int:
     if args.bus is not None and (args.scenario or args.store):
         raise ConfigError("--scenario and --store are for an emulated crane; with --bus the valve is the real one")
     check_output("--store", args.store, folder=True)   # the committed sets go there after the calibration
-    crane, built, seed, store = _emulated(args)
+    crane, built, seed, store, scenario = _emulated(args)
     codecs = bus_codecs()
     tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
     emulated = args.bus is None   # an emulated crane in lockstep, or a real valve on the wall clock
@@ -95,7 +97,16 @@ def main(args: argparse.Namespace) -> int:
     if tool.error is not None:
         raise tool.error
     rep = tool.report
-    result = {"valve": args.valve, "committed": rep.committed,
+    record = None
+    if emulated and store is not None and rep.committed:
+        from cranehil.firmware_sim.valve_node import ValveNode
+        from cranehil.rig.valve_store import write_record
+        valve = next(n for n in nodes if isinstance(n, ValveNode) and n.joint.name == args.valve)
+        record = write_record(store, args.valve, valve.settings.number, valve.claim.name, crane, scenario, seed,
+                              built.as_dict() if built is not None else None, valve.service.params.version)
+    sheet = crane.joint(args.valve).flow
+    result = {"valve": args.valve, "committed": rep.committed, "record": record and str(record),
+              "data_sheet": dict(zip(FLOW_KEYS, sheet.constants(), strict=True)),
               "constants": dict(zip(FLOW_KEYS, rep.characteristic.constants(), strict=True)),
               "residual_rms_m3s": {"extend": rep.extend.residual_rms_m3s, "retract": rep.retract.residual_rms_m3s},
               "hysteresis": {"extend": rep.hysteresis_extend, "retract": rep.hysteresis_retract},
@@ -103,6 +114,7 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(result)
         return 0
+    _print_against_sheet(sheet, rep.characteristic, crane.joint(args.valve).rated_flow_m3s)
     for direction, fit in (("extend", rep.extend), ("retract", rep.retract)):
         c = fit.curve
         print(f"{direction:8s} dead-band {c.deadband:.3f}, Q = " + " + ".join(
@@ -111,4 +123,20 @@ def main(args: argparse.Namespace) -> int:
     for pct, err in rep.verify_errors:
         print(f"verify {pct:+5.0f} %: measured flow off by {100 * err:+.2f} % of rated")
     print("written and committed" if rep.committed else "not written (--no-write)")
+    if record is not None:
+        print(f"record of the crane it was made on: {record}")
     return 0
+
+
+def _print_against_sheet(sheet, measured, rated_m3s: float) -> None:
+    """The data sheet's characteristic beside the measured one: dead-band (% of spool stroke), flow at half and
+    full stroke (L/min), per direction."""
+    print(f"{'':8s} {'':26s} {'data sheet':>10s} {'measured':>10s}")
+    for direction in ("extend", "retract"):
+        a, b = getattr(sheet, direction), getattr(measured, direction)
+        rows = (("dead-band, % of stroke", 100 * a.deadband, 100 * b.deadband),
+                ("flow at 50 % stroke, L/min", a.flow(0.5) * 6e4, b.flow(0.5) * 6e4),
+                ("flow at full stroke, L/min", a.flow(1.0) * 6e4, b.flow(1.0) * 6e4))
+        for i, (what, x, y) in enumerate(rows):
+            print(f"{direction if i == 0 else '':8s} {what:26s} {x:10.2f} {y:10.2f}")
+    print(f"(rated flow {rated_m3s * 6e4:.1f} L/min)")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -80,13 +79,8 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(result)
         return 0 if passed else 1
-    print(f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
-          f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)")
-    for key, bound in scenario.bounds.items():
-        print(f"  {key:20s} {result.get(key, math.nan):.4f}  bound {bound:g}  "
-              f"{'pass' if result['passed'][key] else 'FAIL'}")
-    for v in result.get("expectations", []):
-        print(f"  {v['expectation']}: {v['measured']:.4g} {v['unit']}  {'pass' if v['passed'] else 'FAIL'}")
-    print(f"  frames: machine {result['frames']['machine']}, rig {result['frames']['rig']}")
+    from cranehil.rig.system.run_report import report
+    for line in report(scenario, result):
+        print(line)
     print(f"mcap: {result['mcap']}")
     return 0 if passed else 1

@@ -89,11 +89,15 @@ def refresh_cache(sources: list[Path], name: str, depends_on: list[Path] | None 
     return True
 
 
-def compiled_together(package: Path, depends_on: list[Path] | None = None) -> None:
+def compiled_together(package: Path, depends_on: list[Path] | None = None, what: str = "") -> None:
     """The kernels of the package folder `package` call each other across its modules (and those of the modules
     `depends_on`): an edit to any of them clears the cache of all. Call it from the package's `__init__` once its
-    modules are imported, before any kernel runs (numba compiles, or loads its cache, at the first call)."""
+    modules are imported, before any kernel runs (numba compiles, or loads its cache, at the first call). When
+    nothing is cached (the first run after an install or an update), say on stderr that `what` compiles now."""
     refresh_cache(sorted(package.glob("*.py")), "package", depends_on)
+    if what and not any((package / "__pycache__").glob("*.nbi")):
+        print(f"cranehil: compiling {what} for this machine, once after an install or an update (seconds to a "
+              "minute); later runs load them", file=sys.stderr, flush=True)
 
 
 def _refreshing(fn: Callable) -> Callable:

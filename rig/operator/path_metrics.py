@@ -57,10 +57,24 @@ class PathError(ErrorStats):
 DIRECTION_SPAN_M = 0.03   # a leg's direction at its start is judged over its first 3 cm of motion ...
 HEADING_SPAN = (0.2, 0.8)  # ... and its heading under way between 20 % and 80 % of its length
 MIN_LEG_PROGRESS = 0.9    # a leg the crane covers less of than this has failed (a stall, or cut short)
-# every metric a run reports, that a scenario's [bounds] may limit (m, deg, fraction, J)
-METRIC_KEYS = ("path_error_rms_m", "path_error_max_m", "end_error_m", "tracking_error_rms_m", "tracking_error_max_m",
-               "direction_error_max_deg", "heading_error_max_deg", "leg_shortfall_max", "pump_energy_j",
-               "residual_oscillation_max_m", "residual_oscillation_mean_m")
+# every metric a run reports, that a scenario's [bounds] may limit: (unit, what it measures, what inf means)
+METRICS = {
+    "path_error_rms_m": ("m", "RMS distance of the true tool centre from the planned path (the legs' polyline)", ""),
+    "path_error_max_m": ("m", "largest distance of the true tool centre from the planned path", ""),
+    "end_error_m": ("m", "distance of the tool centre from the path's end point when the run ends", ""),
+    "tracking_error_rms_m": ("m", "RMS distance from where the commanded velocity, through the set-point ramp, "
+                                  "puts the tool centre at each instant", ""),
+    "tracking_error_max_m": ("m", "largest distance from that reference trajectory", ""),
+    "direction_error_max_deg": ("deg", "worst angle between a leg and the tool centre's first 3 cm of motion on it",
+                                "a leg on which the tool centre never moved 3 cm"),
+    "heading_error_max_deg": ("deg", "worst angle between a leg and the tool centre's motion from 20 % to 80 % of "
+                                     "it", "a leg the tool centre never got 80 % along"),
+    "leg_shortfall_max": ("1", "the largest fraction of a leg not covered (below 0: overshot)", ""),
+    "pump_energy_j": ("J", "what the task cost a load-sensing pump (Münzer §6.4.1)", ""),
+    "residual_oscillation_max_m": ("m", "the largest ringing of the tool centre after a lever release", ""),
+    "residual_oscillation_mean_m": ("m", "the mean ringing after the lever releases", ""),
+}
+METRIC_KEYS = tuple(METRICS)
 
 
 class ReferenceTrajectory:

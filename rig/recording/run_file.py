@@ -18,8 +18,8 @@ import mcap
 import cranehil
 from cranehil.config import ConfigError
 from cranehil.dbc import MACHINE_DBC, RIG_DBC
-from cranehil.model.crane import JOINTS
 from cranehil.rig.scenario import Scenario
+from cranehil.rig.valve_store import valve_store_files
 from cranehil.runtime.clock import TICK_S
 
 from .mcap_layout import Attachment
@@ -43,7 +43,7 @@ def run_metadata(scenario: Scenario) -> dict[str, str]:
             "as_built": json.dumps(scenario.plant.as_dict())}   # the truth the valves and controller do not know
 
 
-STORE_PREFIX = "valve-store/"   # the attachments that hold the valves' committed sets
+STORE_PREFIX = "valve-store/"   # the attachments that hold the valves' committed sets and their records
 
 
 def attachments(scenario: Scenario) -> list[Attachment]:
@@ -54,15 +54,6 @@ def attachments(scenario: Scenario) -> list[Attachment]:
             Attachment("rig.dbc", "text/plain", RIG_DBC.read_bytes()),
             Attachment(scenario.crane.file_name, "application/toml", scenario.crane.text.encode()),
             Attachment(f"scenario-{scenario.name}.toml", "application/toml", scenario.text.encode()), *stored]
-
-
-def valve_store_path(store: Path, joint: str) -> Path:
-    """Where the valve of `joint` keeps its committed parameter set in a store folder."""
-    return store / f"valve-{joint}.json"
-
-
-def valve_store_files(store: Path) -> list[Path]:
-    return [p for j in JOINTS if (p := valve_store_path(store, j)).exists()]
 
 
 def default_out(scenario: Scenario) -> Path:

@@ -32,9 +32,9 @@ from cranehil.rig.recording.run_file import (
     refuse_over_partial,
     run_metadata,
     settle_recording,
-    valve_store_path,
 )
 from cranehil.rig.scenario import Scenario
+from cranehil.rig.valve_store import stored_sets, valve_store_path
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.node import Node
 from cranehil.runtime.node_class import node_class
@@ -93,6 +93,9 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         spec = crane.joint(j)
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
+    if scenario.valve_store is not None:   # a set made on another crane file or for another valve is refused
+        stored_sets(scenario.valve_store, {j: crane.joint(j).valve_number for j in JOINTS}, crane, scenario.name,
+                    scenario.seed, scenario.plant.as_dict())
     plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program,
                                     scenario.plant, scenario.valve_store)
     controller = _controller(scenario, codecs, controller_options)

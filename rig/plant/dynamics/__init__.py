@@ -84,7 +84,7 @@ from .mechanics import extension_rates, lever_arms, link_rates, mass_matrix, rop
 from .valves import valve_flows
 
 # its kernels call each other across its modules, and the model's quadrangle: cached as one (before any compiles)
-compiled_together(Path(__file__).parent, depends_on=[Path(cylinder.__file__)])
+compiled_together(Path(__file__).parent, depends_on=[Path(cylinder.__file__)], what="the plant's kernels")
 
 
 @kernel
