@@ -1,37 +1,39 @@
-"""What `cranehil analyze` computes from a recording: the series people look at, and the scenario's metrics.
+"""What `cranehil analyze` computes from a recording: the series people look at, the run's own metrics and verdicts,
+and what else the log shows.
 
 Decodes the raw frames in columns (`FrameReader` batches through
 `SignalColumns`; nothing else is loaded) into time series: the true tool
-centre and the controller's reference, joint angles, cylinder pressures, spool
-positions, the controller's flow-sharing factor and deflection estimate next
-to the plant's true deflection, the pump energy, and the
-bus load per second from the raw frames. Metrics:
-
-- path error against the scenario's path when the recording carries the
-  scenario (anchored at the first true tool centre, as the operator node
-  does), else against the controller's reference;
-- direction error at starts: the largest angle between the tool centre's
-  velocity and the reference velocity in the first second of each start;
-- the flow-sharing factor's minimum, the deflection estimate's RMS error,
-  peak pressures, and the load-sensing pump energy.
+centre and the controller's reference, the joints as built (truth) and as
+the controller's sensors reported them, cylinder pressures, spool positions,
+the controller's mode, flow-sharing factor and deflection estimate next to
+the plant's true deflection, the pump energy, and the bus load per second
+from the raw frames. The metrics and the verdicts of the scenario's
+`[bounds]` and `[[expect]]` are the run's own: the recording judged by the
+code that judges a run (`judge_recording`, what `run --json` reports), not a
+second set computed here; beside them, what only the analysis measures
+(`EXTRAS`). The faults the run injected (`/faults`), its seed, crane, the
+crane as built and the valve sets it loaded come from the file.
 """
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from mcap.reader import make_reader
 
 from cranehil.dbc.busload import frame_bits
-from cranehil.rig.operator.path_metrics import PathError
+from cranehil.dbc.vocabulary import JOINT_SENSORS, ControllerMode
 from cranehil.rig.recording.frame_columns import FrameReader
 from cranehil.rig.recording.log_reader import LogError
+from cranehil.rig.recording.run_file import STORE_PREFIX
 from cranehil.rig.recording.signal_columns import SignalColumns
-from cranehil.rig.scenario import Scenario
 
+from .judge import Judgement, judge_recording
 from .recorded_run import recorded_scenario
 
 SERIES = {"/rig/PlantTool": ("ToolX", "ToolY"), "/machine/ControllerReference": ("ToolRefX", "ToolRefY",
@@ -41,15 +43,47 @@ SERIES = {"/rig/PlantTool": ("ToolX", "ToolY"), "/machine/ControllerReference": 
           "/rig/PlantDeflection": ("ElbowDeflection",), "/rig/PlantEnergy": ("LoadSensingEnergy",),
           **{f"/machine/CylinderPressures_{j}": ("PistonPressure", "RodPressure")
              for j in ("Shoulder", "Elbow", "Extension")},
-          **{f"/rig/ValveInputs_{n}": ("SpoolPosition",) for n in range(4)}}
+          **{f"/rig/ValveInputs_{n}": ("SpoolPosition",) for n in range(4)},
+          **{f"/machine/{message}": (message,) for message in JOINT_SENSORS.values()}}
+#: what only the analysis measures: (unit, meaning)
+EXTRAS = {"flow_sharing_min": ("1", "the lowest flow-sharing factor the controller applied (1: never flow limited)"),
+          "deflection_estimate_rms_error_rad": ("rad", "RMS error of the controller's deflection estimate against "
+                                                       "the plant's true deflection"),
+          **{f"{j}_pressure_max_bar": ("bar", f"highest {j} cylinder pressure, either chamber")
+             for j in ("shoulder", "elbow", "extension")},
+          **{f"{bus}_bus_load_max_pct": ("%", f"highest {bus} bus load over a second, of its bit rate")
+             for bus in ("machine", "rig")}}
 
 
 @dataclass
 class Analysis:
     series: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)   # topic → "t" and signals
     bus_load: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)   # bus → (s, fraction)
-    metrics: dict[str, float] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict)   # the run's own (`judge_recording`), then EXTRAS
     scenario: str | None = None
+    judgement: Judgement | None = None   # the scenario's bounds and expectations, judged on the recording
+    bounds: dict[str, float] = field(default_factory=dict)
+    faults: list[dict] = field(default_factory=list)   # as on /faults: kind, target, start_s, end_s, params
+    run: dict[str, str] = field(default_factory=dict)  # the run's metadata (seed, as_built, ...)
+    valve_sets: list[str] = field(default_factory=list)   # the valve store files the run loaded
+    valve_of: dict[int, str] = field(default_factory=lambda: dict(enumerate(("slew", "shoulder", "elbow",
+                                                                              "extension"))))
+
+    def mode_changes(self) -> list[tuple[float, str]]:
+        """(t s, mode name) where the controller's mode changed, the first one included."""
+        status = self.series.get("/machine/ControllerStatus")
+        if status is None or not len(status["t"]):
+            return []
+        mode = status["Mode"]
+        at = [0, *np.flatnonzero(mode[1:] != mode[:-1]) + 1]
+        return [(float(status["t"][i]), _mode_name(mode[i])) for i in at]
+
+
+def _mode_name(value: float) -> str:
+    try:
+        return ControllerMode(int(value)).name
+    except ValueError:
+        return str(int(value))
 
 
 def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> Analysis:
@@ -92,43 +126,30 @@ def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> 
         out.bus_load[bus] = (seconds, per_s[seconds] / codecs.get(bus, codecs["machine"]).bitrate)
     if "/rig/PlantTool" not in out.series:
         raise LogError(f"{path}: no /rig/PlantTool channel: not a rig recording with the plant's truth")
-    _metrics(out, recorded_scenario(path))
+    _from_file(out, path)
+    scenario = recorded_scenario(path)
+    if scenario is not None:
+        out.scenario, out.bounds = scenario.name, dict(scenario.bounds)
+        out.valve_of = {scenario.crane.joint(j).valve_number: j for j in JOINT_SENSORS}
+        out.judgement = judge_recording(path, scenario)
+        out.metrics.update(out.judgement.metrics)
+    _extras(out)
     return out
 
 
-def _metrics(out: Analysis, sc: Scenario | None) -> None:
-    tool = out.series["/rig/PlantTool"]
-    ref = out.series.get("/machine/ControllerReference")
+def _from_file(out: Analysis, path: Path) -> None:
+    """The run's metadata, its faults and the valve sets it loaded."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        out.run = next((r.metadata for r in reader.iter_metadata() if r.name == "run"), {})
+        out.faults = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/faults"])]
+        out.valve_sets = [a.name[len(STORE_PREFIX):] for a in reader.iter_attachments()
+                          if a.name.startswith(STORE_PREFIX)]
+
+
+def _extras(out: Analysis) -> None:
+    """What only the analysis measures (`EXTRAS`), in their units."""
     m = out.metrics
-    if sc is not None:
-        out.scenario = sc.name
-        x0, y0 = tool["ToolX"][0], tool["ToolY"][0]
-        sx, sy = sc.start_xy
-        err = PathError(points=[(x - sx + x0, y - sy + y0) for x, y in sc.waypoints])
-        moving = tool["t"] >= sc.lead_in_s
-        for x, y in zip(tool["ToolX"][moving], tool["ToolY"][moving], strict=True):
-            err.add_point(x, y)
-        m["path_error_rms_m"], m["path_error_max_m"] = err.rms_m, err.max_m
-        m["load_kg"] = sc.load_kg
-    elif ref is not None:
-        rx = np.interp(tool["t"], ref["t"], ref["ToolRefX"])
-        ry = np.interp(tool["t"], ref["t"], ref["ToolRefY"])
-        e = np.hypot(tool["ToolX"] - rx, tool["ToolY"] - ry)
-        m["path_error_rms_m"], m["path_error_max_m"] = float(np.sqrt(np.mean(e ** 2))), float(e.max())
-    if ref is not None and len(tool["t"]) > 2:
-        vx, vy = np.gradient(tool["ToolX"], tool["t"]), np.gradient(tool["ToolY"], tool["t"])
-        rvx, rvy = (np.interp(tool["t"], ref["t"], ref[k]) for k in ("ToolVelRefX", "ToolVelRefY"))
-        speed = np.hypot(rvx, rvy)
-        starts = np.flatnonzero((speed[1:] > 0.02) & (speed[:-1] <= 0.02)) + 1
-        worst = 0.0
-        for i in starts:
-            window = (tool["t"] >= tool["t"][i]) & (tool["t"] < tool["t"][i] + 1.0) & \
-                (np.hypot(vx, vy) > 0.2 * np.maximum(speed, 0.02))
-            dot = vx[window] * rvx[window] + vy[window] * rvy[window]
-            cross = vx[window] * rvy[window] - vy[window] * rvx[window]
-            if window.any():
-                worst = max(worst, float(np.degrees(np.abs(np.arctan2(cross, dot))).max()))
-        m["direction_error_at_starts_deg"] = worst
     status = out.series.get("/machine/ControllerStatus")
     if status is not None:
         m["flow_sharing_min"] = float(np.nanmin(status["FlowSharingFactor"]))
@@ -139,9 +160,6 @@ def _metrics(out: Analysis, sc: Scenario | None) -> None:
     for j in ("Shoulder", "Elbow", "Extension"):
         p = out.series.get(f"/machine/CylinderPressures_{j}")
         if p is not None:
-            m[f"{j.lower()}_pressure_max_pa"] = float(np.nanmax([p["PistonPressure"], p["RodPressure"]]))
-    energy = out.series.get("/rig/PlantEnergy")
-    if energy is not None:
-        m["pump_energy_j"] = float(energy["LoadSensingEnergy"][-1] - energy["LoadSensingEnergy"][0])
+            m[f"{j.lower()}_pressure_max_bar"] = float(np.nanmax([p["PistonPressure"], p["RodPressure"]])) / 1e5
     for bus, (_, load) in out.bus_load.items():
-        m[f"{bus}_bus_load_max"] = float(load.max())
+        m[f"{bus}_bus_load_max_pct"] = 100.0 * float(load.max())

@@ -4,7 +4,10 @@ A row is flattened into columns: the swept parameters (as given), every
 scalar metric (lists as JSON text), `passed.<bound>` per bound, `ok`, `error`,
 `wall_time_s` and `mcap`. Each plot shows every scalar metric against one
 swept key, worst (largest: every bound is an upper bound) over the seeds, one
-line per combination of the other swept keys.
+line per combination of the other swept keys, the scenario's bound as a red
+dashed line; a sweep over seeds also gets the spread of every metric over
+them. The page colours the failed runs' rows, links each kept recording and
+keeps its table inside the window.
 """
 
 from __future__ import annotations
@@ -90,8 +93,42 @@ def _worst_over_seeds(rows: list[dict], metric: str, key: str, others: list[str]
     return worst
 
 
-def plot_key(rows: list[dict], key: str, keys: list[str], path: Path) -> None:
-    """Every scalar metric against `key`, worst over seeds, one line per combination of the other `keys`."""
+def _bound(ax, bounds: dict[str, float], metric: str) -> None:
+    if metric in bounds:
+        ax.axhline(bounds[metric], color="tab:red", ls="--", lw=1, label="bound")
+
+
+def plot_seeds(rows: list[dict], keys: list[str], bounds: dict[str, float], path: Path) -> None:
+    """Every scalar metric's values over the seeds, a column of points per combination of the swept `keys`."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ran = [r for r in rows if r["error"] is None]
+    metrics = _scalar_metrics(ran)
+    others = [k for k in keys if k != "seed"]
+    groups = list(dict.fromkeys(tuple(r["params"].get(k, "") for k in others) for r in ran))[:MAX_LINES]
+    cols, rows_n = min(3, max(1, len(metrics))), max(1, math.ceil(len(metrics) / 3))
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.5 * cols, 3.2 * rows_n), squeeze=False)
+    for ax, metric in zip(axes.flat, metrics, strict=False):
+        for i, group in enumerate(groups):
+            values = [r["metrics"][metric] for r in ran if tuple(r["params"].get(k, "") for k in others) == group
+                      and math.isfinite(r["metrics"].get(metric, math.nan))]
+            ax.plot([i + 0.06 * (j % 5 - 2) for j in range(len(values))], values, "o", ms=3, alpha=0.7)
+        _bound(ax, bounds, metric)
+        ax.set_title(f"{metric} over the seeds", fontsize=9)
+        ax.set_xticks(range(len(groups)), [", ".join(f"{k}={v}" for k, v in zip(others, g, strict=True)) or "all"
+                                           for g in groups], fontsize=7)
+        ax.set_xlim(-0.5, len(groups) - 0.5)
+    for ax in list(axes.flat)[len(metrics):]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_key(rows: list[dict], key: str, keys: list[str], path: Path, bounds: dict[str, float] | None = None) -> None:
+    """Every scalar metric against `key`, worst over seeds, one line per combination of the other `keys`; the
+    bounds as red dashed lines."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -108,6 +145,7 @@ def plot_key(rows: list[dict], key: str, keys: list[str], path: Path) -> None:
             order = sorted(points, key=xs.get)
             label = ", ".join(f"{k}={v}" for k, v in zip(others, group, strict=True)) or None
             ax.plot([xs[x] for x in order], [points[x] for x in order], "o-", label=label)
+        _bound(ax, bounds or {}, metric)
         ax.set_title(metric, fontsize=9)
         ax.set_xlabel(key)
         if not numeric:
@@ -121,23 +159,43 @@ def plot_key(rows: list[dict], key: str, keys: list[str], path: Path) -> None:
     plt.close(fig)
 
 
+PAGE_STYLE = ("body{font-family:sans-serif;margin:1rem}img{max-width:100%}.runs{overflow-x:auto;max-width:100%}"
+              "table{border-collapse:collapse;font-size:11px}td,th{border:1px solid #ccc;padding:2px 4px}"
+              "th{max-width:7rem;word-break:break-word}td.n{text-align:right;white-space:nowrap}"
+              "tr.FAIL td{background:#f9d0d0}tr.pass td{background:#eef9ee}")
+
+
 def write_page(rows: list[dict], totals: dict, images: list[Path], out_dir: Path, title: str) -> Path:
-    """index.html: the summary, the plots and the table of runs."""
+    """index.html: the summary, the plots and the table of runs (a failed run's row red, its kept recording
+    linked)."""
     flat = [flat_row(r) for r in rows]
     columns = list(dict.fromkeys(k for r in flat for k in r if k != "mcap"))
-    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(_shown(r.get(c)))}</td>" for c in columns) + "</tr>"
-                   for r in flat)
+    head = "".join(f"<th>{html.escape(c).replace('_', '_<wbr>').replace('.', '.<wbr>')}</th>"
+                   for c in [*columns, "recording"])
+    body = "".join(f"<tr class='{'pass' if r['ok'] else 'FAIL'}'>" + "".join(
+        f"<td class='{'n' if isinstance(r.get(c), float) else ''}'>{html.escape(_shown(r.get(c)))}</td>"
+        for c in columns) + f"<td>{_link(r.get('mcap'), out_dir)}</td></tr>" for r in flat)
     counts = ", ".join(f"{k.replace('_', ' ')}: {v}" for k, v in totals.items() if k != "worst")
     pictures = "".join(f'<p><img src="{html.escape(p.name)}" alt="{html.escape(p.stem)}"></p>' for p in images)
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            "<style>body{font-family:sans-serif}table{border-collapse:collapse;font-size:12px}"
-            "td,th{border:1px solid #ccc;padding:2px 6px}</style></head><body>"
+            f"<style>{PAGE_STYLE}</style></head><body>"
             f"<h1>{html.escape(title)}</h1><p>{html.escape(counts)}</p>{pictures}"
-            f"<table><tr>{head}</tr>{body}</table></body></html>")
+            f"<div class='runs'><table><tr>{head}</tr>{body}</table></div></body></html>")
     path = out_dir / "index.html"
     path.write_text(page)
     return path
+
+
+def _link(mcap: str | None, out_dir: Path) -> str:
+    """A link to a kept recording, relative to the page."""
+    if not mcap:
+        return ""
+    target = Path(mcap)
+    try:
+        href = target.resolve().relative_to(out_dir.resolve()).as_posix()
+    except ValueError:
+        href = target.resolve().as_uri()
+    return f"<a href='{html.escape(href)}'>{html.escape(target.name)}</a>"
 
 
 def _shown(value) -> str:

@@ -89,15 +89,20 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _report(rows: list[dict], keys: list[str], out: Path, args: argparse.Namespace) -> dict:
-    from cranehil.tools.sweep_report import plot_key, write_page, write_tables
+    from cranehil.rig.scenario import load_scenario
+    from cranehil.tools.sweep_report import plot_key, plot_seeds, write_page, write_tables
     from cranehil.tools.sweep_report import summary as totals_of  # not the command's help summary
     totals = totals_of(rows)
     out.mkdir(parents=True, exist_ok=True)
     tables = write_tables(rows, out)
+    bounds = load_scenario(args.scenario, list(args.sets)).bounds
     images = []
     for key in keys:
         images.append(out / f"{key.replace('/', '_')}.png")
-        plot_key(rows, key, keys, images[-1])
+        plot_key(rows, key, keys, images[-1], bounds)
+    if len({r["params"].get("seed") for r in rows}) > 1:   # the spread over the seeds
+        images.append(out / "seeds.png")
+        plot_seeds(rows, keys, bounds, images[-1])
     page = write_page(rows, totals, images, out, f"sweep of {args.scenario}")
     if args.json:
         emit_json({"runs": rows, "summary": totals})

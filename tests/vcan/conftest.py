@@ -1,7 +1,8 @@
 """The SocketCAN tests' session. In the test VM numba cannot use the host's compiled kernels (they are for the
 host's CPU; the guest's differs), and every process that starts cold compiles them again (3 min of the guest's
 time for the plant alone): so they are compiled once, before the first test, into the guest's writable overlay,
-where every node process of every test finds them."""
+where every node process of every test finds them. Python runs about 13 times slower in the guest: a Dask worker
+process takes longer than Dask's default 30 s to import and connect, so the guest's processes get 3 minutes."""
 
 import os
 from pathlib import Path
@@ -9,6 +10,9 @@ from pathlib import Path
 import pytest
 
 from tests.vcan.vm import IN_GUEST
+
+if os.environ.get(IN_GUEST):   # inherited by every process a test starts (cranehil test's Dask workers)
+    os.environ.setdefault("DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT", "180s")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -69,15 +69,12 @@ def test_up_with_the_reference_controller_joined_records_what_one_process_record
           f"{joined['wall_time_s']:.2f} s ({joined['sim_time_s'] / joined['wall_time_s']:.2f}x)")
 
 
-@pytest.mark.xfail(reason="open: in CI on a clean clone the reference process never saw the end of the worker's run "
-                          "on vcan0 (it had not exited 120 s after `cranehil test`); the same judgement passes on the "
-                          "virtual bus (tests/tools/test_reference_controller.py)", strict=False)
 def test_the_suite_on_vcan_fails_the_joined_controller_on_the_lost_valve(tmp_path):
     with reference_controller(runs=1):
         done = subprocess.run([sys.executable, "-m", "cranehil", "test", str(CASES / "lever-valve-silent.toml"),
                                *BUSES, "--join", "Controller", "--no-vacuity-check", "--set", "settle_s=0.5", "--set",
                                "steps.rest_s=0.5", "--json"], capture_output=True, text=True, timeout=900)
-    assert done.returncode == 1, done.stderr
+        assert done.returncode == 1 and done.stdout, done.stderr[-3000:]   # it ran (before waiting on the other)
     (case,) = json.loads(done.stdout)["results"]
     failed = {c["check"].split(" ")[0] for c in case["checks"] if not c["passed"]}
     assert failed == {"controller_mode", "motion_stops"}, case["checks"]

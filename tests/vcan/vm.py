@@ -166,6 +166,7 @@ def _interfaces_script() -> str:
     """Shell lines that bring vcan0/vcan1 and the emulated controllers up (named by PCI slot, see the module's
     docstring) and export CRANEHIL_CAN_*; any step that fails reports on the status port and ends the guest."""
     lines = [f'fail() {{ echo "{SETUP_ERROR} $*" > /dev/ttyS1; echo "vcan vm: $*" >&2; exit 3; }}',
+             "ip link set up lo || fail 'could not bring the loopback interface up'",   # Dask's workers use it
              "ip link add dev vcan0 type vcan && ip link set up vcan0 || fail 'could not bring vcan0 up'",
              "ip link add dev vcan1 type vcan && ip link set up vcan1 || fail 'could not bring vcan1 up'"]
     cards = [(name, slot, bitrate) for bitrate, pairs in CAN_BUSES.values() for name, slot in pairs]
