@@ -66,6 +66,7 @@ class Analysis:
     faults: list[dict] = field(default_factory=list)   # as on /faults: kind, target, start_s, end_s, params
     run: dict[str, str] = field(default_factory=dict)  # the run's metadata (seed, as_built, ...)
     valve_sets: list[str] = field(default_factory=list)   # the valve store files the run loaded
+    crane: str = ""   # the crane file the run attached
     valve_of: dict[int, str] = field(default_factory=lambda: dict(enumerate(("slew", "shoulder", "elbow",
                                                                               "extension"))))
 
@@ -143,8 +144,10 @@ def _from_file(out: Analysis, path: Path) -> None:
         reader = make_reader(f)
         out.run = next((r.metadata for r in reader.iter_metadata() if r.name == "run"), {})
         out.faults = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/faults"])]
-        out.valve_sets = [a.name[len(STORE_PREFIX):] for a in reader.iter_attachments()
-                          if a.name.startswith(STORE_PREFIX)]
+        attached = [a.name for a in reader.iter_attachments()]
+    out.valve_sets = [name[len(STORE_PREFIX):] for name in attached if name.startswith(STORE_PREFIX)]
+    out.crane = next((name for name in attached if name.endswith(".toml") and not name.startswith("scenario-")
+                      and "/" not in name), "")
 
 
 def _extras(out: Analysis) -> None:

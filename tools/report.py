@@ -167,7 +167,7 @@ def _row(*cells: str, cls: dict[int, str] | None = None) -> str:
 def _run_table(a: Analysis) -> str:
     run = a.run
     rows = [_row("scenario", html.escape(a.scenario or "none recorded")),
-            _row("seed", html.escape(run.get("seed", "")))]
+            _row("seed", html.escape(run.get("seed", ""))), _row("crane", html.escape(a.crane or "not attached"))]
     rows += [_row("valve sets loaded", html.escape(", ".join(a.valve_sets) or "none: the data sheet's"))]
     rows += [_row(k, html.escape(run[k])) for k in ("cranehil", "git_revision", "overrides") if k in run]
     return _table("the run", ["what", "value"], rows)

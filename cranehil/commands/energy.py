@@ -21,11 +21,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from cranehil.progress import progress
     plan = runs(tuple(args.strategy or STRATEGIES), tuple(args.path or PATHS))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-    with tqdm(total=len(plan), unit="run", disable=args.json) as bar:
+    with progress(len(plan), "run", "energy", disable=args.json) as bar:
         table = compare(plan, args.out, args.workers, args.scheduler, progress=lambda run: bar.update())
     ranked = ranking(table)
     if args.json:

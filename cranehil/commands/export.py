@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tqdm import tqdm
-
 from cranehil.commands import summary
 from cranehil.config import ConfigError
+from cranehil.progress import progress
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.tools.export import export
 
@@ -58,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     frames = LogFrames(args.log, selection(args))
     check_start(frames)
-    with tqdm(total=frames.frame_count, unit="frame", unit_scale=True, leave=False) as bar:
+    with progress(frames.frame_count or 0, "frame", "export") as bar:
         report = export(frames, args.to, bar.update)
     extra = f", {report.rows} signal rows, {report.undecoded} frames not in the DBC" if args.to.suffix == ".csv" \
         else ""

@@ -56,10 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from cranehil.model.crane import load_crane
     from cranehil.model.identified import IdentifiedModel
+    from cranehil.progress import progress
     from cranehil.rig.plant.as_built import as_built
     from cranehil.rig.scenario import apply_override
     from cranehil.tools.batch import dask_client
@@ -75,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
     for assignment in args.plant:
         apply_override(table, assignment)
     built = as_built(Config(table, "--plant", "plant"), args.seed)
-    with tqdm(total=total, unit="test", disable=args.json, leave=False) as bar, \
+    with progress(total, "test", "identify", disable=args.json) as bar, \
             dask_client(args.workers, args.scheduler) as client:
         rows = identify(crane, grid, args.seconds, progress=bar.update, built=built, client=client)
     if args.json:

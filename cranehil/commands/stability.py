@@ -43,10 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from cranehil.gateway.gain_schedule import DampingSchedule
     from cranehil.model.crane import load_crane
+    from cranehil.progress import progress
     from cranehil.tools.coupled_model import Gains
     from cranehil.tools.stability import check_envelope
     if not 0.0 <= args.estimation_error < 1.0:
@@ -56,7 +55,7 @@ def main(args: argparse.Namespace) -> int:
     schedule = None if args.no_damping else DampingSchedule(crane.joint("shoulder").rated_flow_m3s)
     gains = Gains(args.kp, args.ki, schedule, args.kp_per_hz)
     envelope, points = grid_of(args, ENVELOPE)
-    with tqdm(total=2 * points, unit="point", disable=args.json, leave=False) as bar:
+    with progress(2 * points, "point", "stability", disable=args.json) as bar:
         try:
             rows = check_envelope(crane, gains, envelope, args.estimation_error, progress=bar.update)
         except ValueError as exc:

@@ -124,3 +124,17 @@ def test_a_start_past_the_end_is_refused_naming_the_length_and_nothing_is_writte
     err = refused(["export", str(FIXTURE), "--to", str(target), "--start", "100"], capsys)
     assert f"--start 100: after the end of {FIXTURE}, which is 3.99 s long" in err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("bus", "dbc"), [("machine", "crane.dbc"), ("rig", "rig.dbc")])
+def test_stock_cantools_decodes_every_frame_of_a_bus_with_its_dbc(log, tmp_path, capsys, bus, dbc):
+    """As the README says: each bus's candump export decodes frame for frame with that bus's DBC, read by stock
+    cantools (J1939 frames matched by PGN, as its decode tool does), none unknown."""
+    import cantools
+    target = tmp_path / f"{bus}.log"
+    assert main(["export", str(log), "--bus", bus, "--to", str(target)]) == 0
+    capsys.readouterr()
+    db = cantools.database.load_file(Path(__file__).parents[2] / "dbc" / dbc)
+    frames = [m for m in can.LogReader(str(target)) if not m.is_error_frame]
+    decoded = [db.decode_message(m.arbitration_id, bytes(m.data), allow_truncated=False) for m in frames]
+    assert len(decoded) == len(frames) > 500 and all(decoded)
