@@ -65,56 +65,23 @@ def _emulated(args: argparse.Namespace) -> tuple[CraneSpec, AsBuilt | None, int,
 
 
 def main(args: argparse.Namespace) -> int:
-    from cranehil.dbc.codec import bus_codecs
-    from cranehil.firmware_sim.parameters import FLOW_KEYS
-    from cranehil.rig.system.assembly import emulated_crane
-    from cranehil.rig.system.buses import bus_ports
-    from cranehil.runtime.clock import TICK_S
-    from cranehil.runtime.node import Node
-    from cranehil.runtime.runner import LocalRunner
-    from cranehil.tools.flow_calibration import FlowCalibration
     if args.bus is not None and (args.scenario or args.store):
         raise ConfigError("--scenario and --store are for an emulated crane; with --bus the valve is the real one")
     check_output("--store", args.store, folder=True)   # the committed sets go there after the calibration
     crane, built, seed, store, scenario = _emulated(args)
-    codecs = bus_codecs()
-    tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
-    emulated = args.bus is None   # an emulated crane in lockstep, or a real valve on the wall clock
-    with bus_ports(args.bus or "virtual", "virtual", "calibrate", ("machine", "rig") if emulated else ("machine",)) \
-            as ports:
-        if emulated:
-            nodes = emulated_crane(crane, codecs, EMULATED_POSE, seed, built=built, valve_store=store)
-            runner = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs))
-            run = runner.run_lockstep
-        else:
-            runner = LocalRunner([tool], ports, TICK_S)
-            run = runner.run_realtime
-        try:
-            run(LIMIT_S, lambda: tool.done and tool.idle)
-        except KeyboardInterrupt:
-            tool.abort("interrupted")  # block the valve and set the original constants back before leaving
-            run(2.0, lambda: tool.idle)
-    if tool.error is not None:
-        raise tool.error
+    tool, nodes = _calibrated(args, crane, built, seed, store)
     rep = tool.report
     record = None
-    if emulated and store is not None and rep.committed:
+    if nodes and store is not None and rep.committed:   # an emulated valve's set: its record beside it
         from cranehil.firmware_sim.valve_node import ValveNode
         from cranehil.rig.valve_store import write_record
         valve = next(n for n in nodes if isinstance(n, ValveNode) and n.joint.name == args.valve)
         record = write_record(store, args.valve, valve.settings.number, valve.claim.name, crane, scenario, seed,
                               built.as_dict() if built is not None else None, valve.service.params.version)
-    sheet = crane.joint(args.valve).flow
-    result = {"valve": args.valve, "committed": rep.committed, "record": record and str(record),
-              "data_sheet": dict(zip(FLOW_KEYS, sheet.constants(), strict=True)),
-              "constants": dict(zip(FLOW_KEYS, rep.characteristic.constants(), strict=True)),
-              "residual_rms_m3s": {"extend": rep.extend.residual_rms_m3s, "retract": rep.retract.residual_rms_m3s},
-              "hysteresis": {"extend": rep.hysteresis_extend, "retract": rep.hysteresis_retract},
-              "verify_error_of_rated": {f"{pct:+.0f}%": err for pct, err in rep.verify_errors}}
     if args.json:
-        emit_json(result)
+        emit_json(_result(args.valve, crane, rep, record))
         return 0
-    _print_against_sheet(sheet, rep.characteristic, crane.joint(args.valve).rated_flow_m3s)
+    _print_against_sheet(crane.joint(args.valve).flow, rep.characteristic, crane.joint(args.valve).rated_flow_m3s)
     for direction, fit in (("extend", rep.extend), ("retract", rep.retract)):
         c = fit.curve
         print(f"{direction:8s} dead-band {c.deadband:.3f}, Q = " + " + ".join(
@@ -126,6 +93,48 @@ def main(args: argparse.Namespace) -> int:
     if record is not None:
         print(f"record of the crane it was made on: {record}")
     return 0
+
+
+def _calibrated(args: argparse.Namespace, crane: CraneSpec, built: AsBuilt | None, seed: int,
+                store: Path | None) -> tuple:
+    """The calibration run to its end (an emulated crane in lockstep, or a real valve on the wall clock); the tool
+    and the emulated nodes (none on a real bus)."""
+    from cranehil.dbc.codec import bus_codecs
+    from cranehil.rig.system.assembly import emulated_crane
+    from cranehil.rig.system.buses import bus_ports
+    from cranehil.runtime.clock import TICK_S
+    from cranehil.runtime.node import Node
+    from cranehil.runtime.runner import LocalRunner
+    from cranehil.tools.flow_calibration import FlowCalibration
+    codecs = bus_codecs()
+    tool = FlowCalibration(codecs, crane.joint(args.valve), write=not args.no_write)
+    emulated = args.bus is None
+    nodes = emulated_crane(crane, codecs, EMULATED_POSE, seed, built=built, valve_store=store) if emulated else []
+    with bus_ports(args.bus or "virtual", "virtual", "calibrate", ("machine", "rig") if emulated else ("machine",)) \
+            as ports:
+        if emulated:
+            run = LocalRunner([*nodes, tool], ports, TICK_S, clock_node=Node("RigClock", codecs)).run_lockstep
+        else:
+            run = LocalRunner([tool], ports, TICK_S).run_realtime
+        try:
+            run(LIMIT_S, lambda: tool.done and tool.idle)
+        except KeyboardInterrupt:
+            tool.abort("interrupted")  # block the valve and set the original constants back before leaving
+            run(2.0, lambda: tool.idle)
+    if tool.error is not None:
+        raise tool.error
+    return tool, nodes
+
+
+def _result(valve: str, crane: CraneSpec, rep, record: Path | None) -> dict:
+    """The calibration as `--json` prints it: the data sheet's constants beside the measured ones."""
+    from cranehil.firmware_sim.parameters import FLOW_KEYS
+    return {"valve": valve, "committed": rep.committed, "record": record and str(record),
+            "data_sheet": dict(zip(FLOW_KEYS, crane.joint(valve).flow.constants(), strict=True)),
+            "constants": dict(zip(FLOW_KEYS, rep.characteristic.constants(), strict=True)),
+            "residual_rms_m3s": {"extend": rep.extend.residual_rms_m3s, "retract": rep.retract.residual_rms_m3s},
+            "hysteresis": {"extend": rep.hysteresis_extend, "retract": rep.hysteresis_retract},
+            "verify_error_of_rated": {f"{pct:+.0f}%": err for pct, err in rep.verify_errors}}
 
 
 def _print_against_sheet(sheet, measured, rated_m3s: float) -> None:
