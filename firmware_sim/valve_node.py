@@ -83,7 +83,6 @@ class ValveNode(Node):
         self._controller = settings.controller_address if settings.controller_address is not None \
             else machine.node_addresses["Controller"]
         self._power_up()
-        machine = codecs["machine"]
         self._estimated_max_pct = tuple(signal_range(machine, f"AuxValveEstimatedFlow_{n}", f"{d}EstimatedFlow").maximum
                                         for d in ("Extend", "Retract"))
         self._measured_max_pct = tuple(signal_range(machine, f"AuxValveMeasuredFlow_{n}", f"{d}MeasuredFlow").maximum

@@ -22,6 +22,9 @@ from cranehil.config import ConfigError
 from cranehil.model.crane import JOINTS, CraneSpec
 
 RECORD_FORMAT = 1
+RECORD_KEYS = {"joint": (str,), "valve": (int,), "name": (str,), "crane": (str,), "crane_sha256": (str,),
+               "scenario": (str, type(None)), "seed": (int,), "as_built_sha256": (str, type(None)), "version": (int,),
+               "calibrated_utc": (str,)}
 
 
 def valve_store_path(store: Path, joint: str) -> Path:
@@ -98,10 +101,13 @@ def _record(store: Path, joint: str) -> dict | None:
         return None
     try:
         record = json.loads(path.read_text())
-        keys = {"joint", "valve", "crane", "crane_sha256", "scenario", "seed", "as_built_sha256", "version"}
-        if record.get("format") != RECORD_FORMAT or not keys <= record.keys():
-            raise ValueError(f"format {record.get('format')!r} or keys missing")
-    except (ValueError, AttributeError) as exc:
+        if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
+            raise ValueError(f"format {record.get('format') if isinstance(record, dict) else None!r}, expected "
+                             f"{RECORD_FORMAT}")
+        for key, kind in RECORD_KEYS.items():
+            if not isinstance(record.get(key), kind):
+                raise ValueError(f"key {key!r} missing or not {' or '.join(k.__name__ for k in kind)}")
+    except (OSError, ValueError) as exc:
         raise ConfigError(f"{path}: not a calibration record ({exc})") from None
     return record
 

@@ -17,6 +17,20 @@ def test_off_a_terminal_a_line_every_five_percent():
     assert lines[0] == "sweep: 1/400 runs (0 %), failed=0" and lines[-1] == "sweep: 400/400 runs (100 %), failed=3"
 
 
+def test_it_says_where_it_ended_and_counts_without_a_total():
+    out = io.StringIO()
+    with progress(250, "tick", "resim", file=out) as bar:
+        for _ in range(2):
+            bar.update(100)   # updates in steps that never reach the total
+    assert out.getvalue().splitlines()[-1] == "resim: 200/250 ticks (80 %)"
+    out = io.StringIO()
+    with progress(0, "frame", "analyze", file=out) as bar:   # a recovered file: its frame count unknown
+        for _ in range(25):
+            bar.update(10_000)
+    assert out.getvalue().splitlines() == ["analyze: 10000 frames", "analyze: 100000 frames", "analyze: 200000 frames",
+                                           "analyze: 250000 frames"]
+
+
 def test_disabled_it_prints_nothing():
     out = io.StringIO()
     with progress(10, "tick", "resim", disable=True, file=out) as bar:

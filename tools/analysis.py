@@ -133,7 +133,8 @@ def analyze(path: str | Path, progress: Callable[[int], None] | None = None) -> 
         out.scenario, out.bounds = scenario.name, dict(scenario.bounds)
         out.valve_of = {scenario.crane.joint(j).valve_number: j for j in JOINT_SENSORS}
         out.judgement = judge_recording(path, scenario)
-        out.metrics.update(out.judgement.metrics)
+        out.metrics.update({k: v for k, v in out.judgement.metrics.items()   # the scalars (not a list per step)
+                            if isinstance(v, int | float) and not isinstance(v, bool)})
     _extras(out)
     return out
 
@@ -145,7 +146,8 @@ def _from_file(out: Analysis, path: Path) -> None:
         out.run = next((r.metadata for r in reader.iter_metadata() if r.name == "run"), {})
         out.faults = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/faults"])]
         attached = [a.name for a in reader.iter_attachments()]
-    out.valve_sets = [name[len(STORE_PREFIX):] for name in attached if name.startswith(STORE_PREFIX)]
+    out.valve_sets = [name[len(STORE_PREFIX):] for name in attached
+                      if name.startswith(STORE_PREFIX) and not name.endswith(".calibration.json")]
     out.crane = next((name for name in attached if name.endswith(".toml") and not name.startswith("scenario-")
                       and "/" not in name), "")
 

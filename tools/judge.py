@@ -149,12 +149,13 @@ def judge_recording(path: Path, scenario: Scenario) -> Judgement:
 def describe(judgement: Judgement) -> list[str]:
     """The verdicts as lines of text: each bound and expectation with what was measured, pass, FAIL or not
     judged."""
-    lines = [f"  {key:26s} {judgement.metrics.get(key, math.nan):.4g}  {_word(ok)}"
+    lines = [f"  {key:26s} {judgement.metrics.get(key, math.nan):.4g}  {verdict_word(ok)}"
              for key, ok in judgement.bounds.items()]
-    lines += [f"  {v.expectation}: {v.measured:.4g} {v.unit}  {_word(v.passed if v.judged else None)}"
+    lines += [f"  {v.expectation}: {v.measured:.4g} {v.unit}  {verdict_word(v.passed if v.judged else None)}"
               for v in judgement.verdicts]
     return lines
 
 
-def _word(passed: bool | None) -> str:
+def verdict_word(passed: bool | None) -> str:
+    """pass, FAIL, or not judged (None: the log has not the truth the check needs)."""
     return "not judged (no truth in the log)" if passed is None else "pass" if passed else "FAIL"

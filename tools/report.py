@@ -212,7 +212,9 @@ def _metrics_table(a: Analysis, compare: Analysis | None, names: tuple[str, str]
     known = {**{k: (u, m) for k, (u, m, _) in METRICS.items()}, **EXTRAS}
     head = ["metric", names[0], *([names[1]] if compare else []), "bound", "meaning"]
     rows = []
-    for key, value in a.metrics.items():
+    keys = list(dict.fromkeys([*a.metrics, *(compare.metrics if compare is not None else {})]))
+    for key in keys:   # both runs' metrics: the compared one may have a scenario this one has not
+        value = a.metrics.get(key)
         unit, meaning = known.get(key, ("", ""))
         bound = a.bounds.get(key)
         verdict = a.judgement.bounds.get(key) if a.judgement is not None and bound is not None else None
@@ -235,9 +237,9 @@ def _expectations_table(a: Analysis, compare: Analysis | None, names: tuple[str,
     for i, v in enumerate(a.judgement.verdicts):
         cells = [html.escape(v.expectation), _value(v.measured, v.unit)]
         cls = {1: _word(v)}
-        if compare is not None and i < len(others):
-            cells.append(_value(others[i].measured, others[i].unit))
-            cls[2] = _word(others[i])
+        if compare is not None:   # a compared run without this expectation: an empty cell
+            cells.append(_value(others[i].measured, others[i].unit) if i < len(others) else "")
+            cls[2] = _word(others[i]) if i < len(others) else ""
         rows.append(_row(*cells, html.escape(v.note), cls={k: f"n {c}" for k, c in cls.items()}))
     head = ["expectation", names[0], *([names[1]] if compare else []), "note"]
     return _table("expectations ([[expect]], timed from their fault's start; recovers from its end)", head, rows)

@@ -2,7 +2,7 @@
 
 A suite is scenario files and folders of them (default: the bundled fault
 suite). Every file is loaded and checked before anything runs; each run is
-one Dask task (no recording); each scenario's checks are its bounds (the
+one Dask task (unrecorded, but with `--keep-mcap`); each scenario's checks are its bounds (the
 metric against its limit) and its expectations (`rig/faults/verdicts.py`).
 `table` prints them, `junit_xml` writes JUnit XML with a testsuite per
 scenario and a testcase per check, its measured value and limit as

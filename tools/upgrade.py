@@ -94,7 +94,7 @@ def _copy(reader, recording: Recording) -> tuple[int, int]:
             tick.append(entry)
             frames += 1
         else:
-            recording.log(line, time_ns)
+            recording.log_line(line, time_ns)
             lines += 1
     if tick:
         recording.write(tick, tick[0][0] / 1e9)

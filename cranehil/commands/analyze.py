@@ -1,5 +1,6 @@
 """`cranehil analyze LOG.mcap [--out DIR] [--compare OTHER.mcap]`: a recording's metrics and verdicts, PNG plots
-and one HTML report; with `--compare`, a second run overlaid in every plot and beside it in the tables."""
+and one HTML report; with `--compare`, a second run overlaid in every plot and beside it in the tables. Exit 1
+when a bound or expectation of the recording's scenario failed (`--json` too), 0 when all held."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from cranehil.runtime.strict_json import emit_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("analyze", help=summary("analyze"))
+    p = sub.add_parser("analyze", help=summary("analyze"), description="Exit 1 when the recording failed a bound or "
+                       "an expectation of its scenario (--json too), 0 when all held, 2 on bad input.")
     p.add_argument("log", type=Path, metavar="LOG.mcap")
     p.add_argument("--out", type=Path, help="folder for the PNGs and report.html (default: LOG's name + -report)")
     p.add_argument("--compare", type=Path, metavar="OTHER.mcap",
@@ -44,9 +46,9 @@ def main(args: argparse.Namespace) -> int:
                    "verdicts": result.judgement.as_dict()["passed"] if result.judgement else {},
                    **({"compared": other.metrics} if other is not None else {})})
         return 0 if passed else 1
-    for key, value in result.metrics.items():
+    for key in dict.fromkeys([*result.metrics, *(other.metrics if other is not None else {})]):
         against = f"  {other.metrics.get(key, math.nan):12.6g}" if other is not None else ""
-        print(f"  {key:34s} {value:12.6g}{against}")
+        print(f"  {key:34s} {result.metrics.get(key, math.nan):12.6g}{against}")
     if result.judgement is not None:
         print("  failed: " + (", ".join(result.judgement.failed) or "nothing"))
     print(f"report: {files[-1]} ({len(files) - 1} plots)")

@@ -92,6 +92,9 @@ def _check_out(args: argparse.Namespace) -> None:
     from cranehil.commands import check_output
     if args.out is None:
         return
+    from cranehil.tools.resim import MODES
+    if args.mode not in MODES:
+        return   # refused by the re-simulation itself, naming the modes
     if args.mode != "plant":
         raise ConfigError("--out: only the plant mode runs a whole rig to record")
     check_output("--out", args.out)
@@ -101,25 +104,26 @@ def _check_out(args: argparse.Namespace) -> None:
 
 def _comparison(result: ResimResult) -> list[str]:
     """The changed options, and the metrics and bounds of the recording and the re-simulation side by side."""
+    from cranehil.tools.judge import verdict_word
     lines = [f"changed: {key} {old:g} -> {new:g}" if not isinstance(old, bool) else f"changed: {key} {old} -> {new}"
              for key, (old, new) in result.changed.items()]
     if result.recorded is None:
         return [*lines, "no metrics: the sensors mode closes no loop (the plant mode does)"]
     before, after = result.recorded, result.resimulated
     lines.append(f"{'metric':34s} {'recorded':>12s} {'re-simulated':>12s} {'bound':>10s}  verdict")
-    for key in sorted(before.metrics.keys() | after.metrics.keys()):
+    scalars = [k for k in sorted(before.metrics.keys() | after.metrics.keys())
+               if all(isinstance(m.get(k, math.nan), int | float) for m in (before.metrics, after.metrics))]
+    for key in scalars:   # (a steps scenario's per-step list is in --json)
         bound = "" if key not in before.bounds else f"{result.bounds[key]:10.4g}"
-        verdict = "" if key not in before.bounds else f"{_word(before.bounds[key])} -> {_word(after.bounds[key])}"
+        verdict = "" if key not in before.bounds else \
+            f"{verdict_word(before.bounds[key])} -> {verdict_word(after.bounds[key])}"
         lines.append(f"{key:34s} {before.metrics.get(key, math.nan):12.4g} {after.metrics.get(key, math.nan):12.4g} "
                      f"{bound:>10s}  {verdict}".rstrip())
     for old, new in zip(before.verdicts, after.verdicts, strict=True):
         lines.append(f"{old.expectation}: {old.measured:.4g} -> {new.measured:.4g} {new.unit}  "
-                     f"{_word(old.passed)} -> {_word(new.passed)}")
+                     f"{verdict_word(old.passed if old.judged else None)} -> "
+                     f"{verdict_word(new.passed if new.judged else None)}")
     return lines
-
-
-def _word(passed: bool | None) -> str:
-    return "not judged" if passed is None else "pass" if passed else "FAIL"
 
 
 def main(args: argparse.Namespace) -> int:

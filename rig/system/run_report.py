@@ -85,9 +85,11 @@ def report(scenario: Scenario, result: dict) -> list[str]:
     lines = [f"scenario {result['scenario']} (seed {result['seed']}): {result['sim_time_s']:.2f} s simulated "
              f"in {result['wall_time_s']:.2f} s ({result['sim_time_s'] / max(result['wall_time_s'], 1e-9):.1f}x)",
              features(scenario), deviations(scenario), *valves(scenario), "metrics:"]
-    for key in [k for k in METRICS if k in result]:
+    for key in [*(k for k in METRICS if k in result or k in scenario.bounds),
+                *(k for k in scenario.bounds if k not in METRICS)]:   # a bound the run did not measure fails: shown
         bound = scenario.bounds.get(key)
-        lines.append(metric_line(key, result[key], bound, result["passed"].get(key) if bound is not None else None))
+        lines.append(metric_line(key, result.get(key, math.nan), bound,
+                                 result["passed"].get(key) if bound is not None else None))
     lines += [f"  {v['expectation']}: {v['measured']:.4g} {v['unit']}  {'pass' if v['passed'] else 'FAIL'}"
               for v in result.get("expectations", [])]
     lines += hints(scenario, result)

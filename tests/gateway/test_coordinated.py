@@ -65,9 +65,13 @@ def test_the_tool_centre_reference_integrates_the_ramped_velocity_from_where_the
 def test_a_small_pump_scales_every_joint_by_one_factor():
     small = dataclasses.replace(CRANE, pump_flow_m3s=CRANE.joint("elbow").rated_flow_m3s * 0.2)
     full, shared = law(), law(small)
+    start = forward(CRANE.l1_m, Q["shoulder"], Q["elbow"], Q["extension"])
+    moved = [0.0, 0.0]   # where the shared joint rates take the tool centre, through the kinematics
     for _ in range(60):
         want, _ = full.step(inputs((0.03, 0.0), Strategy.ElbowExtension, ramp_time_s=0.1))
         got, _ = shared.step(inputs((0.03, 0.0), Strategy.ElbowExtension, ramp_time_s=0.1))
+        moved = [m + v * DT_S for m, v in zip(moved, tool_velocity(got), strict=True)]
     assert 0.0 < shared.sharing < 1.0 and full.sharing == 1.0
+    assert shared.tool_ref == pytest.approx((start[0] + moved[0], start[1] + moved[1]), abs=1e-6)   # scaled too
     for j in ("shoulder", "elbow", "extension"):
         assert got[j] == pytest.approx(want[j] * shared.sharing, rel=1e-9)

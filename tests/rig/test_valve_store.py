@@ -56,6 +56,9 @@ def test_a_run_on_that_crane_loads_it_and_says_which(calibrated, tmp_path, capsy
 @pytest.mark.parametrize(("edit", "named"), [
     (lambda r: {**r, "crane_sha256": "0" * 64}, "made on the crane file hmf680.toml (SHA-256 000000000000)"),
     (lambda r: {**r, "joint": "shoulder", "valve": 1}, "made for the shoulder valve (number 1), not the elbow's"),
+    (lambda r: {k: v for k, v in r.items() if k != "calibrated_utc"},
+     "not a calibration record (key 'calibrated_utc' missing or not str)"),
+    (lambda r: {**r, "crane_sha256": 5}, "not a calibration record (key 'crane_sha256' missing or not str)"),
 ])
 def test_a_set_made_on_another_crane_or_valve_is_refused(calibrated, tmp_path, capsys, edit, named):
     store = tmp_path / "store"

@@ -66,3 +66,16 @@ def test_a_log_without_the_plant_is_refused(tmp_path):
         writer.on_message_received(can.Message(timestamp=1.0, arbitration_id=0x100, data=b"\x01", channel="machine"))
     with pytest.raises(LogError, match=r"bus-only\.mcap: no /rig/PlantTool channel"):
         analyze(log)
+
+
+def test_a_steps_run_with_a_list_metric_is_analysed_and_compared(tmp_path, capsys):
+    """A steps scenario reports its residual oscillation per step (a list): the text, the JSON and the report
+    take the scalars, the list stays in the run's own --json."""
+    from tests.tools.outside_controller import CASES
+    sets = ["steps.move_s=1.0", "steps.rest_s=1.5", "lead_in_s=0.5", "settle_s=0.5"]
+    out = tmp_path / "steps.mcap"
+    run_scenario(load_scenario(str(CASES / "lever-steps.toml"), sets), RunOptions(out=out))
+    main(["analyze", str(out), "--compare", str(out), "--out", str(tmp_path / "r")])
+    text = capsys.readouterr().out
+    assert "residual_oscillation_max_m" in text and "residual_oscillations_m" not in text
+    assert "residual_oscillation_max_m" in (tmp_path / "r" / "report.html").read_text()

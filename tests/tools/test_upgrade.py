@@ -9,6 +9,7 @@ from pathlib import Path
 import cantools
 import pytest
 from mcap.reader import make_reader
+from mcap.writer import Writer
 
 from cranehil.cli import main
 from cranehil.rig.recording.log_reader import LogError, LogFrames
@@ -57,7 +58,7 @@ def test_attachments_and_the_runs_metadata_are_kept_and_the_format_named(upgrade
     assert attachments == old_attachments and {"crane.dbc", "rig.dbc"} <= attachments.keys()
     assert metadata["cranehil.recording"] == {"format": "2"}
     assert metadata["run"] == {**old_metadata["run"], "upgraded_from": "line-short.mcap",
-                               "upgraded_by": metadata["run"]["upgraded_by"]}
+                               "upgraded_by": "cranehil recover --upgrade (format 1 to 2)"}
     assert int(metadata["cranehil.frames"]["/machine/frames"]) == 2337
     assert topics["/machine/signals"] > 0 and not any(t.startswith("/machine/Aux") for t in topics)
 
@@ -104,3 +105,46 @@ def test_an_existing_target_is_kept_unless_forced(upgraded, tmp_path, capsys):
     assert target.read_bytes() == b"a recording of its own"
     assert main(["recover", "--upgrade", str(FORMAT_1), str(target), "--force"]) == 0
     assert len(list(LogFrames(target))) == 7591
+
+
+def _with_log_and_fault(source: Path, target: Path) -> None:
+    """`source` copied record for record (format 1), with a /log line and a /faults message added, as a run with a
+    fault and a protocol error wrote them."""
+    with open(source, "rb") as f, open(target, "wb") as out:
+        reader = make_reader(f)
+        writer = Writer(out)
+        writer.start()
+        ids: dict[int, int] = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            if channel.id not in ids:
+                sid = writer.register_schema(schema.name, schema.encoding, schema.data) if schema else 0
+                ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding, sid)
+            writer.add_message(ids[channel.id], message.log_time, message.data, message.publish_time)
+        log = writer.register_channel("/log", "json", writer.register_schema("cranehil.Log", "jsonschema", b"{}"))
+        writer.add_message(log, 1_500_000_000, LOG_LINE, 1_500_000_000)
+        faults = writer.register_channel("/faults", "json", writer.register_schema("cranehil.Fault", "jsonschema",
+                                                                                  b"{}"))
+        writer.add_message(faults, 2_000_000_000, json.dumps(FAULT).encode(), 2_000_000_000)
+        f.seek(0)
+        for attachment in make_reader(f).iter_attachments():
+            writer.add_attachment(attachment.create_time, attachment.log_time, attachment.name,
+                                  attachment.media_type, attachment.data)
+        f.seek(0)
+        for record in make_reader(f).iter_metadata():
+            writer.add_metadata(record.name, record.metadata)
+        writer.finish()
+
+
+LOG_LINE = b'{"level":"warning","name":"Recorder","message":"machine: tx refused"}'
+FAULT = {"index": 0, "kind": "frame_drop", "target": "AuxValveCommand_3", "start_s": 2.0, "end_s": 3.0,
+         "params": {"probability": 1.0}}
+
+
+def test_a_log_line_and_a_fault_come_across_as_they_were(tmp_path):
+    old, new = tmp_path / "old.mcap", tmp_path / "new.mcap"
+    _with_log_and_fault(FORMAT_1, old)
+    assert main(["recover", "--upgrade", str(old), str(new)]) == 0
+    with open(new, "rb") as f:
+        got = {ch.topic: (m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(topics=["/log", "/faults"])}
+    assert got["/log"] == (1_500_000_000, LOG_LINE)
+    assert json.loads(got["/faults"][1]) == FAULT and got["/faults"][0] == 2_000_000_000

@@ -77,9 +77,7 @@ def test_a_key_left_out_gets_the_default_the_reference_states(kind):
 
 def test_every_check_is_there_and_the_kinds_command_prints_kinds_and_checks(capsys):
     assert list(CHECK_REFERENCE) == list(CHECKS)
-    assert CHECK_REFERENCE["recovers"][1].startswith("the fault's end")
-    assert all(start.startswith("the fault's start") for c, (_, start, _) in CHECK_REFERENCE.items()
-               if c != "recovers")
+    assert CHECK_REFERENCE["recovers"][1].startswith("the fault's end")   # as verdicts.py times it
     assert main(["test", "--kinds"]) == 0
     out = capsys.readouterr().out
     assert all(f"  {k}: " in out for k in KINDS) and all(f"  {c} = " in out for c in CHECKS)

@@ -51,3 +51,10 @@ def test_the_damping_hint_holds_for_the_heavy_triangle(tmp_path, capsys):
     assert re.search(r"path_error_max_m +[\d.]+ m +bound 0.05 +FAIL", out)
     code, out = _run(capsys, tmp_path, "triangle", "--set", "load_kg=400", "--set", "gain_scheduling=true")
     assert code == 0 and "hint:" not in out
+
+
+def test_a_bound_on_a_metric_the_run_did_not_measure_is_shown_failed(tmp_path, capsys):
+    code, out = _run(capsys, tmp_path, "line", "--set", "bounds.residual_oscillation_max_m=0.1", "--set",
+                     "path.legs_m=[[0.1,0.0]]", "--set", "lead_in_s=0.5", "--set", "settle_s=0.5")
+    line = next(x for x in out.splitlines() if x.startswith("  residual_oscillation_max_m"))
+    assert code == 1 and " n/a " in line and "FAIL" in line and "not measured in this run" in line
