@@ -80,6 +80,7 @@ class Scenario:
     shoulder_rad: float = field(metadata=read_from("shoulder_deg"))
     start_xy: tuple[float, float] = field(metadata=read_from("start"))
     load_kg: float = field(metadata=read_from("load_kg"))
+    # default: on where the crane file's [controller] says the crane has what it needs (`CraneSpec`)
     deflection_compensation: bool = field(metadata=read_from("deflection_compensation"))
     strategy: int = field(metadata=read_from("strategy"))              # a `Strategy`
     thumbwheel_pct: float = field(metadata=read_from("thumbwheel_pct"))
@@ -280,11 +281,11 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
         shoulder_rad=_shoulder(cfg, crane),
         start_xy=(x0, y0),
         load_kg=_load(cfg, crane),
-        deflection_compensation=cfg.get("deflection_compensation", bool, False),
+        deflection_compensation=cfg.get("deflection_compensation", bool, crane.deflection_compensation),
         strategy=_choice(cfg, "strategy", Strategy, STRATEGIES, Strategy.ElbowExtension.name),
         thumbwheel_pct=cfg.number("thumbwheel_pct", 0.0, minimum=-100.0, maximum=100.0),
         valve_program=_choice(cfg, "valve_program", ProgramChoice, VALVE_PROGRAMS, ProgramChoice.Factory.name),
-        gain_scheduling=cfg.get("gain_scheduling", bool, False),
+        gain_scheduling=cfg.get("gain_scheduling", bool, crane.damping_schedule),
         lead_in_s=cfg.number("lead_in_s", 1.0, minimum=0.0),
         settle_s=cfg.number("settle_s", 2.0, minimum=0.0),
         segments=segments,

@@ -61,6 +61,9 @@ class CraneSpec:
     structure: StructureSpec
     valve_dynamics: ValveDynamics
     tables: Config                # the whole file, for the plant's own tables
+    # what the crane's controller is equipped with ([controller]), on by default in a scenario on this crane
+    damping_schedule: bool = False          # the damping gains tuned over the natural frequency for this crane
+    deflection_compensation: bool = False   # its strain gauge fitted and calibrated for the compensation
 
     def joint(self, name: str) -> JointSpec:
         return self.joints[name]
@@ -139,6 +142,16 @@ def load_crane(name_or_path: str | Path) -> CraneSpec:
     return crane_from_text(text, str(path), path.name)
 
 
+def _equipped(cfg: Config) -> dict[str, bool]:
+    """The crane file's [controller] table: the features the controller has what it needs for on this crane (a
+    file without one, as recordings from before it carry: none)."""
+    if "controller" not in cfg:
+        return {}
+    table = cfg.section("controller")
+    table.check_known({"damping_schedule", "deflection_compensation"})
+    return {key: table.get(key, bool, False) for key in ("damping_schedule", "deflection_compensation")}
+
+
 def crane_from_text(text: str, source: str, file_name: str) -> CraneSpec:
     """A crane from its TOML text; `source` names it in errors, `file_name` is the file's own name."""
     cfg = Config.parse(text, source)
@@ -173,6 +186,7 @@ def crane_from_text(text: str, source: str, file_name: str) -> CraneSpec:
         structure=structure_from(cfg, l1_m),
         valve_dynamics=valve_dynamics_from(cfg.section("valve_dynamics")),
         tables=cfg,
+        **_equipped(cfg),
     )
 
 

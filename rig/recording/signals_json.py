@@ -17,6 +17,8 @@ import json
 import operator
 from collections.abc import Callable
 
+import numpy as np
+
 from cranehil.dbc.codec import Codec, MessageSpec, SignalSpec
 
 TOPIC = "signals"
@@ -34,18 +36,34 @@ def _decimals(spec: SignalSpec) -> int | None:
 
 def _field(spec: SignalSpec) -> str:
     d = _decimals(spec)
-    return f'"{spec.name}":' + ("%r" if d is None else f"%.{d}f")
+    return f'"{spec.name}":' + ("%s" if _single(spec) else "%r" if d is None else f"%.{d}f")
+
+
+def _single(spec: SignalSpec) -> bool:
+    """An IEEE single-precision signal: its value printed as the shortest text that is that float32."""
+    return spec.is_float and spec.length == 32
+
+
+def _float32(value: float) -> str:
+    return str(np.float32(value))   # numpy: the shortest digits that are this float32, e.g. 0.0008, 1.0164705e-08
 
 
 def values_serializer(spec: MessageSpec) -> Callable[[int | None, dict[str, float]], bytes]:
     """A decoded message's member: `"Name":{"source":…,"Signal":…}`; a fixed template unless the signals present
-    depend on a multiplexer."""
+    depend on a multiplexer. Every value at its signal's resolution: a scaled integer with the decimals of its
+    scale, a float32 by its own shortest digits (not the float64's 0.0007999999797903001)."""
     head = f'"{spec.name}":'
+    singles = {s.name for s in spec.signals if _single(s)}
     if spec.multiplexer is not None:
-        return lambda source, values: (head + json.dumps({"source": source, **values},
-                                                         separators=(",", ":"))).encode()
+        return lambda source, values: (head + json.dumps(
+            {"source": source, **{k: float(_float32(v)) if k in singles else v for k, v in values.items()}},
+            separators=(",", ":"))).encode()
     names = [s.name for s in spec.signals]
     template = head + '{"source":%s,' + ",".join(_field(s) for s in spec.signals) + "}"
+    if singles:
+        convert = [_float32 if n in singles else None for n in names]
+        return lambda source, values: (template % ("null" if source is None else source, *(
+            values[n] if f is None else f(values[n]) for n, f in zip(names, convert, strict=True)))).encode()
     pick = operator.itemgetter(*names)
     if len(names) == 1:
         return lambda source, values: (template % ("null" if source is None else source, pick(values))).encode()

@@ -160,3 +160,21 @@ def test_the_metrics_bounds_may_name_are_those_runs_report(tmp_path):
         reported |= {k for k, v in result.items() if isinstance(v, int | float) and not isinstance(v, bool)
                      and k not in ("seed", "ticks", "sim_time_s", "wall_time_s")}
     assert reported == set(METRIC_KEYS)
+
+
+def test_the_full_controller_is_the_default_where_the_crane_file_says_it_has_what_it_needs(tmp_path):
+    """hmf680's [controller] table: gain scheduling and deflection compensation on unless a scenario turns them
+    off; usewood has no damping schedule of its own, and a crane file without the table (as an older recording
+    attaches) keeps both off, so its runs re-simulate as they ran."""
+    from cranehil.model.crane import CRANE_DIR, crane_from_text
+    line = load_scenario("line")
+    assert line.gain_scheduling and line.deflection_compensation
+    assert not load_scenario("line", ["gain_scheduling=false"]).gain_scheduling
+    usewood = load_scenario("usewood-step")
+    assert not usewood.gain_scheduling and not usewood.deflection_compensation
+    text = (CRANE_DIR / "hmf680.toml").read_text()
+    before = text.split("[controller]")[0] + text.split("deflection_compensation = true", 1)[1].split("\n", 1)[1]
+    old = crane_from_text(before, "old.toml", "hmf680.toml")
+    assert "[controller]" not in before and not old.damping_schedule and not old.deflection_compensation
+    with pytest.raises(ConfigError, match=r"\[controller\].*unknown key\(s\): damping"):
+        crane_from_text(text.replace("damping_schedule = true", "damping = true"), "bad.toml", "bad.toml")

@@ -91,7 +91,9 @@ STEEP = ["--set", "plant.valves.extension.flow_scale=1.25", "--set", "plant.valv
 
 
 def _rectangle(tmp_path, *overrides: str) -> dict:
-    sets = [*STEEP[1::2], *overrides]
+    """The rectangle on the steep valve's crane with the controller's joint loops alone (no scheduled damping, no
+    deflection compensation, whose corrections would share in what the flow characteristic is judged by)."""
+    sets = [*STEEP[1::2], "gain_scheduling=false", "deflection_compensation=false", *overrides]
     return run_scenario(load_scenario("rectangle", sets), RunOptions(out=tmp_path / "r.mcap"))
 
 

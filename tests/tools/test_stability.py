@@ -80,6 +80,8 @@ shoulder_deg = {shoulder}
 load_kg = {load}
 lead_in_s = 1.0
 settle_s = 18.0
+gain_scheduling = false           # the model's loops, without the valves' damping (which would hide the swing)
+deflection_compensation = false
 [start]
 x_m = {x}
 y_m = {y}

@@ -18,8 +18,8 @@ def _run(capsys, tmp_path, *args: str) -> tuple[int, str]:
 
 
 def test_a_run_names_its_features_its_deviations_and_every_metric(tmp_path, capsys):
-    code, out = _run(capsys, tmp_path, "rectangle", "--set", "gain_scheduling=true")
-    assert code == 0
+    code, out = _run(capsys, tmp_path, "rectangle", "--set", "deflection_compensation=false")
+    assert code == 0   # the full controller by default (hmf680's [controller]), one feature turned off
     assert "controller: gain scheduling on, deflection compensation off, strategy ElbowExtension" in out
     with open(tmp_path / "run.mcap", "rb") as f:
         built = json.loads({m.name: m.metadata for m in make_reader(f).iter_metadata()}["run"]["as_built"])
@@ -45,12 +45,13 @@ def test_a_nominal_crane_and_an_unreached_heading_are_said_so(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_the_damping_hint_holds_for_the_heavy_triangle(tmp_path, capsys):
+def test_the_heavy_triangle_passes_with_the_default_controller_and_the_hint_holds_without_its_damping(tmp_path,
+                                                                                                   capsys):
     code, out = _run(capsys, tmp_path, "triangle", "--set", "load_kg=400")
+    assert code == 0 and "gain scheduling on, deflection compensation on" in out and "hint:" not in out
+    code, out = _run(capsys, tmp_path, "triangle", "--set", "load_kg=400", "--set", "gain_scheduling=false")
     assert code == 1 and "hint: with 400 kg the boom's lowest mode is slow" in out
     assert re.search(r"path_error_max_m +[\d.]+ m +bound 0.05 +FAIL", out)
-    code, out = _run(capsys, tmp_path, "triangle", "--set", "load_kg=400", "--set", "gain_scheduling=true")
-    assert code == 0 and "hint:" not in out
 
 
 def test_a_bound_on_a_metric_the_run_did_not_measure_is_shown_failed(tmp_path, capsys):
