@@ -10,12 +10,14 @@ metadata kept and two keys added to it: `upgraded_from` (the old file's name)
 and `upgraded_by` (this cranehil). Every frame is kept with its log time and
 bus time stamp exactly; a bus's frames of one log time are put in identifier
 order, as the recorder writes them now (format 1 kept their arrival order).
-Format 1 had no CAN FD flags, so none are set.
+Format 1 had no CAN FD flags, so none are set. A frame whose JSON is malformed is left out with a warning,
+as format 1's reader left it out.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +32,7 @@ from cranehil.rig.recording.mcap_layout import BUS_ORDER, Attachment, Entry, Rec
 from cranehil.rig.recording.raw_channels import FORMAT_1_SCHEMA, RAW_TOPICS
 
 DBC_ATTACHMENTS = {"machine": "crane.dbc", "rig": "rig.dbc"}
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -111,8 +114,13 @@ def _records(reader) -> Iterator[tuple[int, Entry | None, bytes | None]]:
             bus = channel.topic.strip("/").split("/")[0]
             if channel.topic.endswith("/foreign"):
                 bus = foreign_bus(bus)
-            frame = json.loads(message.data)
-            yield message.log_time, (message.log_time, BUS_ORDER.get(bus, len(BUS_ORDER)), frame["id"], arrival, bus,
-                                     frame["extended"], frame["remote"], frame["error"], frame["dlc"],
-                                     bytes.fromhex(frame["data"]), frame["timestamp"]), None
+            try:
+                frame = json.loads(message.data)
+                entry = (message.log_time, BUS_ORDER.get(bus, len(BUS_ORDER)), int(frame["id"]), arrival, bus,
+                         bool(frame["extended"]), bool(frame["remote"]), bool(frame["error"]), int(frame["dlc"]),
+                         bytes.fromhex(frame["data"]), float(frame["timestamp"]))
+            except (ValueError, KeyError, TypeError):   # format 1's readers left a malformed frame out: so does this
+                log.warning("%s: a malformed format-1 frame at %d ns left out", channel.topic, message.log_time)
+                continue
+            yield message.log_time, entry, None
             arrival += 1
