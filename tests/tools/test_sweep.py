@@ -144,23 +144,25 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path, capsys):
     assert address in capsys.readouterr().err and not (tmp_path / "s").exists()
 
 
+def _interruptible() -> None:
+    """Ctrl-C's default action in the sweep's process, whatever this one inherited: a test run started in the
+    background of a non-interactive shell ignores SIGINT, and Python then keeps it ignored (no KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_ctrl_c_cancels_the_rest_and_keeps_the_rows_finished(tmp_path):
     out, log = tmp_path / "sweep", tmp_path / "stderr.txt"
     with log.open("w") as err:
         sweep = subprocess.Popen([sys.executable, "-m", "cranehil", "sweep", "line", "--seeds", "40", "--workers",
                                   "2", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=err,
-                                 start_new_session=True)
+                                 start_new_session=True, preexec_fn=_interruptible)
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and sweep.poll() is None and "4/40" not in log.read_text():
             time.sleep(0.2)   # until the progress bar shows four runs done
         assert "4/40" in log.read_text(), log.read_text()[-2000:]
         os.killpg(sweep.pid, signal.SIGINT)   # as Ctrl-C does: the whole process group, workers included
-        try:
-            sweep.wait(20)
-        except subprocess.TimeoutExpired:   # once in CI a first Ctrl-C was lost (the sweep ran on): press it again
-            os.killpg(sweep.pid, signal.SIGINT)
-            sweep.wait(120)
+        sweep.wait(120)
     assert sweep.returncode == 130, log.read_text()[-2000:]
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert 4 <= len(rows) < 40 and all(r["ok"] == "True" for r in rows)
