@@ -34,7 +34,8 @@ run: compiled
 	$(BIN)/cranehil run rectangle
 
 # The bundled fault suite runs through `cranehil test` (JUnit in out/fault-suite.xml). The SocketCAN tests need
-# vcan0/vcan1: run directly where the kernel has them, else in a small VM. There a test
+# vcan0/vcan1: run directly where the kernel has them, else in a small VM (numba's kernels compiled for it
+# first, on the host: tests/vcan/warm.py). There a test
 # that hangs is stopped after 15 min with its stack (the longest takes 6), so the
 # ones after it still run and the guest's own limit is not what ends the suite.
 test: compiled
@@ -43,6 +44,7 @@ test: compiled
 	@if [ -e /sys/class/net/vcan0 ] && [ -e /sys/class/net/vcan1 ]; then \
 	  echo "vcan0/vcan1 present: the SocketCAN tests ran above"; \
 	else \
+	  NUMBA_CPU_NAME=generic $(BIN)/python -m tests.vcan.warm && \
 	  $(BIN)/python -m tests.vcan.vm --timeout 2400 -- \
 	    $(BIN)/python -m pytest -q -p no:cacheprovider --color=no --timeout 900 -m vcan tests/vcan; \
 	fi

@@ -400,21 +400,33 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 def test_the_kernels_j1939_stack_carries_a_transport_protocol_transfer(machine, tmp_path):
-    """testj1939: 20 bytes from 0x80 on can0 to 0x90 on can1, PGN 0x12300, by TP (RTS, CTS, 3 packets, ACK)."""
+    """testj1939: 20 bytes from 0x80 on can0 to 0x90 on can1, PGN 0x12300, by TP (RTS, CTS, 3 packets, ACK). The
+    three packets come back to back, and can1's 64-byte FIFO loses what its late interrupt does not take in time
+    (the test above): a transfer that failed with an RX overrun counted on either side is tried once more; one
+    that failed without is this test's failure."""
     need("testj1939")
     node, peer = machine
-    receiver = Background(tmp_path, "testj1939", "-v", "-r", f"{peer}:0x90")
-    try:
-        receiver.wait_for(r"^- bind\(")   # before it, can1 has no J1939 stack to answer the RTS
-        sender = subprocess.Popen(["testj1939", "-s20", f"{node}:0x80", ":0x90,0x12300"], stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.PIPE, text=True)
+    for attempt in range(2):
+        overruns = [stat(name, "rx_over_errors") for name in (node, peer)]
+        receiver = Background(tmp_path, "testj1939", "-v", "-r", f"{peer}:0x90")
         try:
-            assert sender.wait(timeout=10) == 0, sender.stderr.read()
+            receiver.wait_for(r"^- recvfrom\(")   # printed after bind: can1's J1939 stack answers the RTS
+            sender = subprocess.Popen(["testj1939", "-s20", f"{node}:0x80", ":0x90,0x12300"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            try:
+                sent = sender.wait(timeout=20) == 0
+            except subprocess.TimeoutExpired:
+                sent = False
+            finally:
+                stop(sender)
+            if sent:
+                receiver.wait_for(r"^00010 ")   # the last line: bytes 0x10..0x13
         finally:
-            stop(sender)
-        receiver.wait_for(r"^00010 ")   # the last line: bytes 0x10..0x13
-    finally:
-        receiver.stop()
+            receiver.stop()
+        overrun = [stat(name, "rx_over_errors") for name in (node, peer)] != overruns
+        if sent or not overrun or attempt:
+            break
+    assert sent, f"no transfer (RX overrun: {overrun}): {sender.stderr.read()!r}; {receiver.out.read_text()!r}"
     lines = [line for line in receiver.out.read_text().splitlines() if not line.startswith("- ")]   # -v's calls
     # "80 12300: 01 23 ...", then "00008     01 23 ..."
     assert lines[0].startswith("80 12300: ")

@@ -1,7 +1,7 @@
 """The rig on the test VM's emulated SJA1000 controllers (kvaser_pci, tests/vcan/vm.py), as on a real can0: an
 interface that is down or at another bit rate is refused before the run (exit 2, with the command that fixes it);
 frames cross the emulated bus from one controller to the other and `cranehil monitor` on the second sees the
-first's valve; a transmit queue of one frame overflows (ENOBUFS) and the valve keeps its cycle, counts what it
+first's valve; a transmit queue that never drains overflows (ENOBUFS) and the valve keeps its cycle, counts what it
 could not send, names it in DM1 (SPN 639) and the recording marks it."""
 
 import json
@@ -76,12 +76,16 @@ def test_frames_cross_the_emulated_bus_and_the_monitor_on_the_other_controller_s
 
 
 def test_a_full_transmit_queue_is_counted_reported_and_marked_never_raised(tmp_path):
-    """txqueuelen 1 on the valve's controller, and cangen flooding the same interface (`-g 0`, ignoring its own
-    ENOBUFS): the queue is full when the valve's cycle comes, so the interface refuses some of its frames; the
-    valve keeps its cycle."""
+    """The valve's machine-bus controller never completes a transmission (self-test mode, `loopback on`, which
+    qemu's SJA1000 never ends: as a controller alone on its bus keeps retrying for an ACK), with a queue of one
+    frame: its first frames wait in the queue, every later one is refused (ENOBUFS). The valve keeps its cycle
+    (its rig-bus frames go on), counts what it could not send, names it in DM1 while it lasts and the
+    recording marks it. (A flood by cangen on the same queue refused some frames in one run and none in
+    the next: qemu completes a transmission the moment the guest takes its interrupt.)"""
+    ip("link", "set", MACHINE, "down")
+    ip("link", "set", MACHINE, "type", "can", "loopback", "on")
     ip("link", "set", MACHINE, "txqueuelen", "1")
-    flood = subprocess.Popen(["cangen", MACHINE, "-g", "0", "-i", "-x", "-I", "7FF", "-L", "8"],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ip("link", "set", MACHINE, "up")
     valve = ValveNode(CRANE.joint("elbow"), ValveSettings(2, 0x82), CODECS)
     out = tmp_path / "queue.mcap"
     recorder = RecorderNode(CODECS, out, attachments=[], metadata={}, background=False, sim_time=False)
@@ -93,16 +97,18 @@ def test_a_full_transmit_queue_is_counted_reported_and_marked_never_raised(tmp_p
 
     try:
         with bus_ports(f"socketcan:{MACHINE}", f"socketcan:{RIG}") as ports:
-            LocalRunner([valve, recorder], ports, 0.01).run_realtime(20.0, watch)
+            LocalRunner([valve, recorder], ports, 0.01).run_realtime(10.0, watch)
     finally:
-        flood.terminate()
-        flood.wait(10)
+        ip("link", "set", MACHINE, "down")
+        ip("link", "set", MACHINE, "type", "can", "loopback", "off")
         ip("link", "set", MACHINE, "txqueuelen", "10")
+        ip("link", "set", MACHINE, "up")
         for node in (valve, recorder):
             node.close()
     refused = valve.tx_failed["machine"]
-    assert refused > 0 and valve.sent["machine"] > 100, (refused, valve.sent)   # refused some, sent the rest
-    assert any(reported) and not reported[0]
+    # the queue's frame and the one in the controller went; the rest were refused, the rig bus's all sent
+    assert 1 <= valve.sent["machine"] <= 3 and refused > 50 and valve.sent["rig"] > refused, (refused, valve.sent)
+    assert reported[-1] and sum(reported) > len(reported) // 2   # named while it lasts
     with out.open("rb") as f:
         logs = [json.loads(m.data)["message"] for _, c, m in make_reader(f).iter_messages() if c.topic == "/log"]
     noted = [line for line in logs if "refused by the interface" in line]

@@ -191,6 +191,7 @@ def run(command: list[str], timeout_s: float = 900.0, memory_mb: int = 2048) -> 
     keep = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "PYTHONPATH", "CI", "VIRTUAL_ENV",
                                                                   "XDG_CACHE_HOME")}
     keep[IN_GUEST] = "1"
+    keep["NUMBA_CPU_NAME"] = "generic"   # the guest's CPU is not the host's: code (and a cache) both can run
     for _ in range(QEMU_ATTEMPTS - 1):
         try:
             return _boot(kernel_root, command, keep, timeout_s, memory_mb)
