@@ -9,7 +9,8 @@ between legs. `[plant]` says how the run's crane differs from its data sheet
 `controller_model` what identification wrote for the controller, `[controller]`
 its gains. A step scenario adds `[steps]`: at the start
 and after every leg the operator switches to manual mode and steps one joint's
-lever (up, rest, down, rest), for the residual oscillation after each release.
+lever (up, rest, down, rest), for the residual oscillation after each release;
+`[[levers]]` segments (`seconds` and a lever % per joint) are played in manual mode before the path.
 `[bounds]` gives the pass limits of the metrics; `[[faults]]` and `[[expect]]`
 what goes wrong and how the crane must react (`rig/faults/spec.py`). Any key may be overridden
 with `key=value` (dotted for tables), e.g. `load_kg=200` or
@@ -50,7 +51,7 @@ class Segment:
     vx_m_s: float
     vy_m_s: float
     duration_s: float
-    lever: tuple[str, float] | None = None   # manual mode: (joint, lever %); None: coordinated
+    lever: tuple[tuple[str, float], ...] | None = None   # manual mode: (joint, lever %) each; None: coordinated
     settling: bool = False                   # a rest after a lever step: the residual oscillation is measured
     leg: int | None = None                   # a path leg: its index (from waypoint `leg` to `leg + 1`)
 
@@ -88,7 +89,7 @@ class Scenario:
     gain_scheduling: bool = field(metadata=read_from("gain_scheduling"))
     lead_in_s: float = field(metadata=read_from("lead_in_s"))
     settle_s: float = field(metadata=read_from("settle_s"))
-    segments: list[Segment] = field(metadata=read_from("path", "steps"))
+    segments: list[Segment] = field(metadata=read_from("path", "steps", "levers"))
     waypoints: list[tuple[float, float]] = field(metadata=read_from("path"))
     steps: Steps | None = field(metadata=read_from("steps"))
     bounds: dict[str, float] = field(metadata=read_from("bounds"))
@@ -146,10 +147,30 @@ def apply_override(data: dict, assignment: str) -> None:
     node[leaf] = value
 
 
+JOINT_NAMES = ("slew", "shoulder", "elbow", "extension")
+
+
 def _step_group(steps: Steps) -> list[Segment]:
     joint, pct = steps.joint, steps.lever_pct
-    return [Segment(0.0, 0.0, steps.move_s, (joint, pct)), Segment(0.0, 0.0, steps.rest_s, (joint, 0.0), True),
-            Segment(0.0, 0.0, steps.move_s, (joint, -pct)), Segment(0.0, 0.0, steps.rest_s, (joint, 0.0), True)]
+    return [Segment(0.0, 0.0, steps.move_s, ((joint, pct),)), Segment(0.0, 0.0, steps.rest_s, ((joint, 0.0),), True),
+            Segment(0.0, 0.0, steps.move_s, ((joint, -pct),)), Segment(0.0, 0.0, steps.rest_s, ((joint, 0.0),), True)]
+
+
+def _lever_program(cfg: Config) -> list[Segment]:
+    """`[[levers]]`: manual segments played first, each `seconds` long with a lever % per joint named (the
+    others at 0) and `settling = true` for a rest whose residual oscillation is measured."""
+    if "levers" not in cfg.keys():  # noqa: SIM118 - Config is not a dict
+        return []
+    out = []
+    for i, entry in enumerate(cfg.get("levers", list)):
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{cfg.source}: [[levers]] entry {i + 1} must be a table")
+        seg = Config(entry, cfg.source, f"levers[{i + 1}]")
+        seg.check_known({"seconds", "settling", *JOINT_NAMES})
+        levers = tuple((j, seg.number(j, minimum=-100.0, maximum=100.0)) for j in JOINT_NAMES if j in entry)
+        out.append(Segment(0.0, 0.0, seg.number("seconds", minimum=0.01), levers,
+                           bool(seg.get("settling", bool, False))))
+    return out
 
 
 def _steps(cfg: Config) -> Steps | None:
@@ -158,7 +179,7 @@ def _steps(cfg: Config) -> Steps | None:
     st = cfg.section("steps")
     st.check_known({"joint", "lever_pct", "move_s", "rest_s"})
     joint = st.get("joint", str)
-    if joint not in ("slew", "shoulder", "elbow", "extension"):
+    if joint not in JOINT_NAMES:
         raise ConfigError(f"{st.source}: [steps] key 'joint' must be slew, shoulder, elbow or extension, got {joint!r}")
     return Steps(joint, st.number("lever_pct", minimum=1.0, maximum=100.0), st.number("move_s", minimum=0.1),
                  st.number("rest_s", minimum=0.5))
@@ -267,6 +288,7 @@ def _scenario(base: Config, text: str, overrides: list[str] | None,
     start.check_known({"x_m", "y_m"})
     steps = _steps(cfg)
     segments, rel = _segments(cfg.section("path"), steps)
+    segments = [*_lever_program(cfg), *segments]
     x0, y0 = start.number("x_m"), start.number("y_m")
     bounds_cfg = cfg.section("bounds") if "bounds" in cfg else None   # a fault case may judge by [[expect]] alone
     crane = crane_loader(cfg.get("crane", str))

@@ -54,7 +54,7 @@ class OperatorNode(Node):
         self._energy_at_start: float | None = None
         self.every("machine", "OperatorCommand", self._command)
         self.every("machine", "OperatorSettings", self._settings)
-        if scenario.steps is not None:
+        if any(seg.lever is not None for seg in scenario.segments):   # [steps] or [[levers]]
             self.every("machine", "OperatorLevers", self._levers)
 
     @property
@@ -125,8 +125,8 @@ class OperatorNode(Node):
         current = self.running
         levers = dict.fromkeys(JOINT_LEVERS.values(), 0)
         if current is not None and current.segment.lever is not None:
-            joint, pct = current.segment.lever
-            levers[JOINT_LEVERS[joint]] = round(pct)
+            for joint, pct in current.segment.lever:
+                levers[JOINT_LEVERS[joint]] = round(pct)
         return levers
 
     def _settings(self, now: float) -> dict[str, float]:

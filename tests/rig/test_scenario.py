@@ -80,7 +80,7 @@ def test_the_limits_themselves_are_accepted():
 def test_a_step_scenario_alternates_lever_steps_and_rests_around_its_legs():
     s = load_scenario("shoulder-steps")
     levers = [seg.lever for seg in s.segments if seg.lever is not None]
-    assert levers[:4] == [("shoulder", 40.0), ("shoulder", 0.0), ("shoulder", -40.0), ("shoulder", 0.0)]
+    assert levers[:4] == [(("shoulder", 40.0),), (("shoulder", 0.0),), (("shoulder", -40.0),), (("shoulder", 0.0),)]
     assert len(levers) == 12 and sum(seg.settling for seg in s.segments) == 6
     assert sum(1 for seg in s.segments if seg.lever is None and seg.vx_m_s > 0) == 2
 
