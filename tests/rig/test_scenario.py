@@ -3,6 +3,7 @@ and 400 kg, the operator's task, the shoulder and elbow steps with and without g
 Usewood test meet their bounds."""
 
 import itertools
+from pathlib import Path
 
 import pytest
 
@@ -178,3 +179,16 @@ def test_the_full_controller_is_the_default_where_the_crane_file_says_it_has_wha
     assert "[controller]" not in before and not old.damping_schedule and not old.deflection_compensation
     with pytest.raises(ConfigError, match=r"\[controller\].*unknown key\(s\): damping"):
         crane_from_text(text.replace("damping_schedule = true", "damping = true"), "bad.toml", "bad.toml")
+
+
+def test_a_lever_program_plays_its_segments_first_with_every_joint_it_names(tmp_path):
+    path = tmp_path / "levers.toml"
+    path.write_text((Path(__file__).parents[1] / "tools" / "crane_fit" / "work-cycle.toml").read_text())
+    s = load_scenario(str(path))
+    assert s.segments[0].lever == (("shoulder", 40.0), ("extension", 25.0)) and s.segments[0].duration_s == 4.0
+    assert s.segments[2].lever == () and s.segments[2].settling
+    assert s.segments[-1].lever is None   # the path's hold comes after
+    with pytest.raises(ConfigError, match=r"\[levers\[1\]\] unknown key\(s\): wrist"):
+        load_scenario(str(path), ["levers=[{seconds=1, wrist=10}]"])
+    with pytest.raises(ConfigError, match=r"levers\[1\].*'shoulder'"):
+        load_scenario(str(path), ["levers=[{seconds=1, shoulder=150}]"])
