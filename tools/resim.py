@@ -40,13 +40,14 @@ from cranehil.config import Config
 from cranehil.dbc.codec import Codec, bus_codecs
 from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
-from cranehil.model.crane import load_crane
+from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.model.identified import check_frequency_scale
+from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.rig.recording.run_file import settle_recording
 from cranehil.rig.scenario import CONTROLLER_KEYS, Scenario, controller_table
-from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
+from cranehil.rig.system.assembly import RunOptions, build_nodes, initial_pose, run_nodes
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
@@ -137,6 +138,7 @@ class SignalDiff:
     max_abs: float
     at_s: float
     tolerance: float
+    rms: float = 0.0   # RMS of the difference over the ticks compared (in the DBC's unit)
 
     @property
     def exceeded(self) -> bool:
@@ -203,24 +205,29 @@ def diff_frames(recorded: list[Stamped], resimulated: list[Stamped], codec: Code
             if sig.name == "Checksum":   # follows the other signals, whose differences are what counts
                 continue
             tol = tolerances.get(f"{name}.{sig.name}", tolerances.get(sig.name, abs(sig.scale) * steps * 1.0001))
-            worst, at = 0.0, ticks[0]
+            worst, at, squares, n = 0.0, ticks[0], 0.0, 0
             for t in ticks:
                 x, y = a[t].get(sig.name), b[t].get(sig.name)
                 if x is None or y is None:   # a multiplexed signal absent in this frame
                     continue
                 d = abs(x - y) if not (math.isnan(x) and math.isnan(y)) else 0.0
+                squares, n = squares + d * d, n + 1
                 if d > worst or math.isnan(d):
                     worst, at = d, t
-            signals.append(SignalDiff(name, source, sig.name, len(ticks), worst, at * TICK_S, tol))
+            signals.append(SignalDiff(name, source, sig.name, len(ticks), worst, at * TICK_S, tol,
+                                      math.sqrt(squares / n) if n else 0.0))
     return signals, counts
 
 
 def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float | bool] | None = None,
                tolerances: dict[str, float] | None = None, steps: float = 1.0, crane: str | None = None,
-               progress: Callable[[int], object] | None = None, out: Path | None = None) -> ResimResult:
+               progress: Callable[[int], object] | None = None, out: Path | None = None,
+               plant: CraneSpec | None = None) -> ResimResult:
     """Re-run the recording at `path` with the current code; `mode` is "plant" or "sensors". In plant mode the
     re-simulated run is recorded (to `out`, else to a file removed afterwards) and both it and the recording
-    are judged by the scenario (`judge_recording`): its metrics and verdicts side by side."""
+    are judged by the scenario (`judge_recording`): its metrics and verdicts side by side; `plant` is a crane
+    file to build the plant from exactly (a fitted one: no spread, no recorded deviations), the valves and the
+    controller keeping the recording's data sheet."""
     if mode not in MODES:
         raise ResimError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
     log = LogFrames(path, foreign=False)   # the rig's frames: foreign ones are no node's to reproduce
@@ -235,7 +242,7 @@ def resimulate(path: str | Path, mode: str = "plant", options: dict[str, float |
     result = ResimResult(mode, (log.end_ns - log.start_ns) / 1e9, changed=_changed(scenario, options or {}))
     with tempfile.TemporaryDirectory(prefix="cranehil-resim-") as scratch:
         target = out or Path(scratch) / "resimulated.mcap"
-        nodes, played, compared = _nodes(mode, path, scenario, codecs, options or {}, crane, target)
+        nodes, played, compared = _nodes(mode, path, scenario, codecs, options or {}, crane, target, plant)
         _run(log, nodes, result, played, compared, offset_s, tolerances, steps, progress)
         recorder = next((n for n in nodes if isinstance(n, RecorderNode)), None)
         if recorder is not None:
@@ -296,18 +303,22 @@ def _source(msg: AnyFrame) -> int | None:
 
 
 def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[str, Codec],
-           options: dict[str, float | bool], crane: str | None, out: Path,
+           options: dict[str, float | bool], crane: str | None, out: Path, plant: CraneSpec | None = None,
            ) -> tuple[list[Node], set[int] | None, Callable[[int | None], bool]]:
-    """The nodes a mode runs (plant mode: with a recorder writing `out`), the senders whose frames are played
-    (None: all not compared), and which are compared."""
+    """The nodes a mode runs (plant mode: with a recorder writing `out`, its plant built from `plant` exactly
+    where given), the senders whose frames are played (None: all not compared), and which are compared."""
     addresses = codecs["machine"].node_addresses
     if mode == "plant":
         if scenario is None:
             raise ResimError(f"{path}: no scenario attached, so no plant to rebuild; use the sensors mode")
         played = {addresses[n] for n in OPERATOR_NODES}
-        metadata = {"resimulated_from": Path(path).name, "resim_controller": json.dumps(options)}
+        metadata = {"resimulated_from": Path(path).name, "resim_controller": json.dumps(options),
+                    **({"resim_plant": plant.file_name} if plant is not None else {})}
         nodes, _, _ = build_nodes(scenario, codecs, out, controller_options=options, writer_process=False,
                                   metadata=metadata)
+        if plant is not None:
+            nodes = [PlantNode(plant, codecs, initial_pose(scenario), scenario.seed, scenario.load_kg)
+                     if n.name == "Plant" else n for n in nodes]
         return [n for n in nodes if n.name != "Operator"], played, lambda sa: sa not in played
     spec = scenario.crane if scenario is not None else load_crane(crane or "hmf680")
     controller = addresses["Controller"]

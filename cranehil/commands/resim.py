@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=non_negative, default=1.0,
                    help="default tolerance in steps of each signal's DBC scaling (default 1)")
     p.add_argument("--crane", help="crane set for a log without a recorded scenario (sensors mode)")
+    p.add_argument("--plant", metavar="CRANE", help="plant mode: build the plant from this crane file exactly (a "
+                                                    "`cranehil fit` one: no spread), the valves and the controller "
+                                                    "keeping the recording's data sheet")
     p.add_argument("--all", action="store_true", help="list every compared signal")
     p.add_argument("--out", type=Path, metavar="FILE",
                    help="save the re-simulated run (plant mode) as an MCAP of the same layout, its metadata naming "
@@ -76,14 +79,15 @@ def _tolerances(items: list[str]) -> dict[str, float]:
     return out
 
 
-def _check_crane(name: str | None) -> None:
-    """Refuse a `--crane` that does not load, before the re-simulation (which needs it only without a scenario)."""
+def _check_crane(name: str | None, flag: str = "--crane"):
+    """The crane `name` names (None for none), refused before the re-simulation if it does not load."""
     from cranehil.model.crane import load_crane
-    if name is not None:
-        try:
-            load_crane(name)
-        except ConfigError as exc:
-            raise ConfigError(f"--crane {name}: {exc}") from None
+    if name is None:
+        return None
+    try:
+        return load_crane(name)
+    except ConfigError as exc:
+        raise ConfigError(f"{flag} {name}: {exc}") from None
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -133,11 +137,14 @@ def main(args: argparse.Namespace) -> int:
     options = controller_options(args.controller)
     tolerances = _tolerances(args.tolerance)
     _check_crane(args.crane)
+    plant = _check_crane(args.plant, "--plant")
+    if plant is not None and args.mode != "plant":
+        raise ConfigError("--plant: only the plant mode has a plant to build")
     _check_out(args)
     log = LogFrames(args.log)
     with progress_bar(round((log.end_ns - log.start_ns) * 1e-9 / TICK_S), "tick", "resim", disable=args.json) as bar:
         result = resimulate(args.log, args.mode, options, tolerances, args.steps, args.crane, progress=bar.update,
-                            out=args.out)
+                            out=args.out, plant=plant)
     exceeded = sorted((d for d in result.signals if d.exceeded), key=lambda d: -d.max_abs / max(d.tolerance, 1e-12))
     if args.json:
         emit_json({"mode": result.mode, "duration_s": result.duration_s, "passed": result.passed,

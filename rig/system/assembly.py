@@ -71,16 +71,8 @@ def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str
     return [plant, *valves]
 
 
-def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
-                record: bool = True, controller_options: dict[str, float] | None = None,
-                writer_process: bool = True, leave_out: tuple[str, ...] = (),
-                metadata: dict[str, str] | None = None) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
-    """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
-    `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
-    `writer_process` the recorder writes in this process. The controller is cranehil's or the scenario's
-    `controller_node` class; the nodes named in `leave_out` are not built (another process or device is
-    them). The recorder writes `partial_path(out)`: `settle_recording` puts it in place once the run has
-    finished; `metadata` adds to the run's (a re-simulation names the recording it came from)."""
+def initial_pose(scenario: Scenario) -> dict[str, float]:
+    """The joints (rad, m) where the scenario's start puts them; a start outside a joint's range is refused."""
     crane = scenario.crane
     if crane.joint("extension").locked:  # no telescope: both angles from the start point
         l2 = crane.joint("extension").minimum
@@ -93,6 +85,21 @@ def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtim
         spec = crane.joint(j)
         if not spec.minimum <= initial[j] <= spec.maximum:
             raise ValueError(f"scenario {scenario.name}: start puts the {j} at {initial[j]:.3f}, outside its range")
+    return initial
+
+
+def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
+                record: bool = True, controller_options: dict[str, float] | None = None,
+                writer_process: bool = True, leave_out: tuple[str, ...] = (),
+                metadata: dict[str, str] | None = None) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+    """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
+    `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
+    `writer_process` the recorder writes in this process. The controller is cranehil's or the scenario's
+    `controller_node` class; the nodes named in `leave_out` are not built (another process or device is
+    them). The recorder writes `partial_path(out)`: `settle_recording` puts it in place once the run has
+    finished; `metadata` adds to the run's (a re-simulation names the recording it came from)."""
+    crane = scenario.crane
+    initial = initial_pose(scenario)
     if scenario.valve_store is not None:   # a set made on another crane file or for another valve is refused
         stored_sets(scenario.valve_store, {j: crane.joint(j).valve_number for j in JOINTS}, crane, scenario.name,
                     scenario.seed, scenario.plant.as_dict())
