@@ -8,6 +8,7 @@ from . import (
     bench_codec,
     bench_controller,
     bench_decode,
+    bench_fit,
     bench_plant,
     bench_realtime,
     bench_recorder,
@@ -21,7 +22,7 @@ from . import (
 BENCHES = {"codec": bench_codec.main, "valve": bench_valve.main, "controller": bench_controller.main,
            "plant": bench_plant.main, "rig": bench_rig.main, "recorder": bench_recorder.main,
            "replay": bench_replay.main, "decode": bench_decode.main, "up": bench_up.main,
-           "sweep": bench_sweep.main, "cli": bench_cli.main}
+           "sweep": bench_sweep.main, "cli": bench_cli.main, "fit": bench_fit.main}
 SLOW = {"realtime": bench_realtime.main}   # ten minutes of wall time: only when named
 
 

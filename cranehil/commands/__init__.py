@@ -24,6 +24,7 @@ SUMMARIES = {
     "param": "read, change, commit, export or import a valve's parameters over the bus (service tool)",
     "calibrate": "calibrate a valve's flow characteristic (Münzer 3.3.1)",
     "identify": "natural frequency from impulse tests over a grid, against the estimate",
+    "fit": "fit a crane file to a crane's own log (valves, pump, friction, payload, structure)",
     "recover": "recover a recording that was cut short (killed recorder, full disk)",
     "replay": "put a recording's frames back on a bus with their original timing",
     "resim": "re-simulate a recording with the current controller and diff the outputs",

@@ -1,0 +1,92 @@
+"""`cranehil fit LOG --out my-crane.toml`: a crane file fitted to a crane's own log (its machine bus only);
+`cranehil fit --plan --out plan.toml`: the experiment to record for it.
+
+Prints every estimate with its standard deviation, or as not identified (the data sheet's value kept), and
+each release's natural frequency and damping; `--json` the same as one line. The crane file it writes is a
+crane file like the bundled ones: `run`, `sweep`, `test` and `resim` take it (`--set crane='my-crane.toml'`,
+`resim --crane`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from cranehil.commands import check_output, summary
+from cranehil.config import ConfigError
+from cranehil.runtime.strict_json import emit_json
+
+SI_TO_SHOWN = {"m3/s": (6e4, "L/min")}   # what the table prints a unit as
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fit", help=summary("fit"))
+    p.add_argument("log", type=Path, nargs="?", metavar="LOG",
+                   help="an MCAP recording or any CAN log python-can reads (candump .log, .blf, .asc)")
+    p.add_argument("--crane", help="the data sheet to start from (bundled name or TOML path; default: the one a "
+                                   "cranehil recording attached, else hmf680)")
+    p.add_argument("--out", type=Path, required=True, metavar="TOML", help="the crane file (or with --plan the "
+                                                                            "scenario) to write")
+    p.add_argument("--plan", action="store_true", help="write the experiment scenario to record instead")
+    p.add_argument("--load-kg", type=float, default=0.0, help="with --plan: the payload at the tool (kg)")
+    p.add_argument("--json", action="store_true", help="print the estimates as JSON")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from cranehil.model.crane import load_crane
+    if args.plan == (args.log is not None):
+        raise ConfigError("give a LOG to fit, or --plan for the experiment (not both)")
+    if not 0.0 <= args.load_kg < 1e5:
+        raise ConfigError(f"--load-kg {args.load_kg:g}: must be 0 kg or more")
+    if args.out.suffix != ".toml":
+        raise ConfigError(f"--out {args.out}: a crane file or scenario is a .toml file")
+    check_output("--out", args.out)
+    if args.plan:
+        from cranehil.tools.crane_fit.plan import plan_text
+        crane_ref = args.crane or "hmf680"
+        args.out.write_text(plan_text(load_crane(crane_ref), crane_ref, args.load_kg))
+        print(f"plan: {args.out} (cranehil run {args.out} --out fit.mcap, then cranehil fit fit.mcap)")
+        return 0
+    if not args.log.is_file():
+        raise ConfigError(f"{args.log}: no such file")
+    crane = load_crane(args.crane) if args.crane else _recorded_crane(args.log)
+    from cranehil.tools.crane_fit.crane_file import fitted_crane_text
+    from cranehil.tools.crane_fit.fit import fit_log
+    fit = fit_log(args.log, crane)
+    args.out.write_text(fitted_crane_text(fit))
+    table = {name: e.as_dict() for name, e in fit.estimates().items()}
+    releases = [vars(r) for r in fit.releases]
+    if args.json:
+        emit_json({"crane": str(args.out), "log": str(args.log), "estimates": table, "releases": releases})
+    else:
+        _print(fit, args.out)
+    return 0
+
+
+def _recorded_crane(log: Path):
+    from cranehil.model.crane import load_crane
+    if log.suffix.lower() == ".mcap":
+        from cranehil.tools.recorded_run import recorded_scenario
+        scenario = recorded_scenario(log)
+        if scenario is not None:
+            return scenario.crane
+    return load_crane("hmf680")
+
+
+def _print(fit, out: Path) -> None:
+    print(f"fit of {fit.log} ({fit.duration_s:.0f} s) to {fit.crane.file_name}: {out}")
+    print(f"{'estimate':40} {'value':>12} {'sigma':>10}  unit   note")
+    for name, e in fit.estimates().items():
+        scale, unit = SI_TO_SHOWN.get(e.unit, (1.0, e.unit))
+        sigma = f"{e.sigma * scale:10.3g}" if e.identified and math.isfinite(e.sigma) else " " * 10
+        state = e.note if e.identified else f"not identified (the data sheet's): {e.note}"
+        print(f"{name:40} {e.value * scale:12.5g} {sigma}  {unit:6} {state}")
+    if fit.releases:
+        print("releases: shoulder_deg elbow_deg extension_m  frequency_hz  damping_ratio")
+        for r in fit.releases:
+            print(f"          {math.degrees(r.shoulder):12.1f} {math.degrees(r.elbow):9.1f} {r.extension_m:11.2f}"
+                  f"  {r.frequency_hz:12.3f}  {r.damping_ratio:13.4f}")
+    if fit.rejected_frames:
+        print(f"{fit.rejected_frames} frames the DBC rejected were left out")

@@ -1,0 +1,81 @@
+"""A crane fitted to a log: every estimate `cranehil fit` makes, from the machine bus alone, in one pass."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cranehil.model.crane import CraneSpec
+
+from .bus_log import BusLog, read_bus_log
+from .estimate import Estimate
+from .friction import fit_friction
+from .holds import holds, rests
+from .pump import fit_pump
+from .ringing import Ringing, fit_stiffness, ringing
+from .statics import Statics, fit_statics, poses
+from .valve_flow import DirectionFit, fit_direction, flow_points, measured_curve
+
+DIRECTIONS = (("extend", 1.0), ("retract", -1.0))
+
+
+@dataclass
+class CraneFit:
+    log: Path
+    crane: CraneSpec                  # the data sheet the fit starts from
+    duration_s: float
+    valves: dict[str, dict[str, DirectionFit]] = field(default_factory=dict)   # joint → direction → fit
+    statics: Statics | None = None
+    friction: Estimate | None = None
+    pump_flow_m3s: Estimate | None = None
+    stiffness: Estimate | None = None
+    releases: list[Ringing] = field(default_factory=list)
+    rejected_frames: int = 0
+
+    def estimates(self) -> dict[str, Estimate]:
+        """Every estimate by a dotted name (valves.shoulder.extend.flow_scale, payload_kg, ...)."""
+        out = {}
+        for joint, dirs in self.valves.items():
+            for direction, fit in dirs.items():
+                out[f"valves.{joint}.{direction}.flow_scale"] = fit.flow_scale
+                out[f"valves.{joint}.{direction}.deadband"] = fit.deadband
+        s = self.statics
+        out |= {"payload_kg": s.payload_kg, "mass_scale": s.mass_scale, "strain_gauge_scale": s.strain_factor,
+                "friction_scale": self.friction, "pump_flow_m3s": self.pump_flow_m3s,
+                "stiffness_scale": self.stiffness}
+        return out
+
+
+def fit_log(path: str | Path, crane: CraneSpec) -> CraneFit:
+    """Fit `crane`'s data sheet to the log at `path` (MCAP or any log python-can reads)."""
+    log = read_bus_log(path)
+    out = CraneFit(Path(path), crane, log.duration_s, rejected_frames=log.rejected)
+    sheet_pump = fit_pump(log, crane, lambda joint, spool: crane.joint(joint).flow.flow(spool))   # a first look
+    for joint, spec in crane.joints.items():
+        others = [o.valve_number for o in crane.joints.values() if o is not spec]
+        points = flow_points(log, spec, others, sheet_pump.value if sheet_pump.identified else math.inf)
+        curves = {"extend": spec.flow.extend, "retract": spec.flow.retract}
+        out.valves[joint] = {d: fit_direction(points, curves[d], spec.rated_flow_m3s, sign) for d, sign in DIRECTIONS}
+    found = rests(log, [s.valve_number for s in crane.joints.values()])
+    out.statics = fit_statics(crane, poses(log, crane, found))
+    payload, mass = out.statics.payload_kg.value, out.statics.mass_scale.value
+    moving = mass * crane.structure.extension_moving_mass_kg + crane.structure.tool_mass_kg + payload
+    out.friction = fit_friction(log, crane, _alone(log, crane, "extension"), moving)
+    out.pump_flow_m3s = fit_pump(log, crane, lambda joint, spool: _fitted_flow(out, joint, spool))
+    out.releases = [r for r in (ringing(log, rest) for rest in found) if r is not None]
+    out.stiffness = fit_stiffness(crane, out.releases, mass, payload)
+    return out
+
+
+def _alone(log: BusLog, crane: CraneSpec, joint: str):
+    from .valve_flow import _commanded
+    mine = crane.joint(joint).valve_number
+    others = [s.valve_number for s in crane.joints.values() if s.valve_number != mine]
+    return [span for span in holds(log, mine) if not any(_commanded(log, v, span) for v in others)]
+
+
+def _fitted_flow(fit: CraneFit, joint: str, spool: float) -> float:
+    spec = fit.crane.joint(joint)
+    direction, curve = ("extend", spec.flow.extend) if spool >= 0 else ("retract", spec.flow.retract)
+    return measured_curve(fit.valves[joint][direction], curve).flow(abs(spool))
