@@ -8,10 +8,10 @@ from pathlib import Path
 
 from cranehil.model.crane import CraneSpec
 
-from .bus_log import BusLog, read_bus_log
+from .bus_log import read_bus_log
 from .estimate import Estimate
 from .friction import fit_friction
-from .holds import holds, rests
+from .holds import holds_alone, rests
 from .pump import fit_pump
 from .ringing import Ringing, fit_stiffness, ringing
 from .statics import Statics, fit_statics, poses
@@ -61,18 +61,13 @@ def fit_log(path: str | Path, crane: CraneSpec) -> CraneFit:
     out.statics = fit_statics(crane, poses(log, crane, found))
     payload, mass = out.statics.payload_kg.value, out.statics.mass_scale.value
     moving = mass * crane.structure.extension_moving_mass_kg + crane.structure.tool_mass_kg + payload
-    out.friction = fit_friction(log, crane, _alone(log, crane, "extension"), moving)
+    mine = crane.joint("extension").valve_number
+    others = [s.valve_number for s in crane.joints.values() if s.valve_number != mine]
+    out.friction = fit_friction(log, crane, holds_alone(log, mine, others), moving)
     out.pump_flow_m3s = fit_pump(log, crane, lambda joint, spool: _fitted_flow(out, joint, spool))
     out.releases = [r for r in (ringing(log, rest) for rest in found) if r is not None]
     out.stiffness = fit_stiffness(crane, out.releases, mass, payload)
     return out
-
-
-def _alone(log: BusLog, crane: CraneSpec, joint: str):
-    from .valve_flow import _commanded
-    mine = crane.joint(joint).valve_number
-    others = [s.valve_number for s in crane.joints.values() if s.valve_number != mine]
-    return [span for span in holds(log, mine) if not any(_commanded(log, v, span) for v in others)]
 
 
 def _fitted_flow(fit: CraneFit, joint: str, spool: float) -> float:

@@ -57,6 +57,17 @@ def holds(log: BusLog, valve: int) -> list[Span]:
             if key[i] % 100_000 > 0]
 
 
+def commanded(log: BusLog, valve: int, span: Span) -> bool:
+    """Whether the valve was commanded any flow during `span`."""
+    t, key = command_key(log, valve)
+    return bool(np.any(key[span.mask(t)] % 100_000 > 0))
+
+
+def holds_alone(log: BusLog, valve: int, others: list[int]) -> list[Span]:
+    """The valve's holds during which none of `others` was commanded (the pump was not shared)."""
+    return [span for span in holds(log, valve) if not any(commanded(log, v, span) for v in others)]
+
+
 def rests(log: BusLog, valves: list[int]) -> list[Span]:
     """Every stretch with all `valves` commanded no flow, from its start (the release)."""
     keys = [command_key(log, v) for v in valves]

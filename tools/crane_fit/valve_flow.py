@@ -26,7 +26,7 @@ from cranehil.tools.flow_fit import measured_flow
 
 from .bus_log import BusLog
 from .estimate import Estimate
-from .holds import Span, command_key, holds, window_mean
+from .holds import holds_alone, window_mean
 
 STOP_MARGIN = 0.03      # of the joint's range
 PUMP_SHARE = 0.97
@@ -59,9 +59,7 @@ def flow_points(log: BusLog, joint: JointSpec, others: list[int], pump_m3s: floa
     ts, spool = log.signal(f"ValveStatus_{joint.valve_number}", "SpoolPosition")
     margin = STOP_MARGIN * (joint.maximum - joint.minimum)
     out = []
-    for span in holds(log, joint.valve_number):
-        if any(_commanded(log, v, span) for v in others):
-            continue
+    for span in holds_alone(log, joint.valve_number, others):
         m = span.mask(tq)
         s = window_mean(ts, spool, span)
         if m.sum() < MIN_SAMPLES or not abs(s) > CLOSED or not (joint.minimum + margin < q[m].min()
@@ -71,12 +69,6 @@ def flow_points(log: BusLog, joint: JointSpec, others: list[int], pump_m3s: floa
         if abs(flow) < PUMP_SHARE * pump_m3s:
             out.append(FlowPoint(s, flow))
     return out
-
-
-def _commanded(log: BusLog, valve: int, span: Span) -> bool:
-    t, key = command_key(log, valve)
-    m = span.mask(t)
-    return bool(np.any(key[m] % 100_000 > 0))
 
 
 def _model(params: np.ndarray, s: np.ndarray, shape: tuple[float, ...]) -> np.ndarray:
