@@ -43,9 +43,21 @@ def as_built(path: Path) -> tuple[AsBuilt, dict]:
     return AsBuilt.from_dict(json.loads(run["as_built"])), run
 
 
-@pytest.fixture(scope="module", params=sorted(CRANES))
-def planned(request, tmp_path_factory) -> Path:
-    return plan_recording(tmp_path_factory.mktemp(request.param), CRANES[request.param])
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    """The plan's recording on a crane of CRANES, run once per module."""
+    made: dict[str, Path] = {}
+
+    def plan_on(name: str) -> Path:
+        if name not in made:
+            made[name] = plan_recording(tmp_path_factory.mktemp(name), CRANES[name])
+        return made[name]
+    return plan_on
+
+
+@pytest.fixture(params=sorted(CRANES))
+def planned(request, plans) -> Path:
+    return plans(request.param)
 
 
 @pytest.mark.slow
@@ -158,8 +170,8 @@ def load_crane_text(text: str, folder: Path):
 
 
 @pytest.mark.slow
-def test_the_fitted_crane_file_loads_and_a_scenario_runs_on_it(tmp_path, capsys):
-    recording = plan_recording(tmp_path, CRANES["seed7-tolerance2"])
+def test_the_fitted_crane_file_loads_and_a_scenario_runs_on_it(plans, tmp_path, capsys):
+    recording = plans("seed7-tolerance2")
     from cranehil.cli import main
     out = tmp_path / "my-crane.toml"
     assert main(["fit", str(recording), "--out", str(out), "--json"]) == 0
@@ -199,14 +211,15 @@ def test_the_plan_is_a_scenario_inside_the_envelope_with_every_test_the_fit_need
 
 
 @pytest.mark.slow
-def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_the_data_sheet(tmp_path, work_cycle):
+def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_the_data_sheet(plans, tmp_path,
+                                                                                               work_cycle):
     """A scenario the fit did not see (the lever work cycle), re-simulated with its plant built from the fitted
     crane file and from the data sheet: the joint angles (slew, shoulder, elbow; pooled RMS) come at least
     1.5 times closer to the recording on the fitted crane, the extension and the extension cylinder's
     pressures at least 1.1 times (measured: 2.0, 1.15, 2.0-3.1; the boom cylinders' pressures, dominated by
     the ringing's phase, only 1.1)."""
     from cranehil.tools.resim import resimulate
-    fit = fit_log(plan_recording(tmp_path, CRANES["seed7-tolerance2"]), HMF680)
+    fit = fit_log(plans("seed7-tolerance2"), HMF680)
     fitted = load_crane_text(fitted_crane_text(fit), tmp_path)
     rms = {name: {f"{d.message}.{d.signal}": d.rms for d in resimulate(work_cycle, plant=crane).signals}
            for name, crane in (("fitted", fitted), ("sheet", HMF680))}
