@@ -95,9 +95,10 @@ def run_up(*args: str, timeout_s: float = 840, buses: tuple[str, str] = BUS_PAIR
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("pair", sorted(BUS_PAIRS))
-def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path, pair):
-    buses = on(pair)
+def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path):
+    """On the emulated SJA1000 controllers (the fault's test below does it on vcan0/vcan1, and the outside
+    controller's tests run `up` there too: each of the guest's 2-3 minutes a run is spent once per pair)."""
+    buses = on("sja1000")
     local = tmp_path / "local.mcap"
     run_scenario(load_scenario("rectangle", SHORT), RunOptions(out=local))
     split = tmp_path / "split.mcap"
@@ -112,13 +113,13 @@ def test_up_one_process_per_node_records_the_same_bytes_as_one_process(tmp_path,
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("pair", sorted(BUS_PAIRS))
-def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path, pair):
-    """The fault suite's lost commands (the extension valve's, for 0.5 s) with one process per node, on vcan0 and
-    on the emulated controllers: the recording is the one-process run's byte for byte (the controller's
-    transceiver loses the same frames and lockstep counts only those sent), its [[expect]] verdicts (judged from
-    the recording) are the one-process run's, and the valve went to fail-safe."""
-    buses = on(pair)
+def test_a_bus_fault_acts_alike_with_one_process_per_node(tmp_path):
+    """The fault suite's lost commands (the extension valve's, for 0.5 s) with one process per node, on
+    vcan0/vcan1 (the test above runs `up` on the emulated controllers): the recording is the one-process run's
+    byte for byte (the controller's transceiver loses the same frames and lockstep counts only those sent), its
+    [[expect]] verdicts (judged from the recording) are the one-process run's, and the valve went to
+    fail-safe."""
+    buses = on("vcan")
     sets = [*SHORT, 'faults=[{kind="frame_drop", target="AuxValveCommand_3", at_s=1.0, for_s=0.5}]']
     scenario = str(SUITE_DIR / "command-drop.toml")
     local = tmp_path / "local.mcap"
