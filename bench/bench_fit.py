@@ -24,7 +24,7 @@ from cranehil.tools.export import export
 from .bench_cli import CRANEHIL, _timed
 
 
-def _two_minute_log(tmp: Path) -> tuple[Path, float]:
+def _plan_log(tmp: Path) -> tuple[Path, float]:
     text = plan.plan_text(load_crane("hmf680"), "hmf680", extension_moves_s=(0.0,))
     scenario = scenario_from_text(text, "plan.toml", ["seed=7", "plant.tolerance=2"])
     out = tmp / "plan.mcap"
@@ -48,7 +48,7 @@ def _decode_all(path: Path) -> int:
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        log, seconds = _two_minute_log(Path(tmp))
+        log, seconds = _plan_log(Path(tmp))
         t0 = time.perf_counter()
         frames = _decode_all(log)
         base = time.perf_counter() - t0

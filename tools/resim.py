@@ -42,12 +42,11 @@ from cranehil.dbc.errors import ProtocolError
 from cranehil.gateway.controller_node import ControllerNode
 from cranehil.model.crane import CraneSpec, load_crane
 from cranehil.model.identified import check_frequency_scale
-from cranehil.rig.plant.plant_node import PlantNode
 from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.recording.recorder import RecorderNode
 from cranehil.rig.recording.run_file import settle_recording
 from cranehil.rig.scenario import CONTROLLER_KEYS, Scenario, controller_table
-from cranehil.rig.system.assembly import RunOptions, build_nodes, initial_pose, run_nodes
+from cranehil.rig.system.assembly import RunOptions, build_nodes, run_nodes
 from cranehil.runtime.clock import TICK_S
 from cranehil.runtime.frame import AnyFrame
 from cranehil.runtime.node import Node
@@ -315,10 +314,7 @@ def _nodes(mode: str, path: str | Path, scenario: Scenario | None, codecs: dict[
         metadata = {"resimulated_from": Path(path).name, "resim_controller": json.dumps(options),
                     **({"resim_plant": plant.file_name} if plant is not None else {})}
         nodes, _, _ = build_nodes(scenario, codecs, out, controller_options=options, writer_process=False,
-                                  metadata=metadata)
-        if plant is not None:
-            nodes = [PlantNode(plant, codecs, initial_pose(scenario), scenario.seed, scenario.load_kg)
-                     if n.name == "Plant" else n for n in nodes]
+                                  metadata=metadata, plant_crane=plant)
         return [n for n in nodes if n.name != "Operator"], played, lambda sa: sa not in played
     spec = scenario.crane if scenario is not None else load_crane(crane or "hmf680")
     controller = addresses["Controller"]

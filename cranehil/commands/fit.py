@@ -3,8 +3,8 @@
 
 Prints every estimate with its standard deviation, or as not identified (the data sheet's value kept), and
 each release's natural frequency and damping; `--json` the same as one line. The crane file it writes is a
-crane file like the bundled ones: `run`, `sweep`, `test` and `resim` take it (`--set crane='my-crane.toml'`,
-`resim --crane`).
+crane file like the bundled ones: `run`, `sweep` and `test` take it (`--set crane="'my-crane.toml'"`), and
+`resim --plant my-crane.toml` re-runs a recording on it.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from cranehil.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
 SI_TO_SHOWN = {"m3/s": (6e4, "L/min")}   # what the table prints a unit as
+MAX_LOAD_KG = 1e5
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,27 +36,23 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cranehil.model.crane import load_crane
-    if args.plan == (args.log is not None):
-        raise ConfigError("give a LOG to fit, or --plan for the experiment (not both)")
-    if not 0.0 <= args.load_kg < 1e5:
-        raise ConfigError(f"--load-kg {args.load_kg:g}: must be 0 kg or more")
-    if args.out.suffix != ".toml":
-        raise ConfigError(f"--out {args.out}: a crane file or scenario is a .toml file")
-    check_output("--out", args.out)
+    _check_options(args)
+    crane = _crane(args.crane) if args.crane or args.plan else None
     if args.plan:
         from cranehil.tools.crane_fit.plan import plan_text
-        crane_ref = args.crane or "hmf680"
-        args.out.write_text(plan_text(load_crane(crane_ref), crane_ref, args.load_kg))
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(plan_text(crane, args.crane or "hmf680", args.load_kg))
         print(f"plan: {args.out} (cranehil run {args.out} --out fit.mcap, then cranehil fit fit.mcap)")
         return 0
-    if not args.log.is_file():
-        raise ConfigError(f"{args.log}: no such file")
-    crane = load_crane(args.crane) if args.crane else _recorded_crane(args.log)
+    from cranehil.tools.crane_fit.bus_log import read_bus_log
     from cranehil.tools.crane_fit.crane_file import fitted_crane_text
     from cranehil.tools.crane_fit.fit import fit_log
-    fit = fit_log(args.log, crane)
-    args.out.write_text(fitted_crane_text(fit))
+    log = read_bus_log(args.log)   # the file checked (exit 2 naming it) before its attached crane is read
+    crane = crane or _recorded_crane(args.log)
+    fit = fit_log(log, crane)
+    text = fitted_crane_text(fit)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
     table = {name: e.as_dict() for name, e in fit.estimates().items()}
     releases = [vars(r) for r in fit.releases]
     if args.json:
@@ -65,14 +62,53 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recorded_crane(log: Path):
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse a contradictory or bad command line before anything is read or written."""
+    if args.plan == (args.log is not None):
+        raise ConfigError("give a LOG to fit, or --plan for the experiment (not both)")
+    if not args.plan and args.load_kg:
+        raise ConfigError("--load-kg: only with --plan (a log's payload is fitted)")
+    if args.plan and args.json:
+        raise ConfigError("--json: only when fitting a LOG")
+    if not 0.0 <= args.load_kg <= MAX_LOAD_KG:
+        raise ConfigError(f"--load-kg {args.load_kg:g}: must be 0 to {MAX_LOAD_KG:g} kg")
+    if args.out.suffix != ".toml":
+        raise ConfigError(f"--out {args.out}: a crane file or scenario is a .toml file")
+    check_output("--out", args.out)
+    if args.log is not None and not args.log.is_file():
+        raise ConfigError(f"{args.log}: no such file")
+
+
+def _crane(name: str | None):
+    """The data sheet `--crane` names (default hmf680), refused naming the option if it does not load."""
     from cranehil.model.crane import load_crane
+    name = name or "hmf680"
+    try:
+        crane = load_crane(name)
+    except ConfigError as exc:
+        raise ConfigError(f"--crane {name}: {exc}") from None
+    return _fittable(crane, f"--crane {name}")
+
+
+def _fittable(crane, where: str):
+    """`crane`, refused (naming `where`) if its valves are not the flow-characteristic sections the fit models."""
+    odd = [j for j, spec in crane.joints.items() if spec.orifice_gain > 0]
+    if odd:
+        raise ConfigError(f"{where}: the fit models PVG sections' flow characteristics; {', '.join(odd)} "
+                          "are orifice valves")
+    if crane.supply_pressure_pa > 0:
+        raise ConfigError(f"{where}: the fit models a flow-limited pump; this crane has a constant-pressure supply")
+    return crane
+
+
+def _recorded_crane(log: Path):
+    """The crane file a cranehil recording attached (its data sheet), else hmf680."""
     if log.suffix.lower() == ".mcap":
         from cranehil.tools.recorded_run import recorded_scenario
         scenario = recorded_scenario(log)
         if scenario is not None:
-            return scenario.crane
-    return load_crane("hmf680")
+            return _fittable(scenario.crane, f"{log}: its crane {scenario.crane.name}")
+    return _crane(None)
 
 
 def _print(fit, out: Path) -> None:

@@ -58,10 +58,12 @@ class RunOptions:
 
 def emulated_crane(crane: CraneSpec, codecs: dict[str, Codec], initial: dict[str, float], seed: int,
                    load_kg: float = 0.0, valve_program: int | None = None, built: AsBuilt | None = None,
-                   valve_store: Path | None = None) -> list[Node]:
-    """The hardware a rig emulates: the plant as built (with its sensors) and one valve per joint, which knows
-    the nominal data sheet or the set committed into `valve_store`."""
-    plant = PlantNode(crane, codecs, initial, seed, load_kg, built)
+                   valve_store: Path | None = None, plant_crane: CraneSpec | None = None) -> list[Node]:
+    """The hardware a rig emulates: the plant as built (with its sensors; or `plant_crane` exactly, a fitted
+    crane file, in place of the data sheet and its deviations) and one valve per joint, which knows the nominal
+    data sheet or the set committed into `valve_store`."""
+    plant = (PlantNode(crane, codecs, initial, seed, load_kg, built) if plant_crane is None
+             else PlantNode(plant_crane, codecs, initial, seed, load_kg))
     valves = []
     for j in JOINTS:
         number = crane.joint(j).valve_number
@@ -91,20 +93,22 @@ def initial_pose(scenario: Scenario) -> dict[str, float]:
 def build_nodes(scenario: Scenario, codecs: dict[str, Codec], out: Path, realtime: bool = False,
                 record: bool = True, controller_options: dict[str, float] | None = None,
                 writer_process: bool = True, leave_out: tuple[str, ...] = (),
-                metadata: dict[str, str] | None = None) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
+                metadata: dict[str, str] | None = None, plant_crane: CraneSpec | None = None,
+                ) -> tuple[list[Node], OperatorNode, RecorderNode | None]:
     """The scenario's nodes; without `record` no recorder (and no file): a process that hosts another node.
     `controller_options` are the controller's keyword arguments (gains), for re-simulation; without
     `writer_process` the recorder writes in this process. The controller is cranehil's or the scenario's
     `controller_node` class; the nodes named in `leave_out` are not built (another process or device is
     them). The recorder writes `partial_path(out)`: `settle_recording` puts it in place once the run has
-    finished; `metadata` adds to the run's (a re-simulation names the recording it came from)."""
+    finished; `metadata` adds to the run's (a re-simulation names the recording it came from); `plant_crane`
+    builds the plant from that crane file exactly (`emulated_crane`)."""
     crane = scenario.crane
     initial = initial_pose(scenario)
     if scenario.valve_store is not None:   # a set made on another crane file or for another valve is refused
         stored_sets(scenario.valve_store, {j: crane.joint(j).valve_number for j in JOINTS}, crane, scenario.name,
                     scenario.seed, scenario.plant.as_dict())
     plant, *valves = emulated_crane(crane, codecs, initial, scenario.seed, scenario.load_kg, scenario.valve_program,
-                                    scenario.plant, scenario.valve_store)
+                                    scenario.plant, scenario.valve_store, plant_crane)
     controller = _controller(scenario, codecs, controller_options)
     operator = OperatorNode(scenario, codecs)
     nodes: list[Node] = [n for n in (plant, *valves, controller, operator) if n.name not in leave_out]

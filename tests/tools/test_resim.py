@@ -206,12 +206,12 @@ def test_out_is_refused_in_the_sensors_mode_and_over_the_recording(recording, ca
 
 def test_a_plant_from_another_crane_file_is_what_the_re_simulation_runs_on(recording, tmp_path):
     """`--plant`: the data sheet exactly (no spread) in place of the crane the run had (seed 1's spread), so the
-    sensors differ (RMS above zero, at most the largest difference); the recording's own crane file with its
-    recorded deviations reproduces it (RMS 0)."""
+    sensors differ (RMS above zero); without it the recording's own crane with its recorded deviations
+    reproduces it (RMS 0)."""
     from cranehil.model.crane import load_crane
     result = resimulate(recording, plant=load_crane("hmf680"))
     joints = [d for d in result.signals if d.message in ("ShoulderAngle", "ElbowAngle") and d.signal == d.message]
-    assert joints and all(0 < d.rms <= d.max_abs for d in joints), joints
+    assert joints and all(d.rms > 0 for d in joints), joints
     assert all(d.rms == 0.0 for d in resimulate(recording).signals)
 
 

@@ -34,9 +34,6 @@ class BusLog:
     rejected: int = 0
     duration_s: float = 0.0
 
-    def has(self, message: str) -> bool:
-        return message in self.series and len(self.series[message]["t"]) > 0
-
     def signal(self, message: str, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(times, values) of one signal; empty arrays where the log never carried it."""
         s = self.series.get(message)
@@ -73,6 +70,10 @@ def _decoded(path: Path, batches, codec: Codec) -> BusLog:
             parts[message.name].append({"t": message.t, **message.signals})
     if start is None:
         raise LogError(f"{path}: no frames")
+    needed = [n for n in parts if n.startswith(("AuxValveCommand_", "ValveStatus_"))]
+    if not needed:
+        raise LogError(f"{path}: no valve commands or valve status on it (AuxValveCommand_*, ValveStatus_*): not a "
+                       "log of this crane's machine bus")
     log = BusLog(path, rejected=sum(decoder.rejected.values()), duration_s=(end - start) * 1e-9)
     for name, chunks in parts.items():
         columns = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
@@ -92,8 +93,6 @@ def _python_can_batches(path: Path):
                 pending = []
         if pending:
             yield _columns(pending)
-    except LogError:
-        raise
     except Exception as exc:   # python-can's readers raise their own kinds (BLFParseError, ValueError, ...)
         raise LogError(f"{path}: not a CAN log python-can reads ({type(exc).__name__}: {exc})") from None
 

@@ -28,12 +28,12 @@ def _mark(item, estimate: Estimate, unit_note: str = "") -> None:
         item.comment(f"not identified, the data sheet's: {estimate.note}")
 
 
-def _scale(table, key: str, estimate: Estimate, digits: int = 5) -> None:
+def _scale(table, key: str, estimate: Estimate) -> None:
     """table[key] times the estimate's scale (kept as it is where not identified)."""
     if estimate.identified:
         value = table[key]
-        table[key] = ([_sig(float(v) * estimate.value, digits) for v in value] if isinstance(value, list)
-                      else _sig(float(value) * estimate.value, digits))
+        table[key] = ([_sig(float(v) * estimate.value) for v in value] if isinstance(value, list)
+                      else _sig(float(value) * estimate.value))
     _mark(table[key], estimate, f"x{estimate.value:.4g} ")
 
 
@@ -62,11 +62,12 @@ def fitted_crane_text(fit: CraneFit) -> str:
 
 
 def _header(fit: CraneFit) -> str:
-    digest = hashlib.sha256(fit.log.read_bytes()).hexdigest()[:16]
+    with fit.log.open("rb") as f:
+        digest = hashlib.file_digest(f, "sha256").hexdigest()[:16]
     lines = [f"# Fitted by `cranehil fit` to {fit.log.name} (sha256 {digest}..., {fit.duration_s:.0f} s of the machine "
              "bus),",
              f"# from the data sheet {fit.crane.file_name}. The log carried a payload of "
-             f"{fit.statics.payload_kg.value:.0f} ± {fit.statics.payload_kg.sigma:.0f} kg"
+             f"{round(fit.statics.payload_kg.value) + 0:d} ± {fit.statics.payload_kg.sigma:.0f} kg"
              if fit.statics.payload_kg.identified else "# The payload could not be identified.",
              "# Residuals of the valves' flow fits (RMS, L/min):"]
     for joint, dirs in fit.valves.items():

@@ -8,14 +8,14 @@ from pathlib import Path
 
 from cranehil.model.crane import CraneSpec
 
-from .bus_log import read_bus_log
+from .bus_log import BusLog, read_bus_log
 from .estimate import Estimate
 from .friction import fit_friction
 from .holds import holds_alone, rests
 from .pump import fit_pump
 from .ringing import Ringing, fit_stiffness, ringing
 from .statics import Statics, fit_statics, poses
-from .valve_flow import DirectionFit, fit_direction, flow_points, measured_curve
+from .valve_flow import FlowScaleFit, fit_flow_scale, flow_points, measured_curve
 
 DIRECTIONS = (("extend", 1.0), ("retract", -1.0))
 
@@ -25,11 +25,11 @@ class CraneFit:
     log: Path
     crane: CraneSpec                  # the data sheet the fit starts from
     duration_s: float
-    valves: dict[str, dict[str, DirectionFit]] = field(default_factory=dict)   # joint → direction → fit
-    statics: Statics | None = None
-    friction: Estimate | None = None
-    pump_flow_m3s: Estimate | None = None
-    stiffness: Estimate | None = None
+    valves: dict[str, dict[str, FlowScaleFit]]   # joint → direction → fit
+    statics: Statics
+    friction: Estimate
+    pump_flow_m3s: Estimate
+    stiffness: Estimate
     releases: list[Ringing] = field(default_factory=list)
     rejected_frames: int = 0
 
@@ -47,30 +47,31 @@ class CraneFit:
         return out
 
 
-def fit_log(path: str | Path, crane: CraneSpec) -> CraneFit:
-    """Fit `crane`'s data sheet to the log at `path` (MCAP or any log python-can reads)."""
-    log = read_bus_log(path)
-    out = CraneFit(Path(path), crane, log.duration_s, rejected_frames=log.rejected)
+def fit_log(source: str | Path | BusLog, crane: CraneSpec) -> CraneFit:
+    """Fit `crane`'s data sheet to a log: its path (MCAP or any log python-can reads) or its machine bus read."""
+    log = source if isinstance(source, BusLog) else read_bus_log(source)
     sheet_pump = fit_pump(log, crane, lambda joint, spool: crane.joint(joint).flow.flow(spool))   # a first look
+    valves = {}
     for joint, spec in crane.joints.items():
         others = [o.valve_number for o in crane.joints.values() if o is not spec]
         points = flow_points(log, spec, others, sheet_pump.value if sheet_pump.identified else math.inf)
         curves = {"extend": spec.flow.extend, "retract": spec.flow.retract}
-        out.valves[joint] = {d: fit_direction(points, curves[d], spec.rated_flow_m3s, sign) for d, sign in DIRECTIONS}
+        valves[joint] = {d: fit_flow_scale(points, curves[d], spec.rated_flow_m3s, sign) for d, sign in DIRECTIONS}
     found = rests(log, [s.valve_number for s in crane.joints.values()])
-    out.statics = fit_statics(crane, poses(log, crane, found))
-    payload, mass = out.statics.payload_kg.value, out.statics.mass_scale.value
+    statics = fit_statics(crane, poses(log, crane, found))
+    payload, mass = statics.payload_kg.value, statics.mass_scale.value
     moving = mass * crane.structure.extension_moving_mass_kg + crane.structure.tool_mass_kg + payload
     mine = crane.joint("extension").valve_number
     others = [s.valve_number for s in crane.joints.values() if s.valve_number != mine]
-    out.friction = fit_friction(log, crane, holds_alone(log, mine, others), moving)
-    out.pump_flow_m3s = fit_pump(log, crane, lambda joint, spool: _fitted_flow(out, joint, spool))
-    out.releases = [r for r in (ringing(log, rest) for rest in found) if r is not None]
-    out.stiffness = fit_stiffness(crane, out.releases, mass, payload)
-    return out
+    friction = fit_friction(log, crane, holds_alone(log, mine, others), moving)
+    pump = fit_pump(log, crane, lambda joint, spool: _fitted_flow(crane, valves, joint, spool))
+    releases = [r for r in (ringing(log, rest) for rest in found) if r is not None]
+    return CraneFit(log.path, crane, log.duration_s, valves, statics, friction, pump,
+                    fit_stiffness(crane, releases, mass, payload), releases, log.rejected)
 
 
-def _fitted_flow(fit: CraneFit, joint: str, spool: float) -> float:
-    spec = fit.crane.joint(joint)
+def _fitted_flow(crane: CraneSpec, valves: dict[str, dict[str, FlowScaleFit]], joint: str, spool: float) -> float:
+    """The flow (m³/s, unsigned) the fitted valve of `joint` passes at `spool`."""
+    spec = crane.joint(joint)
     direction, curve = ("extend", spec.flow.extend) if spool >= 0 else ("retract", spec.flow.retract)
-    return measured_curve(fit.valves[joint][direction], curve).flow(abs(spool))
+    return measured_curve(valves[joint][direction], curve).flow(abs(spool))

@@ -13,8 +13,9 @@ import math
 import numpy as np
 
 from cranehil.dbc.vocabulary import JOINT_PRESSURES, JOINT_SENSORS
-from cranehil.model.crane import CraneSpec
+from cranehil.model.crane import JOINTS, CraneSpec
 from cranehil.model.units import G
+from cranehil.rig.plant.dynamics.cylinders import COULOMB_SPEED_M_S
 
 from .bus_log import BusLog
 from .estimate import Estimate
@@ -22,14 +23,13 @@ from .holds import Span, window_mean, window_slope
 
 MIN_SPEED_M_S = 0.01
 MIN_HOLDS = 4
-COULOMB_SPEED_M_S = 0.005   # the plant's smoothing of Coulomb friction through zero speed
 
 
 def fit_friction(log: BusLog, crane: CraneSpec, spans: list[Span], moving_mass_kg: float) -> Estimate:
     """The friction scale from the extension's holds `spans` (the valve alone); `moving_mass_kg`: the sections,
     tool and payload the cylinder carries."""
     spec = crane.joint("extension")
-    coulomb = float(crane.tables.section("hydraulics").get("coulomb_n", list)[3])
+    coulomb = float(crane.tables.section("hydraulics").get("coulomb_n", list)[JOINTS.index("extension")])
     viscous = crane.structure.viscous_n_per_m_s
     x, y = [], []
     for span in spans:
@@ -46,5 +46,7 @@ def fit_friction(log: BusLog, crane: CraneSpec, spans: list[Span], moving_mass_k
         return Estimate.not_identified(1.0, "1", f"{len(x)} steady extension hold(s), {MIN_HOLDS} needed")
     xa, ya = np.array(x), np.array(y)
     scale = float(np.dot(xa, ya) / np.dot(xa, xa))
+    if not scale > 0:
+        return Estimate.not_identified(1.0, "1", f"the holds give a friction scale of {scale:.3g}: not physical")
     residual = np.sum((ya - scale * xa) ** 2) / max(len(xa) - 1, 1)
     return Estimate(scale, float(math.sqrt(residual / np.dot(xa, xa))), True, "1", f"{len(x)} extension holds")

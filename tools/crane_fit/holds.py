@@ -3,8 +3,8 @@
 A hold is a stretch where the controller's command to a valve (AuxValveCommand: flow % and direction) stays
 the same for at least `MIN_HOLD_S`; its first `SETTLE_S` or `SETTLE_SHARE` of it, whichever is longer (the lever
 ramp, the valve's delay and spool, the oil's compression up to what friction needs) are not steady and are
-left out. A rest is a stretch where every valve is commanded
-blocked; it starts with the ringing of the release before it (`ringing` has it whole), its statics are taken
+left out. A rest is a stretch where no valve is commanded any
+flow; it starts with the ringing of the release before it (`ringing` has it whole), its statics are taken
 after `RING_S`.
 """
 

@@ -59,4 +59,4 @@ def _shared_holds(log: BusLog, crane: CraneSpec) -> list[Span]:
             overlap = [Span(max(span.start_s, o.start_s), min(span.end_s, o.end_s)) for o in others
                        if o.start_s < span.end_s and o.end_s > span.start_s]
             out += [o for o in overlap if o.end_s - o.start_s > 0.3]
-    return out
+    return sorted(set(out), key=lambda span: span.start_s)   # each shared stretch once, not once per valve

@@ -1,14 +1,15 @@
 """The structure's ringing after a release: its natural frequency and damping at each rest's configuration,
-and from them the beams' stiffness scale against the data sheet.
+and from them the joints' stiffness scale against the data sheet (carried by the oil's bulk modulus).
 
 The strain gauge over the first `WINDOW_S` of a rest is fitted with a damped oscillation about a constant,
-c + e^(−σt)(a·cos ωt + b·sin ωt) (scipy's curve_fit, started from the spectrum's peak): f_n = √(ω² + σ²)/2π,
-ζ = σ/√(ω² + σ²). A rest whose ringing is under `MIN_SNR` times the fit's residual is left out (the release
-was too gentle to ring). The stiffness scale k multiplies the oil's bulk modulus in the data sheet's §2.5
-estimate, with the fitted masses and payload, so that the estimate meets the measured frequencies: the oil
-springs in series with the beams are most of each joint's stiffness (a beam's stiffness moves the frequency
-a tenth as much), and no sensor on the bus sees a beam bend apart from its cylinder, so the beams keep the
-data sheet's stiffness and the oil takes what the frequencies show.
+c + e^(−σt)(a·cos ωt + b·sin ωt) (scipy's curve_fit, started from the spectrum's lowest peak,
+`identify.lowest_peak_hz`): f_n = √(ω² + σ²)/2π, ζ = σ/√(ω² + σ²). A rest whose ringing is under `MIN_SNR`
+times the fit's residual is left out (the release was too gentle to ring). The stiffness scale k multiplies
+the oil's bulk modulus in the data sheet's §2.5 estimate, with the fitted masses and payload, so that the
+estimate meets the measured frequencies: the oil springs in series with the beams are most of each joint's
+stiffness (a beam's stiffness moves the frequency a tenth as much), and no sensor on the bus sees a beam bend
+apart from its cylinder, so the beams keep the data sheet's stiffness and the oil takes what the frequencies
+show.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from scipy.optimize import brentq, curve_fit
 from cranehil.dbc.vocabulary import JOINT_SENSORS
 from cranehil.model.crane import CraneSpec
 from cranehil.model.structure import StructureSpec, estimate_hz
+from cranehil.tools.identify import lowest_peak_hz
 
 from .bus_log import BusLog
 from .estimate import Estimate
@@ -57,9 +59,7 @@ def ringing(log: BusLog, rest: Span) -> Ringing | None:
     if m.sum() < 20:
         return None
     tt, y = t[m] - t[m][0], strain[m]
-    omega0 = _spectral_peak(tt, y - y.mean())
-    if omega0 is None:
-        return None
+    omega0 = 2 * math.pi * lowest_peak_hz(y, float(np.median(np.diff(tt))), BAND_HZ)
     amplitude = float(np.ptp(y)) / 2
     try:
         p, _ = curve_fit(_oscillation, tt, y, p0=[y.mean(), y[0] - y.mean(), 0.0, 0.3, omega0], maxfev=4000)
@@ -73,18 +73,9 @@ def ringing(log: BusLog, rest: Span) -> Ringing | None:
             or amplitude <= 0):
         return None
     q = {j: window_mean(*log.signal(JOINT_SENSORS[j], JOINT_SENSORS[j]), window) for j in JOINT_SENSORS}
-    return Ringing(q["shoulder"], q["elbow"], q["extension"], hz, float(sigma / wn))
-
-
-def _spectral_peak(t: np.ndarray, y: np.ndarray) -> float | None:
-    dt = float(np.median(np.diff(t)))
-    n = 1 << max(math.ceil(math.log2(len(y))) + 2, 8)
-    power = np.abs(np.fft.rfft(y * np.hanning(len(y)), n)) ** 2
-    freq = np.fft.rfftfreq(n, dt)
-    band = (freq >= BAND_HZ[0]) & (freq <= BAND_HZ[1])
-    if not band.any():
+    if not all(np.isfinite(list(q.values()))):
         return None
-    return float(2 * math.pi * freq[band][np.argmax(power[band])])
+    return Ringing(q["shoulder"], q["elbow"], q["extension"], hz, float(sigma / wn))
 
 
 def scaled_structure(s: StructureSpec, mass_scale: float, oil_scale: float) -> StructureSpec:

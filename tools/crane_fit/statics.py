@@ -54,9 +54,9 @@ def poses(log: BusLog, crane: CraneSpec, rests: list[Span]) -> list[Pose]:
         q = {j: window_mean(*log.signal(JOINT_SENSORS[j], JOINT_SENSORS[j]), span) for j in JOINT_SENSORS}
         torques = [_cylinder_torque(log, crane, j, q[j], span) for j in ("shoulder", "elbow")]
         strain = window_mean(*log.signal("BeamStrain", "BeamStrain"), span)
-        values = [q["shoulder"], q["elbow"], q["extension"], *torques, strain]
-        if all(np.isfinite(values)):
-            out.append(Pose(*values))
+        values = [q["shoulder"], q["elbow"], q["extension"], *torques]
+        if all(np.isfinite(values)):   # the strain may be missing: the payload and masses do not need it
+            out.append(Pose(*values, strain))
     return out
 
 
@@ -85,17 +85,30 @@ def fit_statics(crane: CraneSpec, found: list[Pose]) -> Statics:
     a, b = np.array(rows), np.array(rhs)
     (mass_scale, payload), sigma_m, sigma_p = _least_squares(a, b)
     mass_scale, payload = float(mass_scale), float(payload)
-    torque = np.array([p.torque_elbow_n_m for p in found]) * s.strain_per_torque_um_m_per_n_m
-    strain = np.array([p.strain_um_m for p in found])
-    (factor,), sigma_f = _least_squares(torque[:, None], strain)
-    factor = float(factor)
+    if not mass_scale > 0:
+        why = f"the rests give a mass scale of {mass_scale:.3g}: not physical"
+        return Statics(Estimate.not_identified(0.0, "kg", why), Estimate.not_identified(1.0, "1", why),
+                       _strain_factor(crane, found), len(found))
     note = f"{len(found)} rests"
     return Statics(Estimate(payload, sigma_p, True, "kg", note), Estimate(mass_scale, sigma_m, True, "1", note),
-                   Estimate(factor, sigma_f, True, "1", note), len(found))
+                   _strain_factor(crane, found), len(found))
 
 
-def _least_squares(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Solution of a·x ≈ b and each component's standard deviation."""
+def _strain_factor(crane: CraneSpec, found: list[Pose]) -> Estimate:
+    with_strain = [p for p in found if np.isfinite(p.strain_um_m)]
+    if len(with_strain) < MIN_RESTS:
+        return Estimate.not_identified(1.0, "1", f"{len(with_strain)} rest(s) with the strain gauge, {MIN_RESTS} "
+                                                 "needed")
+    torque = np.array([p.torque_elbow_n_m for p in with_strain]) * crane.structure.strain_per_torque_um_m_per_n_m
+    (factor,), sigma = _least_squares(torque[:, None], np.array([p.strain_um_m for p in with_strain]))
+    if not factor > 0:
+        return Estimate.not_identified(1.0, "1", f"the gauge read {float(factor):.3g} times the torque's strain "
+                                                 "(reversed or dead)")
+    return Estimate(float(factor), sigma, True, "1", f"{len(with_strain)} rests")
+
+
+def _least_squares(a: np.ndarray, b: np.ndarray) -> tuple:
+    """(solution, σ of each component...) of a·x ≈ b."""
     x, *_ = np.linalg.lstsq(a, b, rcond=None)
     dof = max(len(b) - a.shape[1], 1)
     residual = float(np.sum((a @ x - b) ** 2) / dof)

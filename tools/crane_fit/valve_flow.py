@@ -44,7 +44,7 @@ class FlowPoint:
 
 
 @dataclass(frozen=True)
-class DirectionFit:
+class FlowScaleFit:
     flow_scale: Estimate
     deadband: Estimate
     points: int
@@ -78,7 +78,7 @@ def _model(params: np.ndarray, s: np.ndarray, shape: tuple[float, ...]) -> np.nd
     return np.where(s > d, k * (c0 + x * (c1 + x * (c2 + x * c3))), 0.0)
 
 
-def fit_direction(points: list[FlowPoint], sheet: DirectionCurve, rated_m3s: float, sign: float) -> DirectionFit:
+def fit_flow_scale(points: list[FlowPoint], sheet: DirectionCurve, rated_m3s: float, sign: float) -> FlowScaleFit:
     """The flow scale and dead-band of one direction (sign +1 extend, −1 retract) against the data sheet."""
     mine = [p for p in points if p.spool * sign > 0]
     s = np.array([abs(p.spool) for p in mine])
@@ -86,7 +86,7 @@ def fit_direction(points: list[FlowPoint], sheet: DirectionCurve, rated_m3s: flo
     moving = int(np.sum(q > 0.01))
     if moving < MIN_MOVING:
         why = f"{moving} steady hold(s) with flow in this direction, {MIN_MOVING} needed"
-        return DirectionFit(Estimate.not_identified(1.0, "1", why),
+        return FlowScaleFit(Estimate.not_identified(1.0, "1", why),
                             Estimate.not_identified(sheet.deadband, "1", why), len(mine), float("nan"))
     shape = tuple(c / rated_m3s for c in sheet.coefficients)
     result = least_squares(lambda p: _model(p, s, shape) - q, x0=[1.0, sheet.deadband],
@@ -100,7 +100,7 @@ def fit_direction(points: list[FlowPoint], sheet: DirectionCurve, rated_m3s: flo
                 if near_edge and sigma_d < MAX_DEADBAND_SIGMA
                 else Estimate.not_identified(sheet.deadband, "1", f"no steady hold within {EDGE_SPAN:g} of the "
                                              "dead-band's edge"))
-    return DirectionFit(Estimate(k, sigma_k, True, "1", f"{moving} moving holds"), deadband, len(s),
+    return FlowScaleFit(Estimate(k, sigma_k, True, "1", f"{moving} moving holds"), deadband, len(s),
                         residual * rated_m3s)
 
 
@@ -112,7 +112,7 @@ def _sigmas(jac: np.ndarray, residual: float) -> tuple[float, float]:
     return float(np.sqrt(max(cov[0, 0], 0.0))), float(np.sqrt(max(cov[1, 1], 0.0)))
 
 
-def measured_curve(fit: DirectionFit, sheet: DirectionCurve) -> DirectionCurve:
+def measured_curve(fit: FlowScaleFit, sheet: DirectionCurve) -> DirectionCurve:
     """The direction's curve as fitted: the sheet's shape scaled, from the fitted dead-band."""
     k = fit.flow_scale.value
     return DirectionCurve(fit.deadband.value, tuple(c * k for c in sheet.coefficients))

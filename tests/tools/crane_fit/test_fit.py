@@ -70,7 +70,8 @@ def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_buil
             curve = getattr(true.joint(joint).flow, direction)
             assert (d.flow_scale.identified and d.deadband.identified) or joint == "shoulder", (joint, direction)
             expected = built.valves[joint].flow_scale
-            assert d.flow_scale.value == pytest.approx(expected, rel=FLOW_SCALE), (joint, direction)
+            if d.flow_scale.identified:
+                assert d.flow_scale.value == pytest.approx(expected, rel=FLOW_SCALE), (joint, direction)
             if d.deadband.identified:
                 assert d.deadband.value == pytest.approx(curve.deadband, abs=DEADBAND), (joint, direction)
     s = fit.statics
@@ -103,13 +104,16 @@ def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned):
 def test_the_fitted_crane_rings_like_the_crane_as_built(planned, tmp_path, pose):
     """Both plants kicked at rest (tools/identify's impulse test, the strain's FFT): the fitted crane's lowest
     frequency within 3 % of the crane as built's, at the plan's two configurations and at one it never saw
-    (steeper, further out)."""
+    (steeper, further out), and nearer to it than the data sheet's own (within 0.5 % where the sheet is
+    already as near)."""
     from cranehil.tools.identify import ImpulseTest, impulse_test
     built, _ = as_built(planned)
     fitted = load_crane_text(fitted_crane_text(fit_log(planned, HMF680)), tmp_path)
-    true_hz = impulse_test(ImpulseTest(HMF680, built, *pose, 0.0, 10.0)).measured_hz
-    fitted_hz = impulse_test(ImpulseTest(fitted, AsBuilt(), *pose, 0.0, 10.0)).measured_hz
+    plants = ((HMF680, built), (fitted, AsBuilt()), (HMF680, AsBuilt()))
+    true_hz, fitted_hz, sheet_hz = (impulse_test(ImpulseTest(crane, deviations, *pose, 0.0, 10.0)).measured_hz
+                                    for crane, deviations in plants)
     assert fitted_hz == pytest.approx(true_hz, rel=FREQUENCY)
+    assert abs(fitted_hz - true_hz) < max(abs(sheet_hz - true_hz), 0.005 * true_hz), (fitted_hz, true_hz, sheet_hz)
 
 
 def machine_log(recording: Path, out: Path, drop: float = 0.0) -> Path:
@@ -152,14 +156,15 @@ def work_cycle(tmp_path_factory) -> Path:
 
 @pytest.mark.slow
 def test_what_a_log_never_excited_keeps_the_data_sheet_and_says_so(work_cycle, tmp_path):
-    """The work cycle never opens the valves past the pump, holds no lever level alone and never rests three
-    times: pump, friction, valves and statics are not identified, and the crane file keeps their values."""
+    """The work cycle never opens the valves past the pump, never holds the extension's lever alone and holds
+    the slew's only twice, and rests twice: pump, friction, the slew's flow and the statics are not
+    identified, and the crane file says so beside the data sheet's values it keeps."""
     fit = fit_log(work_cycle, HMF680)
-    assert not fit.pump_flow_m3s.identified and fit.pump_flow_m3s.value == HMF680.pump_flow_m3s
+    assert not fit.pump_flow_m3s.identified and not fit.friction.identified
     assert not fit.valves["slew"]["extend"].flow_scale.identified
-    assert not fit.statics.mass_scale.identified
+    assert not fit.statics.mass_scale.identified and not fit.statics.payload_kg.identified
     text = fitted_crane_text(fit)
-    assert "flow_lpm = 30.0 # not identified" in text
+    assert "flow_lpm = 30.0 # not identified" in text and "viscous_n_per_m_s = 50000.0 # not identified" in text
     assert load_crane_text(text, tmp_path).pump_flow_m3s == HMF680.pump_flow_m3s
 
 
@@ -194,6 +199,16 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys):
     bad = tmp_path / "bad.log"
     bad.write_text("not a candump line\n")
     assert "bad.log" in refused(["fit", str(bad), "--out", str(out)], capsys)
+    other = tmp_path / "other.log"
+    other.write_text("(1.000000) can0 123#1122\n(1.010000) can0 124#33\n")   # frames, but not this crane's
+    assert "other.log: no valve commands" in refused(["fit", str(other), "--out", str(out)], capsys)
+    assert "--crane usewood: the fit models PVG sections" in refused(["fit", str(other), "--out", str(out),
+                                                                      "--crane", "usewood"], capsys)
+    assert "--crane nope" in refused(["fit", "--plan", "--out", str(out), "--crane", "nope"], capsys)
+    assert "--load-kg: only with --plan" in refused(["fit", str(other), "--out", str(out), "--load-kg", "5"], capsys)
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(bytes(range(100)))
+    assert "junk.mcap: not a readable MCAP" in refused(["fit", str(junk), "--out", str(out)], capsys)
     assert not out.exists()
 
 
