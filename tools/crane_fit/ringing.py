@@ -1,30 +1,29 @@
 """The structure's ringing after a release: its natural frequency and damping at each rest's configuration,
-and from them the joints' stiffness scale against the data sheet (carried by the oil's bulk modulus).
+and from them the structure's stiffness scale against the data sheet.
 
 The strain gauge over the first `WINDOW_S` of a rest is fitted with a damped oscillation about a constant,
 c + e^(−σt)(a·cos ωt + b·sin ωt) (scipy's curve_fit, started from the spectrum's lowest peak,
 `identify.lowest_peak_hz`): f_n = √(ω² + σ²)/2π, ζ = σ/√(ω² + σ²). A rest whose ringing is under `MIN_SNR`
 times the fit's residual is left out (the release was too gentle to ring). The stiffness scale k multiplies
-the oil's bulk modulus in the data sheet's §2.5 estimate, with the fitted masses and payload, so that the
-estimate meets the measured frequencies: the oil springs in series with the beams are most of each joint's
-stiffness (a beam's stiffness moves the frequency a tenth as much), and no sensor on the bus sees a beam bend
-apart from its cylinder, so the beams keep the data sheet's stiffness and the oil takes what the frequencies
-show.
+every spring of the structure (both beams' bending stiffness and the oil's bulk modulus): the rig's own plant,
+with the fitted masses and payload, is kicked at rest at each release's pose (`identify.impulse_test`) and k
+is what makes it ring at the measured frequencies. The bus shows the joints' stiffness, beam and oil in
+series, not how it divides between them. A release ringing more than `OUTLIER` off the data sheet's plant
+(another mode, a disturbed rest) is left out.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, curve_fit
+from scipy.optimize import curve_fit, minimize_scalar
 
 from cranehil.dbc.vocabulary import JOINT_SENSORS
 from cranehil.model.crane import CraneSpec
-from cranehil.model.structure import StructureSpec, estimate_hz
-from cranehil.tools.identify import lowest_peak_hz
+from cranehil.rig.plant.as_built import STRUCTURE_KEYS, AsBuilt
+from cranehil.tools.identify import ImpulseTest, impulse_test, lowest_peak_hz
 
 from .bus_log import BusLog
 from .estimate import Estimate
@@ -32,8 +31,9 @@ from .holds import Span, window_mean
 
 WINDOW_S = 4.0
 MIN_RELEASES = 3
-OUTLIER = 0.3   # |ln| of a release's scale against the median
-SCALE_RANGE = (0.2, 5.0)
+SCALE_RANGE = (0.3, 3.0)
+KICK_S = 5.0   # each impulse test's strain record
+OUTLIER = 0.3  # |ln| of a release's frequency against the data sheet's plant there
 SKIP_S = 0.1
 MIN_SNR = 5.0
 BAND_HZ = (0.3, 8.0)
@@ -78,33 +78,33 @@ def ringing(log: BusLog, rest: Span) -> Ringing | None:
     return Ringing(q["shoulder"], q["elbow"], q["extension"], hz, float(sigma / wn))
 
 
-def scaled_structure(s: StructureSpec, mass_scale: float, oil_scale: float) -> StructureSpec:
-    """The data sheet's structure with its masses and its oil's bulk modulus scaled."""
-    return dataclasses.replace(s, shoulder_mass_kg=s.shoulder_mass_kg * mass_scale,
-                               extension_mass_kg=s.extension_mass_kg * mass_scale,
-                               extension_moving_mass_kg=s.extension_moving_mass_kg * mass_scale,
-                               bulk_modulus_pa=s.bulk_modulus_pa * oil_scale)
+def structure_as_fitted(mass_scale: float, stiffness_scale: float) -> AsBuilt:
+    """The data sheet with its masses and all its springs (both beams and the oil) scaled, as the plant takes a
+    crane's deviations."""
+    structure = dict.fromkeys(STRUCTURE_KEYS, 1.0)
+    structure.update(mass_scale=mass_scale, extension_ei_scale=stiffness_scale,
+                     shoulder_stiffness_scale=stiffness_scale, bulk_modulus_scale=stiffness_scale)
+    return AsBuilt(structure=structure)
 
 
 def fit_stiffness(crane: CraneSpec, events: list[Ringing], mass_scale: float, payload_kg: float) -> Estimate:
-    """Per release the oil's scale that puts the §2.5 estimate on the measured frequency; their median, a
-    release more than `OUTLIER` off it (another mode, or a disturbed rest) left out of the spread."""
+    """The stiffness scale whose plant (the rig's own, kicked at rest at each release's pose with the fitted
+    masses and payload: `identify.impulse_test`) rings at the measured frequencies, least squares of their
+    logarithms; its spread from the releases one by one."""
+    def log_ratio(scale: float, r: Ringing) -> float:
+        kicked = ImpulseTest(crane, structure_as_fitted(mass_scale, scale), math.degrees(r.shoulder),
+                             math.degrees(r.elbow), r.extension_m, max(payload_kg, 0.0), KICK_S)
+        return math.log(impulse_test(kicked).measured_hz / r.frequency_hz)
+
+    def misfit(scale: float, each: list[Ringing]) -> float:
+        return sum(log_ratio(scale, r) ** 2 for r in each)
+
+    events = [r for r in events if abs(log_ratio(1.0, r)) < OUTLIER]
     if len(events) < MIN_RELEASES:
-        return Estimate.not_identified(1.0, "1", f"{len(events)} release(s) that rang, {MIN_RELEASES} needed")
-
-    def misfit(scale: float, r: Ringing) -> float:
-        s = scaled_structure(crane.structure, mass_scale, scale)
-        return math.log(estimate_hz(crane, s, r.shoulder, r.elbow, r.extension_m, payload_kg)[0] / r.frequency_hz)
-
-    scales = []
-    for r in events:
-        low, high = misfit(SCALE_RANGE[0], r), misfit(SCALE_RANGE[1], r)
-        if low < 0 < high:
-            scales.append(brentq(misfit, *SCALE_RANGE, args=(r,), xtol=1e-4))
-    if len(scales) < MIN_RELEASES:
-        return Estimate.not_identified(1.0, "1", f"{len(scales)} release(s) within the estimate's reach")
-    ratios = np.array(scales)
-    centre = float(np.median(ratios))
-    kept = ratios[np.abs(np.log(ratios / centre)) < OUTLIER]
-    sigma = 1.4826 * float(np.median(np.abs(kept - centre))) / math.sqrt(len(kept))
-    return Estimate(centre, sigma, True, "1", f"{len(kept)} of {len(events)} releases")
+        return Estimate.not_identified(1.0, "1", f"{len(events)} release(s) that rang in the structure's lowest "
+                                                 f"mode, {MIN_RELEASES} needed")
+    best = minimize_scalar(misfit, bounds=SCALE_RANGE, args=(events,), method="bounded", options={"xatol": 1e-3})
+    residuals = [math.sqrt(misfit(best.x, [r])) for r in events]
+    # d ln f / d ln k is about a half: a release's frequency off by ε moves its own scale by about 2ε
+    sigma = 2.0 * float(np.std(residuals)) / math.sqrt(len(events)) * best.x
+    return Estimate(float(best.x), sigma, True, "1", f"{len(events)} releases, the plant kicked at each pose")
