@@ -51,6 +51,8 @@ def main(args: argparse.Namespace) -> int:
     crane = crane or _recorded_crane(args.log)
     fit = fit_log(log, crane)
     text = fitted_crane_text(fit)
+    from cranehil.model.crane import crane_from_text
+    crane_from_text(text, f"the fitted crane for {args.out}", args.out.name)   # it loads, or nothing is written
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
     table = {name: e.as_dict() for name, e in fit.estimates().items()}
