@@ -2,9 +2,10 @@
 `cranehil fit --plan --out plan.toml`: the experiment to record for it.
 
 Prints every estimate with its standard deviation, or as not identified (the data sheet's value kept), and
-each release's natural frequency and damping; `--json` the same as one line. The crane file it writes is a
-crane file like the bundled ones: `run`, `sweep` and `test` take it (`--set crane="'my-crane.toml'"`), and
-`resim --plant my-crane.toml` re-runs a recording on it.
+each release's natural frequency and damping; `--json` the same as one line. The rig's plant, kicked at each
+release's pose for the stiffness fit, runs on a Dask cluster (`--workers N`, `--scheduler ADDRESS`). The
+crane file it writes is a crane file like the bundled ones: `run`, `sweep` and `test` take it
+(`--set crane="'my-crane.toml'"`), and `resim --plant my-crane.toml` re-runs a recording on it.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import argparse
 import math
 from pathlib import Path
 
-from cranehil.commands import check_output, summary
+from cranehil.commands import check_output, cluster_options, summary
 from cranehil.config import ConfigError
 from cranehil.runtime.strict_json import emit_json
 
@@ -32,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plan", action="store_true", help="write the experiment scenario to record instead")
     p.add_argument("--load-kg", type=float, default=0.0, help="with --plan: the payload at the tool (kg)")
     p.add_argument("--json", action="store_true", help="print the estimates as JSON")
+    cluster_options(p)   # where the plant's impulse tests run
     p.set_defaults(func=main)
 
 
@@ -44,12 +46,14 @@ def main(args: argparse.Namespace) -> int:
         args.out.write_text(plan_text(crane, args.crane or "hmf680", args.load_kg))
         print(f"plan: {args.out} (cranehil run {args.out} --out fit.mcap, then cranehil fit fit.mcap)")
         return 0
+    from cranehil.tools.batch import dask_client
     from cranehil.tools.crane_fit.bus_log import read_bus_log
     from cranehil.tools.crane_fit.crane_file import fitted_crane_text
     from cranehil.tools.crane_fit.fit import fit_log
     log = read_bus_log(args.log)   # the file checked (exit 2 naming it) before its attached crane is read
     crane = crane or _recorded_crane(args.log)
-    fit = fit_log(log, crane)
+    with dask_client(args.workers, args.scheduler) as client:
+        fit = fit_log(log, crane, client)
     text = fitted_crane_text(fit)
     from cranehil.model.crane import crane_from_text
     crane_from_text(text, f"the fitted crane for {args.out}", args.out.name)   # it loads, or nothing is written
@@ -70,8 +74,12 @@ def _check_options(args: argparse.Namespace) -> None:
         raise ConfigError("give a LOG to fit, or --plan for the experiment (not both)")
     if not args.plan and args.load_kg:
         raise ConfigError("--load-kg: only with --plan (a log's payload is fitted)")
-    if args.plan and args.json:
-        raise ConfigError("--json: only when fitting a LOG")
+    for flag, given in (("--json", args.json), ("--workers", args.workers is not None),
+                        ("--scheduler", args.scheduler is not None)):
+        if args.plan and given:
+            raise ConfigError(f"{flag}: only when fitting a LOG")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: must be at least 1")
     if not 0.0 <= args.load_kg <= MAX_LOAD_KG:
         raise ConfigError(f"--load-kg {args.load_kg:g}: must be 0 to {MAX_LOAD_KG:g} kg")
     if args.out.suffix != ".toml":

@@ -54,8 +54,9 @@ def fitted_crane_text(fit: CraneFit) -> str:
     mech, hyd, s = doc["mechanics"], doc["hydraulics"], fit.statics
     for key in ("shoulder_mass_kg", "extension_mass_kg", "extension_moving_mass_kg"):
         _scale(mech, key, s.mass_scale)
-    for table, key in ((mech, "youngs_modulus_gpa"), (mech, "extension_ei_n_m2"), (hyd, "bulk_modulus_bar")):
-        _scale(table, key, fit.stiffness)
+    for key in ("youngs_modulus_gpa", "extension_ei_n_m2"):
+        _scale(mech, key, fit.springs.beams)
+    _scale(hyd, "bulk_modulus_bar", fit.springs.oil)
     _scale(mech, "strain_per_torque_um_m_per_kn_m", s.strain_factor)
     for key in ("viscous_n_per_m_s", "coulomb_n"):
         _scale(hyd, key, fit.friction)

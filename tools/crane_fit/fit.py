@@ -6,14 +6,17 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from distributed import Client
+
 from cranehil.model.crane import CraneSpec
+from cranehil.tools.batch import dask_client
 
 from .bus_log import BusLog, read_bus_log
 from .estimate import Estimate
 from .friction import fit_friction
 from .holds import holds_alone, rests
 from .pump import fit_pump
-from .ringing import Ringing, fit_stiffness, ringing
+from .ringing import Ringing, Springs, fit_springs, ringing
 from .statics import Statics, fit_statics, poses
 from .valve_flow import FlowScaleFit, fit_flow_scale, flow_points, measured_curve
 
@@ -29,7 +32,7 @@ class CraneFit:
     statics: Statics
     friction: Estimate
     pump_flow_m3s: Estimate
-    stiffness: Estimate
+    springs: Springs
     releases: list[Ringing] = field(default_factory=list)
     rejected_frames: int = 0
 
@@ -43,12 +46,16 @@ class CraneFit:
         s = self.statics
         out |= {"payload_kg": s.payload_kg, "mass_scale": s.mass_scale, "strain_gauge_scale": s.strain_factor,
                 "friction_scale": self.friction, "pump_flow_m3s": self.pump_flow_m3s,
-                "stiffness_scale": self.stiffness}
+                "beam_stiffness_scale": self.springs.beams, "bulk_modulus_scale": self.springs.oil}
         return out
 
 
-def fit_log(source: str | Path | BusLog, crane: CraneSpec) -> CraneFit:
-    """Fit `crane`'s data sheet to a log: its path (MCAP or any log python-can reads) or its machine bus read."""
+def fit_log(source: str | Path | BusLog, crane: CraneSpec, client: Client | None = None) -> CraneFit:
+    """Fit `crane`'s data sheet to a log: its path (MCAP or any log python-can reads) or its machine bus read.
+    The plant's impulse tests run on `client`'s Dask cluster (None: a local one for the call)."""
+    if client is None:
+        with dask_client() as own:
+            return fit_log(source, crane, own)
     log = source if isinstance(source, BusLog) else read_bus_log(source)
     sheet_pump = fit_pump(log, crane, lambda joint, spool: crane.joint(joint).flow.flow(spool))   # a first look
     valves = {}
@@ -67,7 +74,7 @@ def fit_log(source: str | Path | BusLog, crane: CraneSpec) -> CraneFit:
     pump = fit_pump(log, crane, lambda joint, spool: _fitted_flow(crane, valves, joint, spool))
     releases = [r for r in (ringing(log, rest) for rest in found) if r is not None]
     return CraneFit(log.path, crane, log.duration_s, valves, statics, friction, pump,
-                    fit_stiffness(crane, releases, mass, payload), releases, log.rejected)
+                    fit_springs(crane, releases, mass, payload, client), releases, log.rejected)
 
 
 def _fitted_flow(crane: CraneSpec, valves: dict[str, dict[str, FlowScaleFit]], joint: str, spool: float) -> float:

@@ -1,15 +1,17 @@
 """The structure's ringing after a release: its natural frequency and damping at each rest's configuration,
-and from them the structure's stiffness scale against the data sheet.
+and from them the stiffness scales of the beams and of the oil against the data sheet.
 
 The strain gauge over the first `WINDOW_S` of a rest is fitted with a damped oscillation about a constant,
 c + e^(−σt)(a·cos ωt + b·sin ωt) (scipy's curve_fit, started from the spectrum's lowest peak,
 `identify.lowest_peak_hz`): f_n = √(ω² + σ²)/2π, ζ = σ/√(ω² + σ²). A rest whose ringing is under `MIN_SNR`
-times the fit's residual is left out (the release was too gentle to ring). The stiffness scale k multiplies
-every spring of the structure (both beams' bending stiffness and the oil's bulk modulus): the rig's own plant,
-with the fitted masses and payload, is kicked at rest at each release's pose (`identify.impulse_test`) and k
-is what makes it ring at the measured frequencies. The bus shows the joints' stiffness, beam and oil in
-series, not how it divides between them. A release ringing more than `OUTLIER` off the data sheet's plant
-(another mode, a disturbed rest) is left out.
+times the fit's residual is left out (the release was too gentle to ring). The rig's own plant, with the
+fitted masses and payload, is kicked at rest at each release's pose (`identify.impulse_test`), and two
+scales are what make it ring at the measured frequencies (scipy's least_squares on their logarithms): the
+beams' bending stiffness (both beams: the shoulder's share of the lowest mode is a quarter to a tenth
+of the extension's and cannot be told apart from it) and the oil's bulk modulus. They separate because
+the beams' share of the mode grows with the extension's length while the oil's shrinks (at 3.5 m the oil
+carries about 2.4 times the beams' share, at 6 m about as much). A release ringing more than `OUTLIER`
+off the data sheet's plant (another mode, a disturbed rest) is left out.
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import curve_fit, minimize_scalar
+from distributed import Client
+from scipy.optimize import curve_fit, least_squares
 
 from cranehil.dbc.vocabulary import JOINT_SENSORS
 from cranehil.model.crane import CraneSpec
 from cranehil.rig.plant.as_built import STRUCTURE_KEYS, AsBuilt
+from cranehil.tools.batch import batch, values
 from cranehil.tools.identify import ImpulseTest, impulse_test, lowest_peak_hz
 
 from .bus_log import BusLog
@@ -30,8 +34,9 @@ from .estimate import Estimate
 from .holds import Span, window_mean
 
 WINDOW_S = 4.0
-MIN_RELEASES = 3
-SCALE_RANGE = (0.3, 3.0)
+MIN_RELEASES = 4   # two scales and their spread
+LN_SCALE_RANGE = (math.log(0.3), math.log(3.0))
+LN_STEP = 1e-3   # the forward differences' step in each scale's logarithm
 KICK_S = 5.0   # each impulse test's strain record
 OUTLIER = 0.3  # |ln| of a release's frequency against the data sheet's plant there
 SKIP_S = 0.1
@@ -78,33 +83,69 @@ def ringing(log: BusLog, rest: Span) -> Ringing | None:
     return Ringing(q["shoulder"], q["elbow"], q["extension"], hz, float(sigma / wn))
 
 
-def structure_as_fitted(mass_scale: float, stiffness_scale: float) -> AsBuilt:
-    """The data sheet with its masses and all its springs (both beams and the oil) scaled, as the plant takes a
-    crane's deviations."""
+@dataclass(frozen=True)
+class Springs:
+    beams: Estimate   # both beams' bending stiffness against the data sheet's
+    oil: Estimate     # the oil's bulk modulus against the data sheet's
+
+
+def structure_as_fitted(mass_scale: float, beam_scale: float, oil_scale: float) -> AsBuilt:
+    """The data sheet with its masses, both beams' bending stiffness and the oil's bulk modulus scaled, as the
+    plant takes a crane's deviations."""
     structure = dict.fromkeys(STRUCTURE_KEYS, 1.0)
-    structure.update(mass_scale=mass_scale, extension_ei_scale=stiffness_scale,
-                     shoulder_stiffness_scale=stiffness_scale, bulk_modulus_scale=stiffness_scale)
+    structure.update(mass_scale=mass_scale, extension_ei_scale=beam_scale, shoulder_stiffness_scale=beam_scale,
+                     bulk_modulus_scale=oil_scale)
     return AsBuilt(structure=structure)
 
 
-def fit_stiffness(crane: CraneSpec, events: list[Ringing], mass_scale: float, payload_kg: float) -> Estimate:
-    """The stiffness scale whose plant (the rig's own, kicked at rest at each release's pose with the fitted
-    masses and payload: `identify.impulse_test`) rings at the measured frequencies, least squares of their
-    logarithms; its spread from the releases one by one."""
-    def log_ratio(scale: float, r: Ringing) -> float:
-        kicked = ImpulseTest(crane, structure_as_fitted(mass_scale, scale), math.degrees(r.shoulder),
-                             math.degrees(r.elbow), r.extension_m, max(payload_kg, 0.0), KICK_S)
-        return math.log(impulse_test(kicked).measured_hz / r.frequency_hz)
+class KickedPlant:
+    """The rig's plant with the fitted masses and payload, kicked at rest at each release's pose
+    (`identify.impulse_test`) for a batch of trial stiffness scales, one Dask task per test."""
 
-    def misfit(scale: float, each: list[Ringing]) -> float:
-        return sum(log_ratio(scale, r) ** 2 for r in each)
+    def __init__(self, crane: CraneSpec, events: list[Ringing], mass_scale: float, payload_kg: float,
+                 client: Client):
+        self.crane, self.events, self.mass_scale = crane, events, mass_scale
+        self.payload_kg, self.client = max(payload_kg, 0.0), client
 
-    events = [r for r in events if abs(log_ratio(1.0, r)) < OUTLIER]
+    def frequencies_hz(self, scales: list[tuple[float, float]]) -> np.ndarray:
+        """[trial, release]: the lowest frequency at each release's pose for each (beams, oil) trial."""
+        tests = [ImpulseTest(self.crane, structure_as_fitted(self.mass_scale, beams, oil), math.degrees(r.shoulder),
+                             math.degrees(r.elbow), r.extension_m, self.payload_kg, KICK_S)
+                 for beams, oil in scales for r in self.events]
+        rows = values(batch(impulse_test, tests, client=self.client),
+                      lambda i: f"the kick at release {i % len(self.events) + 1}")
+        return np.reshape([row.measured_hz for row in rows], (len(scales), len(self.events)))
+
+
+def fit_springs(crane: CraneSpec, events: list[Ringing], mass_scale: float, payload_kg: float,
+                client: Client) -> Springs:
+    """The beams' and the oil's stiffness scales whose plant (`KickedPlant`, on `client`'s cluster) rings at the
+    measured frequencies, least squares of their logarithms; their standard deviations from the fit's
+    covariance."""
+    sheet = KickedPlant(crane, events, mass_scale, payload_kg, client).frequencies_hz([(1.0, 1.0)])[0]
+    events = [r for r, hz in zip(events, sheet, strict=True) if abs(math.log(hz / r.frequency_hz)) < OUTLIER]
     if len(events) < MIN_RELEASES:
-        return Estimate.not_identified(1.0, "1", f"{len(events)} release(s) that rang in the structure's lowest "
-                                                 f"mode, {MIN_RELEASES} needed")
-    best = minimize_scalar(misfit, bounds=SCALE_RANGE, args=(events,), method="bounded", options={"xatol": 1e-3})
-    residuals = [math.sqrt(misfit(best.x, [r])) for r in events]
-    # d ln f / d ln k is about a half: a release's frequency off by ε moves its own scale by about 2ε
-    sigma = 2.0 * float(np.std(residuals)) / math.sqrt(len(events)) * best.x
-    return Estimate(float(best.x), sigma, True, "1", f"{len(events)} releases, the plant kicked at each pose")
+        why = f"{len(events)} release(s) that rang in the structure's lowest mode, {MIN_RELEASES} needed"
+        return Springs(Estimate.not_identified(1.0, "1", why), Estimate.not_identified(1.0, "1", why))
+    kicked = KickedPlant(crane, events, mass_scale, payload_kg, client)
+    measured = np.log([r.frequency_hz for r in events])
+    trials: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def residuals_and_jacobian(ln_scales: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """At ln_scales and a step up each: one batch for the residuals and their forward differences."""
+        key = tuple(ln_scales)
+        if key not in trials:
+            points = [ln_scales, *(ln_scales + LN_STEP * np.eye(2))]
+            ln_hz = np.log(kicked.frequencies_hz([tuple(np.exp(q)) for q in points]))
+            trials[key] = (ln_hz[0] - measured, (ln_hz[1:] - ln_hz[0]).T / LN_STEP)
+        return trials[key]
+
+    low, high = LN_SCALE_RANGE
+    best = least_squares(lambda q: residuals_and_jacobian(q)[0], [0.0, 0.0],
+                         jac=lambda q: residuals_and_jacobian(q)[1], bounds=([low, low], [high, high]))
+    covariance = np.linalg.pinv(best.jac.T @ best.jac) * float(best.fun @ best.fun) / (len(events) - 2)
+    beams, oil = np.exp(best.x)
+    sigma = np.sqrt(np.diag(covariance)) * np.exp(best.x)
+    note = f"{len(events)} releases, the plant kicked at each pose"
+    return Springs(Estimate(float(beams), float(sigma[0]), True, "1", note),
+                   Estimate(float(oil), float(sigma[1]), True, "1", note))

@@ -7,7 +7,6 @@ import json
 import random
 from pathlib import Path
 
-import numpy as np
 import pytest
 from mcap.reader import make_reader
 
@@ -26,6 +25,7 @@ HMF680 = load_crane("hmf680")
 CRANES = {"seed7-tolerance2": ["seed=7", "plant.tolerance=2"], "seed3-tolerance1": ["seed=3", "plant.tolerance=1"]}
 # what each estimate reaches on these cranes (flow scale: relative; dead-band: spool fraction; the rest relative)
 FLOW_SCALE, DEADBAND, PUMP, MASS, STRAIN, FRICTION, PAYLOAD_KG = 0.05, 0.02, 0.02, 0.02, 0.02, 0.05, 10.0
+BEAMS, OIL = 0.03, 0.03   # the beams' scale against the extension's EI as built (it carries most of the beams' share)
 FREQUENCY = 0.03   # the fitted crane's ringing against the crane as built's, at the same pose
 WORK_CYCLE = Path(__file__).parent / "work-cycle.toml"
 
@@ -61,10 +61,10 @@ def planned(request, plans) -> Path:
 
 
 @pytest.mark.slow
-def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_built(planned):
+def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_built(planned, dask_cluster):
     built, _ = as_built(planned)
     true = built.crane(HMF680)
-    fit = fit_log(planned, HMF680)
+    fit = fit_log(planned, HMF680, dask_cluster)
     for joint, dirs in fit.valves.items():
         for direction, d in dirs.items():
             curve = getattr(true.joint(joint).flow, direction)
@@ -80,18 +80,22 @@ def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_buil
     assert s.strain_factor.value == pytest.approx(built.structure["strain_gauge_scale"], rel=STRAIN)
     assert fit.friction.value == pytest.approx(built.structure["friction_scale"], rel=FRICTION)
     assert fit.pump_flow_m3s.value == pytest.approx(true.pump_flow_m3s, rel=PUMP)
+    assert fit.springs.beams.value == pytest.approx(built.structure["extension_ei_scale"], rel=BEAMS)
+    assert fit.springs.oil.value == pytest.approx(built.structure["bulk_modulus_scale"], rel=OIL)
     assert all(e.identified for name, e in fit.estimates().items() if not name.startswith("valves.shoulder"))
 
 
 @pytest.mark.slow
-def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned):
+def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned, dask_cluster):
     """Each estimate is nearer the crane as built than the data sheet is, where the crane is off its sheet by
     more than the estimate's tolerance (a fit that returned the sheet would fail here)."""
     built, _ = as_built(planned)
-    fit = fit_log(planned, HMF680)
+    fit = fit_log(planned, HMF680, dask_cluster)
     pairs = [(fit.statics.mass_scale.value, built.structure["mass_scale"], MASS),
              (fit.friction.value, built.structure["friction_scale"], FRICTION),
              (fit.pump_flow_m3s.value / HMF680.pump_flow_m3s, built.pump_flow_scale, PUMP),
+             (fit.springs.beams.value, built.structure["extension_ei_scale"], BEAMS),
+             (fit.springs.oil.value, built.structure["bulk_modulus_scale"], OIL),
              *((d.flow_scale.value, built.valves[j].flow_scale, FLOW_SCALE) for j, dirs in fit.valves.items()
                for d in dirs.values())]
     off = [(value, truth) for value, truth, tol in pairs if abs(truth - 1.0) > tol]
@@ -101,14 +105,14 @@ def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pose", [(20.0, -70.0, 3.5), (20.0, -70.0, 5.4), (45.0, -100.0, 6.5)])
-def test_the_fitted_crane_rings_like_the_crane_as_built(planned, tmp_path, pose):
+def test_the_fitted_crane_rings_like_the_crane_as_built(planned, tmp_path, pose, dask_cluster):
     """Both plants kicked at rest (tools/identify's impulse test, the strain's FFT): the fitted crane's lowest
     frequency within 3 % of the crane as built's, at the plan's two configurations and at one it never saw
     (steeper, further out), and nearer to it than the data sheet's own, or within 1 % where the sheet is nearer
     still (the crane as built has its mass and stiffness off the sheet in ways whose frequencies cancel)."""
     from cranehil.tools.identify import ImpulseTest, impulse_test
     built, _ = as_built(planned)
-    fitted = load_crane_text(fitted_crane_text(fit_log(planned, HMF680)), tmp_path)
+    fitted = load_crane_text(fitted_crane_text(fit_log(planned, HMF680, dask_cluster)), tmp_path)
     plants = ((HMF680, built), (fitted, AsBuilt()), (HMF680, AsBuilt()))
     true_hz, fitted_hz, sheet_hz = (impulse_test(ImpulseTest(crane, deviations, *pose, 0.0, 10.0)).measured_hz
                                     for crane, deviations in plants)
@@ -127,20 +131,20 @@ def machine_log(recording: Path, out: Path, drop: float = 0.0) -> Path:
 
 
 @pytest.mark.slow
-def test_a_candump_log_of_the_machine_bus_alone_gives_the_same_fit(planned, tmp_path):
+def test_a_candump_log_of_the_machine_bus_alone_gives_the_same_fit(planned, tmp_path, dask_cluster):
     """No rig bus (the plant's truth) and no cranehil metadata: the fit is the same."""
-    full = fit_log(planned, HMF680).estimates()
-    bare = fit_log(machine_log(planned, tmp_path / "machine.log"), HMF680).estimates()
+    full = fit_log(planned, HMF680, dask_cluster).estimates()
+    bare = fit_log(machine_log(planned, tmp_path / "machine.log"), HMF680, dask_cluster).estimates()
     for name, e in full.items():
         assert bare[name].identified == e.identified, name
         assert bare[name].value == pytest.approx(e.value, rel=0.01, abs=0.5 if name == "payload_kg" else 1e-6), name
 
 
 @pytest.mark.slow
-def test_a_log_with_dropped_frames_still_fits_within_the_tolerances(planned, tmp_path):
+def test_a_log_with_dropped_frames_still_fits_within_the_tolerances(planned, tmp_path, dask_cluster):
     built, _ = as_built(planned)
     log = machine_log(planned, tmp_path / "lossy.log", drop=0.03)
-    fit = fit_log(log, HMF680)
+    fit = fit_log(log, HMF680, dask_cluster)
     assert fit.statics.mass_scale.value == pytest.approx(built.structure["mass_scale"], rel=MASS)
     assert fit.friction.value == pytest.approx(built.structure["friction_scale"], rel=FRICTION)
     assert fit.valves["elbow"]["extend"].flow_scale.value == pytest.approx(built.valves["elbow"].flow_scale,
@@ -149,17 +153,25 @@ def test_a_log_with_dropped_frames_still_fits_within_the_tolerances(planned, tmp
 
 @pytest.fixture(scope="module")
 def work_cycle(tmp_path_factory) -> Path:
+    """The work cycle on the seed-7 crane as built, its joint sensors calibrated exactly (gain 1, no offset): a
+    sensor's gain and zero are set against a reference the bus does not carry and no crane file holds (the wire
+    sensor's 0.4 % of 3.5 m is 15 mm), so with them as built the re-simulation of any crane file, even the
+    crane as built's own, differs from the recording by them (there, the fitted crane comes 1.0 to 3.6 times
+    as close to the angles and the extension's length as the data sheet)."""
     out = tmp_path_factory.mktemp("cycle") / "cycle.mcap"
-    run_scenario(load_scenario(str(WORK_CYCLE), CRANES["seed7-tolerance2"]), RunOptions(out=out, writer_process=False))
+    calibrated = [f"plant.sensors.{joint}.{key}={value}" for joint in ("slew", "shoulder", "elbow", "extension")
+                  for key, value in (("gain", 1.0), ("offset", 0.0))]
+    run_scenario(load_scenario(str(WORK_CYCLE), CRANES["seed7-tolerance2"] + calibrated),
+                 RunOptions(out=out, writer_process=False))
     return out
 
 
 @pytest.mark.slow
-def test_what_a_log_never_excited_keeps_the_data_sheet_and_says_so(work_cycle, tmp_path):
+def test_what_a_log_never_excited_keeps_the_data_sheet_and_says_so(work_cycle, tmp_path, dask_cluster):
     """The work cycle never opens the valves past the pump, never holds the extension's lever alone and holds
     the slew's only twice, and rests twice: pump, friction, the slew's flow and the statics are not
     identified, and the crane file says so beside the data sheet's values it keeps."""
-    fit = fit_log(work_cycle, HMF680)
+    fit = fit_log(work_cycle, HMF680, dask_cluster)
     assert not fit.pump_flow_m3s.identified and not fit.friction.identified
     assert not fit.valves["slew"]["extend"].flow_scale.identified
     assert not fit.statics.mass_scale.identified and not fit.statics.payload_kg.identified
@@ -206,6 +218,10 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys):
                                                                       "--crane", "usewood"], capsys)
     assert "--crane nope" in refused(["fit", "--plan", "--out", str(out), "--crane", "nope"], capsys)
     assert "--load-kg: only with --plan" in refused(["fit", str(other), "--out", str(out), "--load-kg", "5"], capsys)
+    assert "--workers: only when fitting a LOG" in refused(["fit", "--plan", "--out", str(out), "--workers", "2"],
+                                                           capsys)
+    assert "--workers 0: must be at least 1" in refused(["fit", str(other), "--out", str(out), "--workers", "0"],
+                                                        capsys)
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(bytes(range(100)))
     assert "junk.mcap: not a readable MCAP" in refused(["fit", str(junk), "--out", str(out)], capsys)
@@ -226,27 +242,24 @@ def test_the_plan_is_a_scenario_inside_the_envelope_with_every_test_the_fit_need
 
 
 @pytest.mark.slow
-def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_the_data_sheet(plans, tmp_path,
-                                                                                               work_cycle):
+def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_the_data_sheet(
+        plans, tmp_path, work_cycle, dask_cluster):
     """A scenario the fit did not see (the lever work cycle), re-simulated with its plant built from the fitted
-    crane file and from the data sheet. Against the recording, on the fitted crane: the joint angles (slew,
-    shoulder, elbow; pooled RMS) 1.5 times as close (measured 2.0), the extension cylinder's pressures twice
-    (measured 2.6 and 4.3); the extension's length and the boom cylinders' pressures only a little closer
-    (1.10 to 1.14 times: what remains is the ringing's phase in the pressures, and the extension retracting
-    at the pump's limit, which its valve's curve cannot hold)."""
+    crane file and from the data sheet. Against the recording, on the fitted crane: each joint's position and
+    each boom cylinder's pressures at least twice as close as on the data sheet (measured 5.4 to 10.7 times
+    for the positions, 4.5 to 5.0 for the pressures), the extension cylinder's rod pressure too (3.7); its
+    piston pressure 1.3 times (1.6: the regenerative extension's piston side stays within 0.3 bar RMS of
+    the recording on either crane, and the fitted extension retracts at the pump's limit, which its valve's
+    curve cannot hold)."""
     from cranehil.tools.resim import resimulate
-    fit = fit_log(plans("seed7-tolerance2"), HMF680)
+    fit = fit_log(plans("seed7-tolerance2"), HMF680, dask_cluster)
     fitted = load_crane_text(fitted_crane_text(fit), tmp_path)
     rms = {name: {f"{d.message}.{d.signal}": d.rms for d in resimulate(work_cycle, plant=crane).signals}
            for name, crane in (("fitted", fitted), ("sheet", HMF680))}
-
-    def pooled(which: str, signals: list[str]) -> float:
-        return float(np.sqrt(np.mean([rms[which][s] ** 2 for s in signals])))
-
-    angles = ["SlewAngle.SlewAngle", "ShoulderAngle.ShoulderAngle", "ElbowAngle.ElbowAngle"]
-    assert pooled("sheet", angles) > 1.5 * pooled("fitted", angles), rms
-    for signal in ("CylinderPressures_Extension.PistonPressure", "CylinderPressures_Extension.RodPressure"):
-        assert rms["sheet"][signal] > 2.0 * rms["fitted"][signal], (signal, rms)
-    for signal in ("ExtensionLength.ExtensionLength", *(f"CylinderPressures_{j}.{side}Pressure"
-                                                        for j in ("Shoulder", "Elbow") for side in ("Piston", "Rod"))):
-        assert rms["sheet"][signal] > 1.05 * rms["fitted"][signal], (signal, rms)
+    closer = {signal: rms["sheet"][signal] / rms["fitted"][signal] for signal in (
+        "SlewAngle.SlewAngle", "ShoulderAngle.ShoulderAngle", "ElbowAngle.ElbowAngle",
+        "ExtensionLength.ExtensionLength", "CylinderPressures_Extension.RodPressure",
+        *(f"CylinderPressures_{j}.{side}Pressure" for j in ("Shoulder", "Elbow") for side in ("Piston", "Rod")))}
+    assert all(ratio > 2.0 for ratio in closer.values()), closer
+    piston = "CylinderPressures_Extension.PistonPressure"
+    assert rms["sheet"][piston] > 1.3 * rms["fitted"][piston], rms
