@@ -7,8 +7,8 @@ project installed) and gives back one `Outcome` per item, in the items' order.
 A run that raises, or whose worker dies, is an outcome with its error, not a
 dead batch; Ctrl-C cancels what has not finished and `BatchInterrupted` carries
 the outcomes finished so far. Dask's scheduler, queue and retries do the rest.
-Users: `cranehil sweep`, `energy`, `identify`; a suite runner (`cranehil test`)
-should submit its runs here too.
+Users: `cranehil sweep`, `energy`, `identify`, `test` (the fault suite's cases) and `fit` (its
+impulse tests).
 """
 
 from __future__ import annotations

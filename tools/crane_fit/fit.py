@@ -53,10 +53,10 @@ class CraneFit:
 def fit_log(source: str | Path | BusLog, crane: CraneSpec, client: Client | None = None) -> CraneFit:
     """Fit `crane`'s data sheet to a log: its path (MCAP or any log python-can reads) or its machine bus read.
     The plant's impulse tests run on `client`'s Dask cluster (None: a local one for the call)."""
+    log = source if isinstance(source, BusLog) else read_bus_log(source)
     if client is None:
         with dask_client() as own:
-            return fit_log(source, crane, own)
-    log = source if isinstance(source, BusLog) else read_bus_log(source)
+            return fit_log(log, crane, own)
     sheet_pump = fit_pump(log, crane, lambda joint, spool: crane.joint(joint).flow.flow(spool))   # a first look
     valves = {}
     for joint, spec in crane.joints.items():

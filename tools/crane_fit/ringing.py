@@ -7,10 +7,11 @@ c + e^(−σt)(a·cos ωt + b·sin ωt) (scipy's curve_fit, started from the spe
 times the fit's residual is left out (the release was too gentle to ring). The rig's own plant, with the
 fitted masses and payload, is kicked at rest at each release's pose (`identify.impulse_test`), and two
 scales are what make it ring at the measured frequencies (scipy's least_squares on their logarithms): the
-beams' bending stiffness (both beams: the shoulder's share of the lowest mode is a quarter to a tenth
-of the extension's and cannot be told apart from it) and the oil's bulk modulus. They separate because
+beams' bending stiffness (both beams as one: the shoulder's share of the lowest mode, d ln f/d ln k of
+0.06 at 3.5 m to 0.02 at 6 m, is too small to tell apart; a third scale for it comes out ±12 %) and the
+oil's bulk modulus. They separate because
 the beams' share of the mode grows with the extension's length while the oil's shrinks (at 3.5 m the oil
-carries about 2.4 times the beams' share, at 6 m about as much). A release ringing more than `OUTLIER`
+carries about 2.4 times the beams' share, at 5.7 m about 1.1 times). A release ringing more than `OUTLIER`
 off the data sheet's plant (another mode, a disturbed rest) is left out.
 """
 
@@ -37,6 +38,10 @@ WINDOW_S = 4.0
 MIN_RELEASES = 4   # two scales and their spread
 LN_SCALE_RANGE = (math.log(0.3), math.log(3.0))
 LN_STEP = 1e-3   # the forward differences' step in each scale's logarithm
+LN_XTOL = 1e-4   # the least squares stops when a step moves the scales by less (the kicks' frequencies resolve ~1e-4)
+MAX_TRIALS = 30
+MAX_CONDITION = 1e4   # of the normal matrix JᵀJ; beyond it the two scales are one (the plan gives about 40)
+MIN_SPAN_M = 1.0      # the releases' extension lengths apart, for the beams' and the oil's shares to differ
 KICK_S = 5.0   # each impulse test's strain record
 OUTLIER = 0.3  # |ln| of a release's frequency against the data sheet's plant there
 SKIP_S = 0.1
@@ -113,7 +118,8 @@ class KickedPlant:
                              math.degrees(r.elbow), r.extension_m, self.payload_kg, KICK_S)
                  for beams, oil in scales for r in self.events]
         rows = values(batch(impulse_test, tests, client=self.client),
-                      lambda i: f"the kick at release {i % len(self.events) + 1}")
+                      lambda i: f"the kick at {tests[i].shoulder_deg:.0f}° shoulder, {tests[i].elbow_deg:.0f}° elbow, "
+                                f"{tests[i].extension_m:.2f} m")
         return np.reshape([row.measured_hz for row in rows], (len(scales), len(self.events)))
 
 
@@ -121,18 +127,44 @@ def fit_springs(crane: CraneSpec, events: list[Ringing], mass_scale: float, payl
                 client: Client) -> Springs:
     """The beams' and the oil's stiffness scales whose plant (`KickedPlant`, on `client`'s cluster) rings at the
     measured frequencies, least squares of their logarithms; their standard deviations from the fit's
-    covariance."""
+    covariance (the releases' scatter: the shoulder's own stiffness, taken as the beams', is a bias beside
+    it). Not identified: too few releases in the lowest mode, or at too few extension lengths to tell
+    the beams from the oil, or a fit that did not converge or ran to a bound."""
     sheet = KickedPlant(crane, events, mass_scale, payload_kg, client).frequencies_hz([(1.0, 1.0)])[0]
     events = [r for r, hz in zip(events, sheet, strict=True) if abs(math.log(hz / r.frequency_hz)) < OUTLIER]
+    lengths_m = [r.extension_m for r in events]
     if len(events) < MIN_RELEASES:
-        why = f"{len(events)} release(s) that rang in the structure's lowest mode, {MIN_RELEASES} needed"
-        return Springs(Estimate.not_identified(1.0, "1", why), Estimate.not_identified(1.0, "1", why))
-    kicked = KickedPlant(crane, events, mass_scale, payload_kg, client)
+        return _not_identified(f"{len(events)} release(s) that rang in the structure's lowest mode, "
+                               f"{MIN_RELEASES} needed")
+    if max(lengths_m) - min(lengths_m) < MIN_SPAN_M:
+        return _not_identified(f"releases at extension lengths {min(lengths_m):.1f}-{max(lengths_m):.1f} m only: "
+                               f"{MIN_SPAN_M:g} m apart are needed to tell the beams from the oil")
+    best = _least_squares(KickedPlant(crane, events, mass_scale, payload_kg, client), events)
+    if best.status <= 0 or best.active_mask.any():
+        return _not_identified("the least squares " + ("ran to a bound, 0.3 or 3 times the data sheet"
+                                                       if best.active_mask.any() else "did not converge"))
+    normal = best.jac.T @ best.jac
+    if np.linalg.cond(normal) > MAX_CONDITION:
+        return _not_identified("the releases' frequencies do not tell the beams from the oil")
+    covariance = np.linalg.inv(normal) * float(best.fun @ best.fun) / (len(events) - 2)
+    beams, oil = np.exp(best.x)
+    sigma = np.sqrt(np.diag(covariance)) * np.exp(best.x)
+    note = f"{len(events)} releases at {min(lengths_m):.1f}-{max(lengths_m):.1f} m, the plant kicked at each pose"
+    return Springs(Estimate(float(beams), float(sigma[0]), True, "1", note),
+                   Estimate(float(oil), float(sigma[1]), True, "1", note))
+
+
+def _not_identified(why: str) -> Springs:
+    return Springs(Estimate.not_identified(1.0, "1", why), Estimate.not_identified(1.0, "1", why))
+
+
+def _least_squares(kicked: KickedPlant, events: list[Ringing]):
+    """scipy's least_squares over (ln beams, ln oil) from the data sheet: each trial one batch of kicks at the
+    trial and a step up in each scale (its residuals and their forward differences)."""
     measured = np.log([r.frequency_hz for r in events])
     trials: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def residuals_and_jacobian(ln_scales: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """At ln_scales and a step up each: one batch for the residuals and their forward differences."""
         key = tuple(ln_scales)
         if key not in trials:
             points = [ln_scales, *(ln_scales + LN_STEP * np.eye(2))]
@@ -141,11 +173,6 @@ def fit_springs(crane: CraneSpec, events: list[Ringing], mass_scale: float, payl
         return trials[key]
 
     low, high = LN_SCALE_RANGE
-    best = least_squares(lambda q: residuals_and_jacobian(q)[0], [0.0, 0.0],
-                         jac=lambda q: residuals_and_jacobian(q)[1], bounds=([low, low], [high, high]))
-    covariance = np.linalg.pinv(best.jac.T @ best.jac) * float(best.fun @ best.fun) / (len(events) - 2)
-    beams, oil = np.exp(best.x)
-    sigma = np.sqrt(np.diag(covariance)) * np.exp(best.x)
-    note = f"{len(events)} releases, the plant kicked at each pose"
-    return Springs(Estimate(float(beams), float(sigma[0]), True, "1", note),
-                   Estimate(float(oil), float(sigma[1]), True, "1", note))
+    return least_squares(lambda q: residuals_and_jacobian(q)[0], [0.0, 0.0],
+                         jac=lambda q: residuals_and_jacobian(q)[1], bounds=([low, low], [high, high]),
+                         xtol=LN_XTOL, max_nfev=MAX_TRIALS)

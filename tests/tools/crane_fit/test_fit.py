@@ -16,7 +16,7 @@ from cranehil.rig.recording.log_reader import FrameFilter, LogFrames
 from cranehil.rig.scenario import load_scenario, scenario_from_text
 from cranehil.rig.system.assembly import RunOptions, run_scenario
 from cranehil.tools.crane_fit.crane_file import fitted_crane_text
-from cranehil.tools.crane_fit.fit import fit_log
+from cranehil.tools.crane_fit.fit import CraneFit, fit_log
 from cranehil.tools.crane_fit.plan import plan_text
 from cranehil.tools.export import export
 from tests.refusal import refused
@@ -25,6 +25,8 @@ HMF680 = load_crane("hmf680")
 CRANES = {"seed7-tolerance2": ["seed=7", "plant.tolerance=2"], "seed3-tolerance1": ["seed=3", "plant.tolerance=1"]}
 # what each estimate reaches on these cranes (flow scale: relative; dead-band: spool fraction; the rest relative)
 FLOW_SCALE, DEADBAND, PUMP, MASS, STRAIN, FRICTION, PAYLOAD_KG = 0.05, 0.02, 0.02, 0.02, 0.02, 0.05, 10.0
+SOFT_OIL = ["plant.structure.bulk_modulus_scale=0.8", "plant.structure.extension_ei_scale=1.1",
+            "plant.structure.shoulder_stiffness_scale=1.1"]
 BEAMS, OIL = 0.03, 0.03   # the beams' scale against the extension's EI as built (it carries most of the beams' share)
 FREQUENCY = 0.03   # the fitted crane's ringing against the crane as built's, at the same pose
 WORK_CYCLE = Path(__file__).parent / "work-cycle.toml"
@@ -55,16 +57,28 @@ def plans(tmp_path_factory):
     return plan_on
 
 
+@pytest.fixture(scope="module")
+def fits(dask_cluster):
+    """Each log's fit, made once per module."""
+    made: dict[Path, CraneFit] = {}
+
+    def fit_of(path: Path) -> CraneFit:
+        if path not in made:
+            made[path] = fit_log(path, HMF680, dask_cluster)
+        return made[path]
+    return fit_of
+
+
 @pytest.fixture(params=sorted(CRANES))
 def planned(request, plans) -> Path:
     return plans(request.param)
 
 
 @pytest.mark.slow
-def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_built(planned, dask_cluster):
+def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_built(planned, fits):
     built, _ = as_built(planned)
     true = built.crane(HMF680)
-    fit = fit_log(planned, HMF680, dask_cluster)
+    fit = fits(planned)
     for joint, dirs in fit.valves.items():
         for direction, d in dirs.items():
             curve = getattr(true.joint(joint).flow, direction)
@@ -86,11 +100,11 @@ def test_every_identified_parameter_is_within_its_tolerance_of_the_crane_as_buil
 
 
 @pytest.mark.slow
-def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned, dask_cluster):
+def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned, fits):
     """Each estimate is nearer the crane as built than the data sheet is, where the crane is off its sheet by
     more than the estimate's tolerance (a fit that returned the sheet would fail here)."""
     built, _ = as_built(planned)
-    fit = fit_log(planned, HMF680, dask_cluster)
+    fit = fits(planned)
     pairs = [(fit.statics.mass_scale.value, built.structure["mass_scale"], MASS),
              (fit.friction.value, built.structure["friction_scale"], FRICTION),
              (fit.pump_flow_m3s.value / HMF680.pump_flow_m3s, built.pump_flow_scale, PUMP),
@@ -105,19 +119,30 @@ def test_the_fit_moves_off_the_data_sheet_towards_the_truth(planned, dask_cluste
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pose", [(20.0, -70.0, 3.5), (20.0, -70.0, 5.4), (45.0, -100.0, 6.5)])
-def test_the_fitted_crane_rings_like_the_crane_as_built(planned, tmp_path, pose, dask_cluster):
+def test_the_fitted_crane_rings_like_the_crane_as_built(planned, tmp_path, pose, fits):
     """Both plants kicked at rest (tools/identify's impulse test, the strain's FFT): the fitted crane's lowest
     frequency within 3 % of the crane as built's, at the plan's two configurations and at one it never saw
     (steeper, further out), and nearer to it than the data sheet's own, or within 1 % where the sheet is nearer
     still (the crane as built has its mass and stiffness off the sheet in ways whose frequencies cancel)."""
     from cranehil.tools.identify import ImpulseTest, impulse_test
     built, _ = as_built(planned)
-    fitted = load_crane_text(fitted_crane_text(fit_log(planned, HMF680, dask_cluster)), tmp_path)
+    fitted = load_crane_text(fitted_crane_text(fits(planned)), tmp_path)
     plants = ((HMF680, built), (fitted, AsBuilt()), (HMF680, AsBuilt()))
     true_hz, fitted_hz, sheet_hz = (impulse_test(ImpulseTest(crane, deviations, *pose, 0.0, 10.0)).measured_hz
                                     for crane, deviations in plants)
     assert fitted_hz == pytest.approx(true_hz, rel=FREQUENCY)
     assert abs(fitted_hz - true_hz) < max(abs(sheet_hz - true_hz), 0.01 * true_hz), (fitted_hz, true_hz, sheet_hz)
+
+
+@pytest.mark.slow
+def test_soft_oil_and_stiff_beams_are_told_apart(tmp_path, fits):
+    """A crane whose oil is a fifth softer than its sheet (air in it) and whose beams are a tenth stiffer: one
+    scale for every spring could not come within 3 % of both; the beams' and the oil's each do."""
+    planned = plan_recording(tmp_path, ["seed=5", "plant.tolerance=1", *SOFT_OIL])
+    built, _ = as_built(planned)
+    springs = fits(planned).springs
+    assert springs.beams.value == pytest.approx(built.structure["extension_ei_scale"], rel=BEAMS), springs
+    assert springs.oil.value == pytest.approx(built.structure["bulk_modulus_scale"], rel=OIL), springs
 
 
 def machine_log(recording: Path, out: Path, drop: float = 0.0) -> Path:
@@ -131,9 +156,9 @@ def machine_log(recording: Path, out: Path, drop: float = 0.0) -> Path:
 
 
 @pytest.mark.slow
-def test_a_candump_log_of_the_machine_bus_alone_gives_the_same_fit(planned, tmp_path, dask_cluster):
+def test_a_candump_log_of_the_machine_bus_alone_gives_the_same_fit(planned, tmp_path, dask_cluster, fits):
     """No rig bus (the plant's truth) and no cranehil metadata: the fit is the same."""
-    full = fit_log(planned, HMF680, dask_cluster).estimates()
+    full = fits(planned).estimates()
     bare = fit_log(machine_log(planned, tmp_path / "machine.log"), HMF680, dask_cluster).estimates()
     for name, e in full.items():
         assert bare[name].identified == e.identified, name
@@ -167,12 +192,13 @@ def work_cycle(tmp_path_factory) -> Path:
 
 
 @pytest.mark.slow
-def test_what_a_log_never_excited_keeps_the_data_sheet_and_says_so(work_cycle, tmp_path, dask_cluster):
+def test_what_a_log_never_excited_keeps_the_data_sheet_and_says_so(work_cycle, tmp_path, fits):
     """The work cycle never opens the valves past the pump, never holds the extension's lever alone and holds
-    the slew's only twice, and rests twice: pump, friction, the slew's flow and the statics are not
-    identified, and the crane file says so beside the data sheet's values it keeps."""
-    fit = fit_log(work_cycle, HMF680, dask_cluster)
+    the slew's only twice, and rests twice: pump, friction, the slew's flow, the statics and the springs (two
+    releases) are not identified, and the crane file says so beside the data sheet's values it keeps."""
+    fit = fits(work_cycle)
     assert not fit.pump_flow_m3s.identified and not fit.friction.identified
+    assert not fit.springs.beams.identified and not fit.springs.oil.identified
     assert not fit.valves["slew"]["extend"].flow_scale.identified
     assert not fit.statics.mass_scale.identified and not fit.statics.payload_kg.identified
     text = fitted_crane_text(fit)
@@ -220,6 +246,8 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys):
     assert "--load-kg: only with --plan" in refused(["fit", str(other), "--out", str(out), "--load-kg", "5"], capsys)
     assert "--workers: only when fitting a LOG" in refused(["fit", "--plan", "--out", str(out), "--workers", "2"],
                                                            capsys)
+    assert "--scheduler: only when fitting a LOG" in refused(["fit", "--plan", "--out", str(out), "--scheduler",
+                                                             "tcp://127.0.0.1:1"], capsys)
     assert "--workers 0: must be at least 1" in refused(["fit", str(other), "--out", str(out), "--workers", "0"],
                                                         capsys)
     junk = tmp_path / "junk.mcap"
@@ -243,7 +271,7 @@ def test_the_plan_is_a_scenario_inside_the_envelope_with_every_test_the_fit_need
 
 @pytest.mark.slow
 def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_the_data_sheet(
-        plans, tmp_path, work_cycle, dask_cluster):
+        plans, tmp_path, work_cycle, fits):
     """A scenario the fit did not see (the lever work cycle), re-simulated with its plant built from the fitted
     crane file and from the data sheet. Against the recording, on the fitted crane: each joint's position and
     each boom cylinder's pressures at least twice as close as on the data sheet (measured 5.4 to 10.7 times
@@ -252,7 +280,7 @@ def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_
     the recording on either crane, and the fitted extension retracts at the pump's limit, which its valve's
     curve cannot hold)."""
     from cranehil.tools.resim import resimulate
-    fit = fit_log(plans("seed7-tolerance2"), HMF680, dask_cluster)
+    fit = fits(plans("seed7-tolerance2"))
     fitted = load_crane_text(fitted_crane_text(fit), tmp_path)
     rms = {name: {f"{d.message}.{d.signal}": d.rms for d in resimulate(work_cycle, plant=crane).signals}
            for name, crane in (("fitted", fitted), ("sheet", HMF680))}
