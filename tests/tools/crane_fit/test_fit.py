@@ -276,9 +276,9 @@ def test_a_work_cycle_on_the_fitted_crane_comes_closer_to_its_recording_than_on_
     crane file and from the data sheet. Against the recording, on the fitted crane: each joint's position and
     each boom cylinder's pressures at least twice as close as on the data sheet (measured 5.4 to 10.7 times
     for the positions, 4.5 to 5.0 for the pressures), the extension cylinder's rod pressure too (3.7); its
-    piston pressure 1.3 times (1.6: the regenerative extension's piston side stays within 0.3 bar RMS of
-    the recording on either crane, and the fitted extension retracts at the pump's limit, which its valve's
-    curve cannot hold)."""
+    piston pressure 1.3 times (1.6: on either crane it stays within 0.3 bar RMS of the recording, under the
+    pressure sensor's own noise of 0.5 bar, which the re-simulation's seeded noise cancels and a real crane's
+    would not; the crane as built's own file, without its friction's Coulomb part, reaches only 1.2)."""
     from cranehil.tools.resim import resimulate
     fit = fits(plans("seed7-tolerance2"))
     fitted = load_crane_text(fitted_crane_text(fit), tmp_path)
