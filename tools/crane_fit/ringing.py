@@ -38,9 +38,11 @@ WINDOW_S = 4.0
 MIN_RELEASES = 4   # two scales and their spread
 LN_SCALE_RANGE = (math.log(0.3), math.log(3.0))
 LN_STEP = 1e-3   # the forward differences' step in each scale's logarithm
-LN_XTOL = 1e-4   # the least squares stops when a step moves the scales by less (the kicks' frequencies resolve ~1e-4)
+# The least squares stops when a step is under LN_XTOL·(LN_XTOL + |ln scales|) (scipy's rule, relative) or
+# lowers the cost by under COST_FTOL of it; on the plan it stops after 5 or 6 trials (3 kicks a release each).
+LN_XTOL, COST_FTOL = 1e-4, 1e-6
 MAX_TRIALS = 30
-MAX_CONDITION = 1e4   # of the normal matrix JᵀJ; beyond it the two scales are one (the plan gives about 40)
+MAX_CONDITION = 1e3   # of the normal matrix JᵀJ; beyond it the two scales are one (the plan gives about 40)
 MIN_SPAN_M = 1.0      # the releases' extension lengths apart, for the beams' and the oil's shares to differ
 KICK_S = 5.0   # each impulse test's strain record
 OUTLIER = 0.3  # |ln| of a release's frequency against the data sheet's plant there
@@ -128,30 +130,42 @@ def fit_springs(crane: CraneSpec, events: list[Ringing], mass_scale: float, payl
     """The beams' and the oil's stiffness scales whose plant (`KickedPlant`, on `client`'s cluster) rings at the
     measured frequencies, least squares of their logarithms; their standard deviations from the fit's
     covariance (the releases' scatter: the shoulder's own stiffness, taken as the beams', is a bias beside
-    it). Not identified: too few releases in the lowest mode, or at too few extension lengths to tell
-    the beams from the oil, or a fit that did not converge or ran to a bound."""
+    it). Not identified: too few releases in the lowest mode, or at too few extension lengths, or
+    frequencies that do not tell the beams from the oil (an ill-conditioned fit), or a fit that ran to a
+    bound or did not converge."""
+    if why := _too_few(events):
+        return _not_identified(why)
     sheet = KickedPlant(crane, events, mass_scale, payload_kg, client).frequencies_hz([(1.0, 1.0)])[0]
     events = [r for r, hz in zip(events, sheet, strict=True) if abs(math.log(hz / r.frequency_hz)) < OUTLIER]
-    lengths_m = [r.extension_m for r in events]
-    if len(events) < MIN_RELEASES:
-        return _not_identified(f"{len(events)} release(s) that rang in the structure's lowest mode, "
-                               f"{MIN_RELEASES} needed")
-    if max(lengths_m) - min(lengths_m) < MIN_SPAN_M:
-        return _not_identified(f"releases at extension lengths {min(lengths_m):.1f}-{max(lengths_m):.1f} m only: "
-                               f"{MIN_SPAN_M:g} m apart are needed to tell the beams from the oil")
+    if why := _too_few(events):
+        return _not_identified(why)
     best = _least_squares(KickedPlant(crane, events, mass_scale, payload_kg, client), events)
-    if best.status <= 0 or best.active_mask.any():
-        return _not_identified("the least squares " + ("ran to a bound, 0.3 or 3 times the data sheet"
-                                                       if best.active_mask.any() else "did not converge"))
     normal = best.jac.T @ best.jac
-    if np.linalg.cond(normal) > MAX_CONDITION:
+    if not np.linalg.cond(normal) <= MAX_CONDITION:   # NaN too
         return _not_identified("the releases' frequencies do not tell the beams from the oil")
+    if best.active_mask.any():
+        which = " and ".join(name for name, at in zip(("the beams", "the oil"), best.active_mask, strict=True) if at)
+        return _not_identified(f"the least squares took {which} to a bound, 0.3 or 3 times the data sheet")
+    if best.status <= 0:
+        return _not_identified(f"the least squares did not converge in {MAX_TRIALS} trials")
     covariance = np.linalg.inv(normal) * float(best.fun @ best.fun) / (len(events) - 2)
     beams, oil = np.exp(best.x)
     sigma = np.sqrt(np.diag(covariance)) * np.exp(best.x)
+    lengths_m = [r.extension_m for r in events]
     note = f"{len(events)} releases at {min(lengths_m):.1f}-{max(lengths_m):.1f} m, the plant kicked at each pose"
     return Springs(Estimate(float(beams), float(sigma[0]), True, "1", note),
                    Estimate(float(oil), float(sigma[1]), True, "1", note))
+
+
+def _too_few(events: list[Ringing]) -> str | None:
+    """Why `events` cannot give two scales (too few, or at too few extension lengths), or None."""
+    if len(events) < MIN_RELEASES:
+        return f"{len(events)} release(s) that rang in the structure's lowest mode, {MIN_RELEASES} needed"
+    lengths_m = [r.extension_m for r in events]
+    if max(lengths_m) - min(lengths_m) < MIN_SPAN_M:
+        return (f"releases at extension lengths {min(lengths_m):.1f}-{max(lengths_m):.1f} m only: {MIN_SPAN_M:g} m "
+                "apart are needed to tell the beams from the oil")
+    return None
 
 
 def _not_identified(why: str) -> Springs:
@@ -175,4 +189,4 @@ def _least_squares(kicked: KickedPlant, events: list[Ringing]):
     low, high = LN_SCALE_RANGE
     return least_squares(lambda q: residuals_and_jacobian(q)[0], [0.0, 0.0],
                          jac=lambda q: residuals_and_jacobian(q)[1], bounds=([low, low], [high, high]),
-                         xtol=LN_XTOL, max_nfev=MAX_TRIALS)
+                         xtol=LN_XTOL, ftol=COST_FTOL, max_nfev=MAX_TRIALS)

@@ -199,6 +199,7 @@ def test_what_a_log_never_excited_keeps_the_data_sheet_and_says_so(work_cycle, t
     fit = fits(work_cycle)
     assert not fit.pump_flow_m3s.identified and not fit.friction.identified
     assert not fit.springs.beams.identified and not fit.springs.oil.identified
+    assert len(fit.releases) == 2 and "2 release(s) that rang" in fit.springs.oil.note, fit.springs
     assert not fit.valves["slew"]["extend"].flow_scale.identified
     assert not fit.statics.mass_scale.identified and not fit.statics.payload_kg.identified
     text = fitted_crane_text(fit)
@@ -213,11 +214,13 @@ def load_crane_text(text: str, folder: Path):
 
 
 @pytest.mark.slow
-def test_the_fitted_crane_file_loads_and_a_scenario_runs_on_it(plans, tmp_path, capsys):
+def test_the_fitted_crane_file_loads_and_a_scenario_runs_on_it(plans, tmp_path, capsys, dask_cluster):
+    """`cranehil fit` on the tests' running cluster (--scheduler), its crane file loaded and driven."""
     recording = plans("seed7-tolerance2")
     from cranehil.cli import main
     out = tmp_path / "my-crane.toml"
-    assert main(["fit", str(recording), "--out", str(out), "--json"]) == 0
+    scheduler = dask_cluster.scheduler_info()["address"]
+    assert main(["fit", str(recording), "--out", str(out), "--json", "--scheduler", scheduler]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["estimates"]["pump_flow_m3s"]["identified"]
     crane = load_crane(out)
