@@ -8,11 +8,11 @@ times the fit's residual is left out (the release was too gentle to ring). The r
 fitted masses and payload, is kicked at rest at each release's pose (`identify.impulse_test`), and two
 scales are what make it ring at the measured frequencies (scipy's least_squares on their logarithms): the
 beams' bending stiffness (both beams as one: the shoulder's share of the lowest mode, d ln f/d ln k of
-0.06 at 3.5 m to 0.02 at 6 m, is too small to tell apart; a third scale for it comes out ±12 %) and the
-oil's bulk modulus. They separate because
-the beams' share of the mode grows with the extension's length while the oil's shrinks (at 3.5 m the oil
-carries about 2.4 times the beams' share, at 5.7 m about 1.1 times). A release ringing more than `OUTLIER`
-off the data sheet's plant (another mode, a disturbed rest) is left out.
+0.06 at 3.5 m to 0.02 at 6 m, is too small to tell apart; a third scale for it came out ±12 % on the plan)
+and the oil's bulk modulus. They separate because the beams' share of the mode grows with the extension's
+length while the oil's shrinks (measured on the plan's releases: at 3.5 m the oil carries about 2.4 times
+the beams' share, at 5.7 m about 1.1 times). A release ringing more than `OUTLIER` off the data sheet's
+plant (another mode, a disturbed rest) is left out.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from distributed import Client
-from scipy.optimize import curve_fit, least_squares
+from scipy.optimize import OptimizeResult, curve_fit, least_squares
 
 from cranehil.dbc.vocabulary import JOINT_SENSORS
 from cranehil.model.crane import CraneSpec
@@ -172,7 +172,7 @@ def _not_identified(why: str) -> Springs:
     return Springs(Estimate.not_identified(1.0, "1", why), Estimate.not_identified(1.0, "1", why))
 
 
-def _least_squares(kicked: KickedPlant, events: list[Ringing]):
+def _least_squares(kicked: KickedPlant, events: list[Ringing]) -> OptimizeResult:
     """scipy's least_squares over (ln beams, ln oil) from the data sheet: each trial one batch of kicks at the
     trial and a step up in each scale (its residuals and their forward differences)."""
     measured = np.log([r.frequency_hz for r in events])
