@@ -1,9 +1,10 @@
-"""`cranehil fit` as a user waits for it: a whole process fitting a 3-minute log (goal: 2 minutes in < 60 s), against a
-baseline in the same run: python-can reading the same log's machine bus and cantools decoding every frame
-(what the user's own script would cost before fitting anything).
+"""`cranehil fit` as a user waits for it: a whole process fitting the plan's 6-minute log (goal: 2 minutes in
+< 60 s), against a baseline in the same run: python-can reading the same log's machine bus and cantools
+decoding every frame (what the user's own script would cost before fitting anything).
 
-The log is the fit plan's first configuration (its staircases of the four joints and the pump test, three
-minutes), run once on the emulated crane (seed 7, tolerance 2) and exported as a candump log of the machine bus.
+The log is the whole fit plan (both configurations, so its releases at two extension lengths give the beams'
+and the oil's stiffness, whose impulse tests run on a local Dask cluster), run once on the emulated crane
+(seed 7, tolerance 2) and exported as a candump log of the machine bus.
 """
 
 import tempfile
@@ -25,7 +26,7 @@ from .bench_cli import CRANEHIL, _timed
 
 
 def _plan_log(tmp: Path) -> tuple[Path, float]:
-    text = plan.plan_text(load_crane("hmf680"), "hmf680", extension_moves_s=(0.0,))
+    text = plan.plan_text(load_crane("hmf680"), "hmf680")
     scenario = scenario_from_text(text, "plan.toml", ["seed=7", "plant.tolerance=2"])
     out = tmp / "plan.mcap"
     run_scenario(scenario, RunOptions(out=out, writer_process=False))

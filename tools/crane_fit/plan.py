@@ -24,10 +24,9 @@ JOINT_ORDER = ("shoulder", "elbow", "extension", "slew")
 EXTENSION_MOVES_S = (0.0, 12.0)   # run the extension out this long before each configuration's tests
 
 
-def plan_text(crane: CraneSpec, crane_ref: str, load_kg: float = 0.0,
-              extension_moves_s: tuple[float, ...] = EXTENSION_MOVES_S) -> str:
+def plan_text(crane: CraneSpec, crane_ref: str, load_kg: float = 0.0) -> str:
     """The plan's scenario for `crane` (written `crane = crane_ref`), with `load_kg` at the tool, a configuration
-    after each of `extension_moves_s` (s of the extension running out first)."""
+    after each of `EXTENSION_MOVES_S` (s of the extension running out first)."""
     lines = [f'# The fit experiment for {crane.name}: `cranehil run` it (or `cranehil up --emulate operator,recorder`',
              '# on a real crane), then `cranehil fit` its recording.',
              'name = "fit-plan"',
@@ -36,7 +35,7 @@ def plan_text(crane: CraneSpec, crane_ref: str, load_kg: float = 0.0,
              'gain_scheduling = false', 'deflection_compensation = false', 'lead_in_s = 1.0', 'settle_s = 1.0',
              '', '[start]', 'x_m = 5.4', 'y_m = -1.1', '', '[path]', 'speed_m_s = 0.1', 'pause_s = 0.0', 'hold_s = 1.0',
              'legs_m = []']
-    for move_s in extension_moves_s:
+    for move_s in EXTENSION_MOVES_S:
         if move_s:
             lines += _segment(move_s, {"extension": 100.0}) + _segment(REST_S, {}, settling=True)
         for joint in JOINT_ORDER:
