@@ -31,7 +31,7 @@ from pathlib import Path
 from cranehil.config import Config, ConfigError, resolve_named
 from cranehil.dbc.codec import bus_codecs
 from cranehil.dbc.vocabulary import ProgramChoice, Strategy
-from cranehil.model.crane import CraneSpec, load_crane
+from cranehil.model.crane import JOINTS, CraneSpec, load_crane
 from cranehil.model.identified import load_identified
 from cranehil.rig.faults.spec import Expectation, Fault, read_expectations, read_faults
 from cranehil.rig.operator.bundled import SCENARIO_DIR
@@ -147,9 +147,6 @@ def apply_override(data: dict, assignment: str) -> None:
     node[leaf] = value
 
 
-JOINT_NAMES = ("slew", "shoulder", "elbow", "extension")
-
-
 def _step_group(steps: Steps) -> list[Segment]:
     joint, pct = steps.joint, steps.lever_pct
     return [Segment(0.0, 0.0, steps.move_s, ((joint, pct),)), Segment(0.0, 0.0, steps.rest_s, ((joint, 0.0),), True),
@@ -159,15 +156,15 @@ def _step_group(steps: Steps) -> list[Segment]:
 def _lever_program(cfg: Config) -> list[Segment]:
     """`[[levers]]`: manual segments played first, each `seconds` long with a lever % per joint named (the
     others at 0) and `settling = true` for a rest whose residual oscillation is measured."""
-    if "levers" not in cfg.keys():  # noqa: SIM118 - Config is not a dict
+    if "levers" not in cfg:
         return []
     out = []
     for i, entry in enumerate(cfg.get("levers", list)):
         if not isinstance(entry, dict):
             raise ConfigError(f"{cfg.source}: [[levers]] entry {i + 1} must be a table")
         seg = Config(entry, cfg.source, f"levers[{i + 1}]")
-        seg.check_known({"seconds", "settling", *JOINT_NAMES})
-        levers = tuple((j, seg.number(j, minimum=-100.0, maximum=100.0)) for j in JOINT_NAMES if j in entry)
+        seg.check_known({"seconds", "settling", *JOINTS})
+        levers = tuple((j, seg.number(j, minimum=-100.0, maximum=100.0)) for j in JOINTS if j in entry)
         out.append(Segment(0.0, 0.0, seg.number("seconds", minimum=0.01), levers,
                            bool(seg.get("settling", bool, False))))
     return out
@@ -179,7 +176,7 @@ def _steps(cfg: Config) -> Steps | None:
     st = cfg.section("steps")
     st.check_known({"joint", "lever_pct", "move_s", "rest_s"})
     joint = st.get("joint", str)
-    if joint not in JOINT_NAMES:
+    if joint not in JOINTS:
         raise ConfigError(f"{st.source}: [steps] key 'joint' must be slew, shoulder, elbow or extension, got {joint!r}")
     return Steps(joint, st.number("lever_pct", minimum=1.0, maximum=100.0), st.number("move_s", minimum=0.1),
                  st.number("rest_s", minimum=0.5))

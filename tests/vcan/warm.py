@@ -8,7 +8,6 @@ overlay of the host's files: there the session's fixture finds them cached. Run 
 compiles them for the CPU at hand.
 """
 
-import sys
 import tempfile
 from pathlib import Path
 
@@ -27,4 +26,3 @@ def warm(folder: Path) -> None:
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         warm(Path(tmp))
-    sys.exit(0)

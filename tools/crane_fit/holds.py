@@ -57,15 +57,11 @@ def holds(log: BusLog, valve: int) -> list[Span]:
             if key[i] % 100_000 > 0]
 
 
-def commanded(log: BusLog, valve: int, span: Span) -> bool:
-    """Whether the valve was commanded any flow during `span`."""
-    t, key = command_key(log, valve)
-    return bool(np.any(key[span.mask(t)] % 100_000 > 0))
-
-
 def holds_alone(log: BusLog, valve: int, others: list[int]) -> list[Span]:
-    """The valve's holds during which none of `others` was commanded (the pump was not shared)."""
-    return [span for span in holds(log, valve) if not any(commanded(log, v, span) for v in others)]
+    """The valve's holds during which none of `others` was commanded any flow (the pump was not shared)."""
+    keys = [command_key(log, v) for v in others]
+    return [span for span in holds(log, valve)
+            if not any(np.any(key[span.mask(t)] % 100_000 > 0) for t, key in keys)]
 
 
 def rests(log: BusLog, valves: list[int]) -> list[Span]:
